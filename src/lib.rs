@@ -1,0 +1,12 @@
+//! dofray: a physically based ray tracer built around the camera: depth of
+//! field that is correct, controllable and fast.
+//!
+//! See ARCHITECTURE.md for the module map and the data flow from a scene
+//! file to pixels.
+#![forbid(unsafe_code)]
+
+pub mod geometry;
+pub mod image_io;
+pub mod mesh;
+pub mod primitives;
+pub mod sampler;
