@@ -1,1 +1,253 @@
-fn main() {}
+//! The `dofray` command line: parses arguments and calls the library.
+
+use clap::{Args, Parser, Subcommand};
+use dofray::image_io::{self, OutputImage, RgbImage};
+use dofray::render::{self, Rendered};
+use dofray::scene_build::{self, LoadedScene, Overrides, SceneError};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// The built-in demo scene.
+const DEMO_SCENE: &str = include_str!("../scenes/demo.toml");
+
+#[derive(Parser)]
+#[command(name = "dofray", version, about = "A physically based ray tracer built around depth of field")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene file (or the built-in demo) to PNG, EXR or PFM.
+    Render(RenderArgs),
+    /// Validate a scene file and print a summary.
+    Check {
+        /// The scene file (TOML).
+        scene: PathBuf,
+    },
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    /// The scene file (TOML).
+    #[arg(required_unless_present = "demo", conflicts_with = "demo")]
+    scene: Option<PathBuf>,
+    /// Render the built-in depth-of-field demo scene.
+    #[arg(long)]
+    demo: bool,
+    /// Output file; the format follows the extension (.png, .exr, .pfm).
+    /// Default: the scene's name with .png, in the current folder.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    #[command(flatten)]
+    overrides: OverrideArgs,
+    /// Print nothing but errors.
+    #[arg(short, long)]
+    quiet: bool,
+    /// Print scene statistics (BVH build time, memory, rays per second).
+    #[arg(long)]
+    stats: bool,
+}
+
+#[derive(Args)]
+struct OverrideArgs {
+    /// Rays (camera samples) per pixel.
+    #[arg(long)]
+    spp: Option<i64>,
+    /// Image width, pixels.
+    #[arg(long)]
+    width: Option<i64>,
+    /// Image height, pixels.
+    #[arg(long)]
+    height: Option<i64>,
+    /// Random seed.
+    #[arg(long)]
+    seed: Option<i64>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<i64>,
+    /// Sampler: independent, stratified, uniform.
+    #[arg(long)]
+    sampler: Option<String>,
+    /// Thin-lens aperture radius, world units.
+    #[arg(long, allow_negative_numbers = true)]
+    aperture_radius: Option<f64>,
+    /// Distance to the plane in focus along the view axis, world units.
+    #[arg(long, allow_negative_numbers = true)]
+    focus_distance: Option<f64>,
+}
+
+impl OverrideArgs {
+    fn to_overrides(&self) -> Overrides {
+        Overrides {
+            spp: self.spp,
+            width: self.width,
+            height: self.height,
+            seed: self.seed,
+            threads: self.threads,
+            sampler: self.sampler.clone(),
+            aperture_radius: self.aperture_radius,
+            focus_distance: self.focus_distance,
+        }
+    }
+}
+
+/// Exit code for bad input (scene, flags, assets).
+const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code for failures while rendering or writing.
+const EXIT_FAILURE: u8 = 1;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Render(args) => cmd_render(args),
+        Command::Check { scene } => cmd_check(&scene),
+    }
+}
+
+fn load(scene: Option<&Path>, overrides: &Overrides) -> Result<LoadedScene, SceneError> {
+    match scene {
+        Some(p) => scene_build::load_scene_file(p, overrides),
+        None => scene_build::load_scene_str(DEMO_SCENE, Path::new("<demo>"), Path::new("."), overrides),
+    }
+}
+
+fn cmd_render(args: RenderArgs) -> ExitCode {
+    let output = args.output.clone().unwrap_or_else(|| {
+        let stem = args
+            .scene
+            .as_ref()
+            .and_then(|p| p.file_stem())
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "dofray-demo".into());
+        PathBuf::from(format!("{stem}.png"))
+    });
+    if let Err(e) = image_io::check_output_path(&output) {
+        eprintln!("error: {e}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    let t_load = Instant::now();
+    let loaded = match load(args.scene.as_deref(), &args.overrides.to_overrides()) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    let load_seconds = t_load.elapsed().as_secs_f64();
+    let LoadedScene { scene, settings, .. } = loaded;
+    if args.stats && !args.quiet {
+        let s = scene.primitives.stats();
+        println!(
+            "scene: {} shapes, {} triangles, {} spheres, {} quads; BVH: {} nodes, built in {:.3} s; {:.1} MiB ({:.1} bytes/triangle)",
+            scene.shapes.len(),
+            s.triangles,
+            s.spheres,
+            s.quads,
+            s.bvh_nodes,
+            s.build_seconds,
+            s.bytes as f64 / (1024.0 * 1024.0),
+            s.bytes as f64 / s.triangles.max(1) as f64
+        );
+        println!("load + build: {load_seconds:.3} s");
+    }
+
+    let show_progress = !args.quiet && std::io::stderr().is_terminal();
+    let bar = indicatif::ProgressBar::new(0);
+    if show_progress {
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} tiles, ETA {eta}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+    } else {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let progress = |done: u64, total: u64| {
+        bar.set_length(total);
+        bar.set_position(done);
+    };
+    let rendered: Rendered = match render::render(&scene, &settings, Some(&progress)) {
+        Ok(r) => r,
+        Err(e) => {
+            bar.finish_and_clear();
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    };
+    bar.finish_and_clear();
+
+    let mut metadata = scene.camera.metadata();
+    metadata.push(("dofray:spp".into(), settings.spp.to_string()));
+    metadata.push(("dofray:seed".into(), settings.seed.to_string()));
+    metadata.push(("dofray:sampler".into(), settings.sampler.name().into()));
+    metadata.push(("dofray:filter".into(), settings.filter.name().into()));
+    let image = OutputImage {
+        rgb: RgbImage {
+            width: rendered.width,
+            height: rendered.height,
+            pixels: rendered.pixels,
+        },
+        layers: Vec::new(),
+        metadata,
+    };
+    if let Err(e) = image_io::write_output(&output, &image) {
+        eprintln!("error: {e}");
+        return ExitCode::from(EXIT_FAILURE);
+    }
+    if !args.quiet {
+        let st = rendered.stats;
+        println!(
+            "wrote {} ({}x{}, {} spp) in {:.2} s render + {:.2} s load: {} samples, {:.2} M rays/s on {} threads",
+            output.display(),
+            rendered.width,
+            rendered.height,
+            settings.spp,
+            st.seconds,
+            load_seconds,
+            st.samples,
+            st.rays as f64 / st.seconds.max(1e-9) / 1e6,
+            st.threads
+        );
+    }
+    ExitCode::SUCCESS
+}
+
+fn cmd_check(path: &Path) -> ExitCode {
+    match scene_build::load_scene_file(path, &Overrides::default()) {
+        Ok(l) => {
+            let s = &l.settings;
+            let st = l.scene.primitives.stats();
+            println!("{}: OK", path.display());
+            println!(
+                "  film {}x{}, {} spp, max_depth {}, sampler {}, filter {}",
+                s.width,
+                s.height,
+                s.spp,
+                s.max_depth,
+                s.sampler.name(),
+                s.filter.name()
+            );
+            for (k, v) in l.scene.camera.metadata() {
+                println!("  {} = {}", k.trim_start_matches("dofray:"), v);
+            }
+            println!(
+                "  {} shapes ({} triangles, {} spheres, {} quads), {} materials, {} textures, {} lights",
+                l.scene.shapes.len(),
+                st.triangles,
+                st.spheres,
+                st.quads,
+                l.scene.materials.len(),
+                l.scene.textures.len(),
+                l.scene.lights.len()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
+    }
+}

@@ -1,0 +1,864 @@
+//! From a parsed [`SceneDescription`] to a runtime [`Scene`]: validation
+//! (every number checked, every name resolved, errors located in the file),
+//! then loading of heavy assets (meshes, images), then assembly.
+
+use crate::camera::{Camera, CameraFrame, Lens};
+use crate::film::Filter;
+use crate::geometry::Transform;
+use crate::image_io::{self, RgbImage};
+use crate::lens::Aperture;
+use crate::light::{EnvMap, Environment, Light};
+use crate::material::Material;
+use crate::mesh::{self, Mesh};
+use crate::primitives::PrimitivesBuilder;
+use crate::render::Settings;
+use crate::sampler::SamplerKind;
+use crate::scene::{Scene, ShapeInfo};
+use crate::scene_file::{
+    self, ApertureDesc, ColorOrTexture, ColorValue, KeyPath, Locator, ScaleValue, SceneDescription,
+};
+use crate::texture::{NoisePattern, SolidSpace, Texture};
+use glam::{Vec2, Vec3};
+use std::collections::HashMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Largest accepted image side, pixels.
+pub const MAX_IMAGE_SIDE: i64 = 32_768;
+/// Largest accepted image, pixels (`2²⁶` ≈ 67 Mpixel).
+pub const MAX_IMAGE_PIXELS: i64 = 1 << 26;
+/// Largest accepted sample count per pixel.
+pub const MAX_SPP: i64 = 1 << 20;
+
+/// A scene error: where (file, line, column, key) and what.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneError {
+    /// The scene file (or `<demo>`).
+    pub file: PathBuf,
+    /// 1-based line and column, when known.
+    pub position: Option<(usize, usize)>,
+    /// The key path, e.g. `shapes[2].radius`, when known.
+    pub key: Option<String>,
+    pub message: String,
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some((l, c)) = self.position {
+            write!(f, ":{l}:{c}")?;
+        }
+        write!(f, ": ")?;
+        if let Some(k) = &self.key {
+            write!(f, "key '{k}': ")?;
+        }
+        write!(f, "{}", self.message)
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// Values given on the command line; they replace the file's.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Overrides {
+    pub spp: Option<i64>,
+    pub width: Option<i64>,
+    pub height: Option<i64>,
+    pub seed: Option<i64>,
+    pub threads: Option<i64>,
+    pub sampler: Option<String>,
+    /// World units.
+    pub aperture_radius: Option<f64>,
+    /// World units along the view axis.
+    pub focus_distance: Option<f64>,
+}
+
+/// A scene ready to render, with its settings.
+pub struct LoadedScene {
+    pub scene: Scene,
+    pub settings: Settings,
+    pub description: SceneDescription,
+}
+
+/// Reads and builds a scene file. Relative asset paths are relative to the
+/// file's folder.
+pub fn load_scene_file(path: &Path, overrides: &Overrides) -> Result<LoadedScene, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+        file: path.to_path_buf(),
+        position: None,
+        key: None,
+        message: format!("cannot read scene file: {e}"),
+    })?;
+    let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    load_scene_str(&text, path, &base, overrides)
+}
+
+/// Builds a scene from text; `file` names it in errors, `base_dir` anchors
+/// relative asset paths.
+pub fn load_scene_str(
+    text: &str,
+    file: &Path,
+    base_dir: &Path,
+    overrides: &Overrides,
+) -> Result<LoadedScene, SceneError> {
+    let locator = Locator::new(text);
+    let mut desc = scene_file::parse(text).map_err(|e| SceneError {
+        file: file.to_path_buf(),
+        position: e.span.map(|s| locator.line_col(s.start)),
+        key: None,
+        message: e.message,
+    })?;
+    let overridden = apply_overrides(&mut desc, overrides);
+    let cx = Ctx {
+        file: file.to_path_buf(),
+        base_dir: base_dir.to_path_buf(),
+        locator,
+        overridden,
+    };
+    let plan = cx.validate(&desc)?;
+    let assets = cx.load_assets(&plan)?;
+    let (scene, settings) = cx.assemble(plan, assets)?;
+    Ok(LoadedScene {
+        scene,
+        settings,
+        description: desc,
+    })
+}
+
+/// Applies overrides; returns the key paths they replaced with the flag
+/// that did it.
+fn apply_overrides(d: &mut SceneDescription, o: &Overrides) -> Vec<(String, &'static str)> {
+    let mut out = Vec::new();
+    macro_rules! set {
+        ($src:expr, $dst:expr, $key:literal, $flag:literal) => {
+            if let Some(v) = $src.clone() {
+                $dst = Some(v);
+                out.push(($key.to_string(), $flag));
+            }
+        };
+    }
+    set!(o.spp, d.render.spp, "render.spp", "--spp");
+    set!(o.seed, d.render.seed, "render.seed", "--seed");
+    set!(o.threads, d.render.threads, "render.threads", "--threads");
+    set!(o.sampler, d.render.sampler, "render.sampler", "--sampler");
+    set!(o.width, d.film.width, "film.width", "--width");
+    set!(o.height, d.film.height, "film.height", "--height");
+    if o.aperture_radius.is_some() || o.focus_distance.is_some() {
+        let cam = d.camera.get_or_insert_with(Default::default);
+        set!(o.aperture_radius, cam.lens.aperture_radius, "camera.lens.aperture_radius", "--aperture-radius");
+        set!(o.focus_distance, cam.lens.focus_distance, "camera.lens.focus_distance", "--focus-distance");
+    }
+    out
+}
+
+struct Ctx {
+    file: PathBuf,
+    base_dir: PathBuf,
+    locator: Locator,
+    overridden: Vec<(String, &'static str)>,
+}
+
+/// What validation produces: runtime values, plus the assets to load.
+struct Plan {
+    settings: Settings,
+    camera: Camera,
+    textures: Vec<TexturePlan>,
+    materials: Vec<Material>,
+    shapes: Vec<ShapePlan>,
+    lights: Vec<LightPlan>,
+}
+
+enum TexturePlan {
+    Ready(Texture),
+    Image { file: PathBuf, key: KeyPath, scale: Vec2 },
+}
+
+enum ShapeKind {
+    Sphere { center: Vec3, radius: f32 },
+    Quad { corner: Vec3, u: Vec3, v: Vec3 },
+    MeshFile { file: PathBuf },
+    MeshInline(Mesh),
+}
+
+struct ShapePlan {
+    kind: ShapeKind,
+    transform: Transform,
+    info: ShapeInfo,
+    key: KeyPath,
+}
+
+enum LightPlan {
+    Ready(Light),
+    Environment { radiance: Vec3, map: Option<(PathBuf, KeyPath)> },
+}
+
+struct Assets {
+    images: HashMap<PathBuf, Arc<RgbImage>>,
+    meshes: HashMap<PathBuf, Arc<Mesh>>,
+}
+
+type R<T> = Result<T, SceneError>;
+
+impl Ctx {
+    fn err(&self, path: &KeyPath, message: impl Into<String>) -> SceneError {
+        let key = path.to_string();
+        let message = message.into();
+        if let Some((_, flag)) = self.overridden.iter().find(|(k, _)| *k == key) {
+            return SceneError {
+                file: self.file.clone(),
+                position: None,
+                key: Some(key),
+                message: format!("{message} (value given by {flag} on the command line)"),
+            };
+        }
+        SceneError {
+            file: self.file.clone(),
+            position: self.locator.locate(path),
+            key: if key.is_empty() { None } else { Some(key) },
+            message,
+        }
+    }
+
+    fn finite(&self, path: &KeyPath, v: f64) -> R<f32> {
+        if !v.is_finite() {
+            return Err(self.err(path, format!("must be a finite number (got {v})")));
+        }
+        if v.abs() > 1e30 {
+            return Err(self.err(path, format!("is out of range (got {v})")));
+        }
+        Ok(v as f32)
+    }
+
+    fn vec3(&self, path: &KeyPath, v: [f64; 3]) -> R<Vec3> {
+        Ok(Vec3::new(
+            self.finite(&path.index(0), v[0])?,
+            self.finite(&path.index(1), v[1])?,
+            self.finite(&path.index(2), v[2])?,
+        ))
+    }
+
+    fn positive(&self, path: &KeyPath, v: f64) -> R<f32> {
+        let x = self.finite(path, v)?;
+        if x <= 0.0 {
+            return Err(self.err(path, format!("must be greater than 0 (got {v})")));
+        }
+        Ok(x)
+    }
+
+    fn non_negative(&self, path: &KeyPath, v: f64) -> R<f32> {
+        let x = self.finite(path, v)?;
+        if x < 0.0 {
+            return Err(self.err(path, format!("must not be negative (got {v})")));
+        }
+        Ok(x)
+    }
+
+    fn color(&self, path: &KeyPath, c: &ColorValue) -> R<Vec3> {
+        let v = match c {
+            ColorValue::Grey(g) => Vec3::splat(self.finite(path, *g)?),
+            ColorValue::Rgb(rgb) => self.vec3(path, *rgb)?,
+        };
+        if v.min_element() < 0.0 {
+            return Err(self.err(path, "colour components must not be negative"));
+        }
+        Ok(v)
+    }
+
+    fn required<'a, T>(&self, path: &KeyPath, v: &'a Option<T>, what: &str) -> R<&'a T> {
+        v.as_ref()
+            .ok_or_else(|| self.err(path, format!("missing (required for {what})")))
+    }
+
+    /// Checks that a table holds only `allowed` keys (besides `type`).
+    fn only_keys(&self, path: &KeyPath, kind: &str, allowed: &[&str]) -> R<()> {
+        for k in self.locator.keys(path) {
+            if k != "type" && !allowed.contains(&k.as_str()) {
+                return Err(self.err(
+                    &path.key(&k),
+                    format!("is not a key of type '{kind}' (allowed: type, {})", allowed.join(", ")),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn choice<'a>(&self, path: &KeyPath, v: &str, options: &[&'a str]) -> R<&'a str> {
+        options.iter().find(|o| **o == v).copied().ok_or_else(|| {
+            self.err(
+                path,
+                format!("unknown value '{v}' (expected one of: {})", options.join(", ")),
+            )
+        })
+    }
+
+    fn asset_path(&self, p: &str) -> PathBuf {
+        let p = Path::new(p);
+        if p.is_absolute() { p.to_path_buf() } else { self.base_dir.join(p) }
+    }
+
+    fn validate(&self, d: &SceneDescription) -> R<Plan> {
+        let settings = self.settings(d)?;
+        let camera = self.camera(d, &settings)?;
+        // Textures: named ones first, then anonymous constants.
+        let root = KeyPath::root();
+        let mut textures = Vec::new();
+        let mut tex_ids = HashMap::new();
+        for (name, t) in &d.textures {
+            let path = root.key("textures").key(name);
+            tex_ids.insert(name.clone(), textures.len() as u32);
+            textures.push(self.texture(&path, t)?);
+        }
+        let color_tex = |path: &KeyPath, c: &ColorOrTexture, textures: &mut Vec<TexturePlan>| -> R<u32> {
+            let v = match c {
+                ColorOrTexture::Texture(name) => {
+                    return tex_ids.get(name).copied().ok_or_else(|| {
+                        self.err(path, format!("unknown texture '{name}' (textures defined: {})", list(d.textures.keys())))
+                    });
+                }
+                ColorOrTexture::Grey(g) => self.color(path, &ColorValue::Grey(*g))?,
+                ColorOrTexture::Rgb(c) => self.color(path, &ColorValue::Rgb(*c))?,
+            };
+            textures.push(TexturePlan::Ready(Texture::Constant(v)));
+            Ok(textures.len() as u32 - 1)
+        };
+        let mut materials = Vec::new();
+        let mut mat_ids = HashMap::new();
+        for (name, m) in &d.materials {
+            let path = root.key("materials").key(name);
+            let kind = self.required(&path.key("type"), &m.kind, "a material")?;
+            let kind = self.choice(&path.key("type"), kind, &["diffuse", "mirror", "conductor", "dielectric", "glass", "emissive"])?;
+            let mat = match kind {
+                "diffuse" => {
+                    self.only_keys(&path, kind, &["albedo"])?;
+                    let a = m.albedo.clone().unwrap_or(ColorOrTexture::Grey(0.5));
+                    Material::Diffuse {
+                        albedo: color_tex(&path.key("albedo"), &a, &mut textures)?,
+                    }
+                }
+                "mirror" | "conductor" => {
+                    self.only_keys(&path, kind, &["reflectance"])?;
+                    let r = m.reflectance.clone().unwrap_or(ColorOrTexture::Grey(1.0));
+                    Material::Conductor {
+                        reflectance: color_tex(&path.key("reflectance"), &r, &mut textures)?,
+                    }
+                }
+                "dielectric" | "glass" => {
+                    self.only_keys(&path, kind, &["ior"])?;
+                    let ior = self.positive(&path.key("ior"), m.ior.unwrap_or(1.5))?;
+                    if ior == 1.0 || ior > 10.0 {
+                        return Err(self.err(&path.key("ior"), format!("must be in (0, 10] and not 1 (got {ior})")));
+                    }
+                    Material::Dielectric { ior }
+                }
+                _ => {
+                    self.only_keys(&path, kind, &["radiance"])?;
+                    let r = self.required(&path.key("radiance"), &m.radiance, "an emissive material")?;
+                    Material::Emissive {
+                        radiance: color_tex(&path.key("radiance"), r, &mut textures)?,
+                    }
+                }
+            };
+            mat_ids.insert(name.clone(), materials.len() as u32);
+            materials.push(mat);
+        }
+        let mut shapes = Vec::new();
+        for (i, s) in d.shapes.iter().enumerate() {
+            let path = root.key("shapes").index(i);
+            shapes.push(self.shape(&path, s, &mat_ids, d)?);
+        }
+        let mut lights = Vec::new();
+        let mut env_seen = false;
+        for (i, l) in d.lights.iter().enumerate() {
+            let path = root.key("lights").index(i);
+            let kind = self.required(&path.key("type"), &l.kind, "a light")?;
+            let kind = self.choice(&path.key("type"), kind, &["point", "directional", "environment"])?;
+            let lp = match kind {
+                "point" => {
+                    self.only_keys(&path, kind, &["position", "intensity"])?;
+                    let p = self.required(&path.key("position"), &l.position, "a point light")?;
+                    let i = self.required(&path.key("intensity"), &l.intensity, "a point light")?;
+                    LightPlan::Ready(Light::Point {
+                        position: self.vec3(&path.key("position"), *p)?,
+                        intensity: self.color(&path.key("intensity"), i)?,
+                    })
+                }
+                "directional" => {
+                    self.only_keys(&path, kind, &["direction", "irradiance"])?;
+                    let dir = self.required(&path.key("direction"), &l.direction, "a directional light")?;
+                    let e = self.required(&path.key("irradiance"), &l.irradiance, "a directional light")?;
+                    let dir = self.vec3(&path.key("direction"), *dir)?;
+                    let Some(direction) = dir.try_normalize() else {
+                        return Err(self.err(&path.key("direction"), "must not be the zero vector"));
+                    };
+                    LightPlan::Ready(Light::Directional {
+                        direction,
+                        irradiance: self.color(&path.key("irradiance"), e)?,
+                    })
+                }
+                _ => {
+                    self.only_keys(&path, kind, &["radiance", "map"])?;
+                    if env_seen {
+                        return Err(self.err(&path.key("type"), "only one environment light is allowed"));
+                    }
+                    env_seen = true;
+                    let radiance = match &l.radiance {
+                        Some(c) => self.color(&path.key("radiance"), c)?,
+                        None => Vec3::ONE,
+                    };
+                    LightPlan::Environment {
+                        radiance,
+                        map: l.map.as_ref().map(|m| (self.asset_path(m), path.key("map"))),
+                    }
+                }
+            };
+            lights.push(lp);
+        }
+        Ok(Plan {
+            settings,
+            camera,
+            textures,
+            materials,
+            shapes,
+            lights,
+        })
+    }
+
+    fn settings(&self, d: &SceneDescription) -> R<Settings> {
+        let root = KeyPath::root();
+        let film = root.key("film");
+        let render = root.key("render");
+        let mut s = Settings::default();
+        let side = |key: &str, v: Option<i64>, default: u32| -> R<u32> {
+            match v {
+                None => Ok(default),
+                Some(v) if (1..=MAX_IMAGE_SIDE).contains(&v) => Ok(v as u32),
+                Some(v) => Err(self.err(&film.key(key), format!("must be between 1 and {MAX_IMAGE_SIDE} pixels (got {v})"))),
+            }
+        };
+        s.width = side("width", d.film.width, s.width)?;
+        s.height = side("height", d.film.height, s.height)?;
+        if s.width as i64 * s.height as i64 > MAX_IMAGE_PIXELS {
+            return Err(self.err(
+                &film.key("width"),
+                format!("image of {}×{} pixels is larger than the limit of {MAX_IMAGE_PIXELS} pixels", s.width, s.height),
+            ));
+        }
+        let filter = d.film.filter.as_deref().unwrap_or("box");
+        s.filter = match self.choice(&film.key("filter"), filter, &["box", "gaussian"])? {
+            "box" => {
+                for k in ["filter_sigma", "filter_radius"] {
+                    if self.locator.keys(&film).iter().any(|x| x == k) {
+                        return Err(self.err(&film.key(k), "only applies to filter = \"gaussian\""));
+                    }
+                }
+                Filter::Box
+            }
+            _ => {
+                let sigma = self.positive(&film.key("filter_sigma"), d.film.filter_sigma.unwrap_or(0.5))?;
+                let radius = self.positive(&film.key("filter_radius"), d.film.filter_radius.unwrap_or(3.0 * sigma as f64))?;
+                Filter::Gaussian { sigma, radius }
+            }
+        };
+        if let Some(spp) = d.render.spp {
+            if !(1..=MAX_SPP).contains(&spp) {
+                return Err(self.err(&render.key("spp"), format!("must be between 1 and {MAX_SPP} (got {spp})")));
+            }
+            s.spp = spp as u32;
+        }
+        if let Some(m) = d.render.max_depth {
+            if !(-1..=1024).contains(&m) || m == 0 {
+                return Err(self.err(&render.key("max_depth"), format!("must be -1 (unlimited) or between 1 and 1024 (got {m})")));
+            }
+            s.max_depth = m as i32;
+        }
+        if let Some(seed) = d.render.seed {
+            if seed < 0 {
+                return Err(self.err(&render.key("seed"), format!("must not be negative (got {seed})")));
+            }
+            s.seed = seed as u64;
+        }
+        if let Some(t) = d.render.threads {
+            if !(1..=1024).contains(&t) {
+                return Err(self.err(&render.key("threads"), format!("must be between 1 and 1024 (got {t})")));
+            }
+            s.threads = Some(t as usize);
+        }
+        if let Some(name) = &d.render.sampler {
+            s.sampler = SamplerKind::from_name(name).ok_or_else(|| {
+                self.err(&render.key("sampler"), format!("unknown sampler '{name}' (expected one of: {})", SamplerKind::NAMES.join(", ")))
+            })?;
+        }
+        Ok(s)
+    }
+
+    fn camera(&self, d: &SceneDescription, s: &Settings) -> R<Camera> {
+        let path = KeyPath::root().key("camera");
+        let default = Default::default();
+        let c = d.camera.as_ref().unwrap_or(&default);
+        let position = self.vec3(&path.key("position"), c.position.unwrap_or([0.0, 0.0, 5.0]))?;
+        let look_at = self.vec3(&path.key("look_at"), c.look_at.unwrap_or([0.0, 0.0, 0.0]))?;
+        let up = self.vec3(&path.key("up"), c.up.unwrap_or([0.0, 1.0, 0.0]))?;
+        let fov = self.finite(&path.key("fov"), c.fov.unwrap_or(40.0))?;
+        if !(fov > 0.0 && fov < 180.0) {
+            return Err(self.err(&path.key("fov"), format!("must be strictly between 0 and 180 degrees (got {fov})")));
+        }
+        let frame = CameraFrame::look_at(position, look_at, up).ok_or_else(|| {
+            self.err(&path.key("look_at"), "must differ from position, and the view direction must not be parallel to up")
+        })?;
+        let lp = path.key("lens");
+        let l = &c.lens;
+        let model = match &l.model {
+            Some(m) => self.choice(&lp.key("model"), m, &["pinhole", "thin"])?,
+            None if l.aperture_radius.is_some() => "thin",
+            None => "pinhole",
+        };
+        let lens = match model {
+            "pinhole" => {
+                for k in ["aperture_radius", "focus_distance", "aperture"] {
+                    if self.locator.keys(&lp).iter().any(|x| x == k) || self.overridden.iter().any(|(o, _)| o.ends_with(k)) {
+                        return Err(self.err(&lp.key(k), "only applies to model = \"thin\""));
+                    }
+                }
+                Lens::Pinhole
+            }
+            _ => {
+                let r = self.required(&lp.key("aperture_radius"), &l.aperture_radius, "a thin lens")?;
+                let aperture_radius = self.non_negative(&lp.key("aperture_radius"), *r)?;
+                let focus_distance = match l.focus_distance {
+                    Some(f) => self.positive(&lp.key("focus_distance"), f)?,
+                    // Default: focus on the look_at point (its depth).
+                    None => (look_at - position).length(),
+                };
+                let aperture = self.aperture(&lp.key("aperture"), l.aperture.as_ref())?;
+                Lens::Thin {
+                    aperture_radius,
+                    focus_distance,
+                    aperture,
+                }
+            }
+        };
+        Ok(Camera::new(frame, s.width, s.height, fov, lens))
+    }
+
+    fn aperture(&self, path: &KeyPath, a: Option<&ApertureDesc>) -> R<Aperture> {
+        Ok(match a {
+            None => Aperture::Circle,
+            Some(ApertureDesc::Named(n)) => match self.choice(path, n, &["circle", "square"])? {
+                "circle" => Aperture::Circle,
+                _ => Aperture::Square,
+            },
+            Some(ApertureDesc::Polygon(p)) => {
+                if !(3..=16).contains(&p.blades) {
+                    return Err(self.err(&path.key("blades"), format!("must be between 3 and 16 (got {})", p.blades)));
+                }
+                let rot = self.finite(&path.key("rotation_deg"), p.rotation_deg)?;
+                Aperture::Polygon {
+                    blades: p.blades as u32,
+                    rotation: rot.to_radians(),
+                }
+            }
+        })
+    }
+
+    fn texture(&self, path: &KeyPath, t: &scene_file::TextureDesc) -> R<TexturePlan> {
+        let kind = self.required(&path.key("type"), &t.kind, "a texture")?;
+        let kind = self.choice(&path.key("type"), kind, &["constant", "checker", "solid_checker", "image", "marble", "wood"])?;
+        let col = |k: &str, v: &Option<ColorValue>, def: f64| -> R<Vec3> {
+            self.color(&path.key(k), v.as_ref().unwrap_or(&ColorValue::Grey(def)))
+        };
+        let space = |v: &Option<String>| -> R<SolidSpace> {
+            Ok(match v.as_deref() {
+                None => SolidSpace::World,
+                Some(s) => match self.choice(&path.key("space"), s, &["world", "object"])? {
+                    "world" => SolidSpace::World,
+                    _ => SolidSpace::Object,
+                },
+            })
+        };
+        Ok(match kind {
+            "constant" => {
+                self.only_keys(path, kind, &["color"])?;
+                TexturePlan::Ready(Texture::Constant(col("color", &t.color, 0.5)?))
+            }
+            "checker" => {
+                self.only_keys(path, kind, &["even", "odd", "scale"])?;
+                TexturePlan::Ready(Texture::Checker {
+                    even: col("even", &t.even, 0.8)?,
+                    odd: col("odd", &t.odd, 0.2)?,
+                    scale: self.positive(&path.key("scale"), t.scale.unwrap_or(8.0))?,
+                })
+            }
+            "solid_checker" => {
+                self.only_keys(path, kind, &["even", "odd", "scale", "space"])?;
+                TexturePlan::Ready(Texture::SolidChecker {
+                    even: col("even", &t.even, 0.8)?,
+                    odd: col("odd", &t.odd, 0.2)?,
+                    scale: self.positive(&path.key("scale"), t.scale.unwrap_or(1.0))?,
+                    space: space(&t.space)?,
+                })
+            }
+            "image" => {
+                self.only_keys(path, kind, &["file", "uv_scale"])?;
+                let f = self.required(&path.key("file"), &t.file, "an image texture")?;
+                let s = t.uv_scale.unwrap_or([1.0, 1.0]);
+                let scale = Vec2::new(self.positive(&path.key("uv_scale").index(0), s[0])?, self.positive(&path.key("uv_scale").index(1), s[1])?);
+                TexturePlan::Image {
+                    file: self.asset_path(f),
+                    key: path.key("file"),
+                    scale,
+                }
+            }
+            _ => {
+                self.only_keys(path, kind, &["a", "b", "scale", "turbulence", "space"])?;
+                let pattern = if kind == "marble" { NoisePattern::Marble } else { NoisePattern::Wood };
+                TexturePlan::Ready(Texture::Noise {
+                    pattern,
+                    a: col("a", &t.a, if kind == "marble" { 0.9 } else { 0.55 })?,
+                    b: col("b", &t.b, if kind == "marble" { 0.2 } else { 0.3 })?,
+                    scale: self.positive(&path.key("scale"), t.scale.unwrap_or(1.0))?,
+                    turbulence: self.non_negative(&path.key("turbulence"), t.turbulence.unwrap_or(if kind == "marble" { 5.0 } else { 1.0 }))?,
+                    space: space(&t.space)?,
+                })
+            }
+        })
+    }
+
+    fn shape(
+        &self,
+        path: &KeyPath,
+        s: &scene_file::ShapeDesc,
+        mat_ids: &HashMap<String, u32>,
+        d: &SceneDescription,
+    ) -> R<ShapePlan> {
+        let kind = self.required(&path.key("type"), &s.kind, "a shape")?;
+        let kind = self.choice(&path.key("type"), kind, &["sphere", "quad", "mesh"])?;
+        const COMMON: [&str; 5] = ["name", "material", "translate", "rotate", "scale"];
+        fn with(extra: &[&'static str]) -> Vec<&'static str> {
+            COMMON.iter().chain(extra).copied().collect()
+        }
+        let m = self.required(&path.key("material"), &s.material, "a shape")?;
+        let material = *mat_ids.get(m).ok_or_else(|| {
+            self.err(&path.key("material"), format!("unknown material '{m}' (materials defined: {})", list(d.materials.keys())))
+        })?;
+        let translate = self.vec3(&path.key("translate"), s.translate.unwrap_or([0.0; 3]))?;
+        let rotate = self.vec3(&path.key("rotate"), s.rotate.unwrap_or([0.0; 3]))?;
+        let scale = match &s.scale {
+            None => Vec3::ONE,
+            Some(ScaleValue::Uniform(k)) => Vec3::splat(self.finite(&path.key("scale"), *k)?),
+            Some(ScaleValue::PerAxis(v)) => self.vec3(&path.key("scale"), *v)?,
+        };
+        if scale.min_element().abs() < 1e-12 || scale.abs().min_element() == 0.0 {
+            return Err(self.err(&path.key("scale"), "must not be zero on any axis"));
+        }
+        let transform = Transform::from_srt(scale, rotate, translate)
+            .ok_or_else(|| self.err(&path.key("scale"), "gives a singular transform"))?;
+        let kind = match kind {
+            "sphere" => {
+                self.only_keys(path, kind, &with(&["center", "radius"]))?;
+                let r = self.required(&path.key("radius"), &s.radius, "a sphere")?;
+                let radius = self.positive(&path.key("radius"), *r)?;
+                let center = self.vec3(&path.key("center"), s.center.unwrap_or([0.0; 3]))?;
+                let sa = scale.abs();
+                if (sa.max_element() - sa.min_element()) > 1e-6 * sa.max_element() {
+                    return Err(self.err(&path.key("scale"), "a sphere needs a uniform scale"));
+                }
+                ShapeKind::Sphere {
+                    center: transform.point(center),
+                    radius: radius * sa.x,
+                }
+            }
+            "quad" => {
+                self.only_keys(path, kind, &with(&["corner", "edge_u", "edge_v"]))?;
+                let c = self.vec3(&path.key("corner"), *self.required(&path.key("corner"), &s.corner, "a quad")?)?;
+                let u = self.vec3(&path.key("edge_u"), *self.required(&path.key("edge_u"), &s.edge_u, "a quad")?)?;
+                let v = self.vec3(&path.key("edge_v"), *self.required(&path.key("edge_v"), &s.edge_v, "a quad")?)?;
+                if u.cross(v).length() <= 1e-12 {
+                    return Err(self.err(&path.key("edge_v"), "edge_u and edge_v must not be parallel or zero"));
+                }
+                ShapeKind::Quad {
+                    corner: transform.point(c),
+                    u: transform.vector(u),
+                    v: transform.vector(v),
+                }
+            }
+            _ => {
+                self.only_keys(path, kind, &with(&["file", "positions", "indices", "normals", "uvs"]))?;
+                match (&s.file, &s.positions) {
+                    (Some(f), None) => {
+                        for k in ["indices", "normals", "uvs"] {
+                            if self.locator.keys(path).iter().any(|x| x == k) {
+                                return Err(self.err(&path.key(k), "cannot be combined with file"));
+                            }
+                        }
+                        ShapeKind::MeshFile { file: self.asset_path(f) }
+                    }
+                    (None, Some(_)) => ShapeKind::MeshInline(self.inline_mesh(path, s)?),
+                    (Some(_), Some(_)) => return Err(self.err(&path.key("positions"), "give either file or positions, not both")),
+                    (None, None) => return Err(self.err(&path.key("file"), "missing: a mesh needs file or positions + indices")),
+                }
+            }
+        };
+        Ok(ShapePlan {
+            kind,
+            transform,
+            info: ShapeInfo {
+                name: s.name.clone(),
+                material,
+            },
+            key: path.clone(),
+        })
+    }
+
+    fn inline_mesh(&self, path: &KeyPath, s: &scene_file::ShapeDesc) -> R<Mesh> {
+        let pos = s.positions.as_ref().unwrap();
+        let idx = self.required(&path.key("indices"), &s.indices, "an inline mesh")?;
+        let positions = pos
+            .iter()
+            .enumerate()
+            .map(|(i, p)| self.vec3(&path.key("positions").index(i), *p))
+            .collect::<R<Vec<_>>>()?;
+        let mut indices = Vec::with_capacity(idx.len());
+        for (i, t) in idx.iter().enumerate() {
+            let mut tri = [0u32; 3];
+            for k in 0..3 {
+                if t[k] < 0 || t[k] as usize >= positions.len() {
+                    return Err(self.err(&path.key("indices").index(i), format!("vertex index {} is out of range (mesh has {} positions)", t[k], positions.len())));
+                }
+                tri[k] = t[k] as u32;
+            }
+            indices.push(tri);
+        }
+        if indices.is_empty() {
+            return Err(self.err(&path.key("indices"), "a mesh needs at least one triangle"));
+        }
+        let normals = match &s.normals {
+            None => Vec::new(),
+            Some(n) => {
+                if n.len() != positions.len() {
+                    return Err(self.err(&path.key("normals"), format!("has {} entries, positions has {}", n.len(), positions.len())));
+                }
+                n.iter()
+                    .enumerate()
+                    .map(|(i, v)| {
+                        let v = self.vec3(&path.key("normals").index(i), *v)?;
+                        v.try_normalize().ok_or_else(|| self.err(&path.key("normals").index(i), "must not be zero"))
+                    })
+                    .collect::<R<Vec<_>>>()?
+            }
+        };
+        let uvs = match &s.uvs {
+            None => Vec::new(),
+            Some(u) => {
+                if u.len() != positions.len() {
+                    return Err(self.err(&path.key("uvs"), format!("has {} entries, positions has {}", u.len(), positions.len())));
+                }
+                u.iter()
+                    .enumerate()
+                    .map(|(i, v)| {
+                        let p = path.key("uvs").index(i);
+                        Ok(Vec2::new(self.finite(&p, v[0])?, self.finite(&p, v[1])?))
+                    })
+                    .collect::<R<Vec<_>>>()?
+            }
+        };
+        Ok(Mesh {
+            positions,
+            normals,
+            uvs,
+            indices,
+        })
+    }
+
+    /// Loads every mesh and image the plan names, each file once, in
+    /// parallel.
+    fn load_assets(&self, plan: &Plan) -> R<Assets> {
+        use rayon::prelude::*;
+        let mut image_files: Vec<(PathBuf, KeyPath)> = Vec::new();
+        for t in &plan.textures {
+            if let TexturePlan::Image { file, key, .. } = t {
+                image_files.push((file.clone(), key.clone()));
+            }
+        }
+        for l in &plan.lights {
+            if let LightPlan::Environment { map: Some((f, k)), .. } = l {
+                image_files.push((f.clone(), k.clone()));
+            }
+        }
+        let mesh_files: Vec<(PathBuf, KeyPath)> = plan
+            .shapes
+            .iter()
+            .filter_map(|s| match &s.kind {
+                ShapeKind::MeshFile { file } => Some((file.clone(), s.key.key("file"))),
+                _ => None,
+            })
+            .collect();
+        image_files.sort_by(|a, b| a.0.cmp(&b.0));
+        image_files.dedup_by(|a, b| a.0 == b.0);
+        let mut mesh_files = mesh_files;
+        mesh_files.sort_by(|a, b| a.0.cmp(&b.0));
+        mesh_files.dedup_by(|a, b| a.0 == b.0);
+        let images = image_files
+            .par_iter()
+            .map(|(f, k)| {
+                image_io::load_image(f)
+                    .map(|img| (f.clone(), Arc::new(img)))
+                    .map_err(|e| self.err(k, e.to_string()))
+            })
+            .collect::<R<HashMap<_, _>>>()?;
+        let meshes = mesh_files
+            .par_iter()
+            .map(|(f, k)| {
+                mesh::load_mesh(f)
+                    .map(|m| (f.clone(), Arc::new(m)))
+                    .map_err(|e| self.err(k, e.to_string()))
+            })
+            .collect::<R<HashMap<_, _>>>()?;
+        Ok(Assets { images, meshes })
+    }
+
+    fn assemble(&self, plan: Plan, assets: Assets) -> R<(Scene, Settings)> {
+        let textures = plan
+            .textures
+            .into_iter()
+            .map(|t| match t {
+                TexturePlan::Ready(t) => t,
+                TexturePlan::Image { file, scale, .. } => Texture::Image {
+                    image: assets.images[&file].clone(),
+                    scale,
+                },
+            })
+            .collect();
+        let lights = plan
+            .lights
+            .into_iter()
+            .map(|l| match l {
+                LightPlan::Ready(l) => l,
+                LightPlan::Environment { radiance, map } => Light::Environment(Environment {
+                    radiance,
+                    map: map.map(|(f, _)| Arc::new(EnvMap::new((*assets.images[&f]).clone()))),
+                }),
+            })
+            .collect();
+        let mut builder = PrimitivesBuilder::new();
+        let mut shapes = Vec::with_capacity(plan.shapes.len());
+        for (i, s) in plan.shapes.into_iter().enumerate() {
+            let id = i as u32;
+            match &s.kind {
+                ShapeKind::Sphere { center, radius } => builder.add_sphere(*center, *radius, &s.transform, id),
+                ShapeKind::Quad { corner, u, v } => builder.add_quad(*corner, *u, *v, &s.transform, id),
+                ShapeKind::MeshFile { file } => builder.add_mesh(&assets.meshes[file], &s.transform, id),
+                ShapeKind::MeshInline(m) => builder.add_mesh(m, &s.transform, id),
+            }
+            shapes.push(s.info);
+        }
+        let primitives = builder.build();
+        let scene = Scene::new(plan.camera, primitives, shapes, plan.materials, textures, lights);
+        Ok((scene, plan.settings))
+    }
+}
+
+fn list<'a>(names: impl Iterator<Item = &'a String>) -> String {
+    let v: Vec<&str> = names.map(|s| s.as_str()).collect();
+    if v.is_empty() { "none".into() } else { v.join(", ") }
+}

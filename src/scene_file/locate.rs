@@ -1,0 +1,188 @@
+//! Key paths and their positions in the scene text, for error messages.
+
+use std::fmt;
+
+/// A path to a key in the scene file, e.g. `shapes[2].radius`.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct KeyPath(pub Vec<Segment>);
+
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Segment {
+    Key(String),
+    Index(usize),
+}
+
+impl KeyPath {
+    pub fn root() -> Self {
+        Self(Vec::new())
+    }
+
+    /// This path extended by a key.
+    pub fn key(&self, k: &str) -> Self {
+        let mut v = self.0.clone();
+        v.push(Segment::Key(k.to_string()));
+        Self(v)
+    }
+
+    /// This path extended by an array index.
+    pub fn index(&self, i: usize) -> Self {
+        let mut v = self.0.clone();
+        v.push(Segment::Index(i));
+        Self(v)
+    }
+
+    /// Parses `a.b[2].c` (keys without dots or brackets).
+    pub fn parse(s: &str) -> Self {
+        let mut out = Vec::new();
+        for part in s.split('.') {
+            let mut rest = part;
+            if let Some(i) = rest.find('[') {
+                out.push(Segment::Key(rest[..i].to_string()));
+                rest = &rest[i..];
+                while let Some(stripped) = rest.strip_prefix('[') {
+                    let end = stripped.find(']').unwrap_or(stripped.len());
+                    if let Ok(n) = stripped[..end].parse() {
+                        out.push(Segment::Index(n));
+                    }
+                    rest = stripped.get(end + 1..).unwrap_or("");
+                }
+            } else if !rest.is_empty() {
+                out.push(Segment::Key(rest.to_string()));
+            }
+        }
+        Self(out)
+    }
+}
+
+impl fmt::Display for KeyPath {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let mut first = true;
+        for s in &self.0 {
+            match s {
+                Segment::Key(k) => {
+                    if !first {
+                        write!(f, ".")?;
+                    }
+                    write!(f, "{k}")?;
+                }
+                Segment::Index(i) => write!(f, "[{i}]")?,
+            }
+            first = false;
+        }
+        Ok(())
+    }
+}
+
+/// Finds line and column (1-based) of keys and byte offsets in the text.
+pub struct Locator {
+    text: String,
+    doc: Option<toml_edit::ImDocument<String>>,
+}
+
+impl Locator {
+    pub fn new(text: &str) -> Self {
+        Self {
+            text: text.to_string(),
+            doc: toml_edit::ImDocument::parse(text.to_string()).ok(),
+        }
+    }
+
+    /// 1-based (line, column) of a byte offset.
+    pub fn line_col(&self, offset: usize) -> (usize, usize) {
+        let offset = offset.min(self.text.len());
+        let before = &self.text[..offset];
+        let line = before.matches('\n').count() + 1;
+        let col = before.rfind('\n').map_or(offset, |i| offset - i - 1) + 1;
+        (line, col)
+    }
+
+    /// Byte span of the value at `path` (or of the deepest existing
+    /// ancestor, so that a missing key points at its table).
+    pub fn span(&self, path: &KeyPath) -> Option<std::ops::Range<usize>> {
+        let doc = self.doc.as_ref()?;
+        let mut item: &toml_edit::Item = doc.as_item();
+        let mut best = None;
+        for seg in &path.0 {
+            let next = match seg {
+                Segment::Key(k) => {
+                    if let Some(t) = item.as_table_like() {
+                        // The key's own span is the most precise anchor.
+                        if let Some((key, _)) = t.get_key_value(k) {
+                            if let Some(s) = key.span() {
+                                best = Some(s);
+                            }
+                        }
+                    }
+                    item.get(k.as_str())
+                }
+                Segment::Index(i) => item.get(*i),
+            };
+            match next {
+                Some(n) => {
+                    if let Some(s) = n.span() {
+                        if !matches!(seg, Segment::Key(_)) || best.is_none() {
+                            best = Some(s);
+                        }
+                    } else if let Some(t) = n.as_table() {
+                        if let Some(s) = t.span() {
+                            best = Some(s);
+                        }
+                    }
+                    item = n;
+                }
+                None => break,
+            }
+        }
+        best
+    }
+
+    /// 1-based (line, column) of `path`, if found.
+    pub fn locate(&self, path: &KeyPath) -> Option<(usize, usize)> {
+        self.span(path).map(|s| self.line_col(s.start))
+    }
+
+    /// Keys present in the table at `path`, with their order in the file.
+    pub fn keys(&self, path: &KeyPath) -> Vec<String> {
+        let Some(doc) = self.doc.as_ref() else {
+            return Vec::new();
+        };
+        let mut item: &toml_edit::Item = doc.as_item();
+        for seg in &path.0 {
+            let next = match seg {
+                Segment::Key(k) => item.get(k.as_str()),
+                Segment::Index(i) => item.get(*i),
+            };
+            match next {
+                Some(n) => item = n,
+                None => return Vec::new(),
+            }
+        }
+        item.as_table_like()
+            .map(|t| t.iter().map(|(k, _)| k.to_string()).collect())
+            .unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn key_path_display_and_parse() {
+        let p = KeyPath::root().key("shapes").index(2).key("radius");
+        assert_eq!(p.to_string(), "shapes[2].radius");
+        assert_eq!(KeyPath::parse("shapes[2].radius"), p);
+    }
+
+    #[test]
+    fn locates_keys() {
+        let text = "[film]\nwidth = 3\n\n[[shapes]]\ntype = 'sphere'\n\n[[shapes]]\ntype = 'sphere'\nradius = -1\n";
+        let l = Locator::new(text);
+        assert_eq!(l.locate(&KeyPath::parse("film.width")), Some((2, 1)));
+        assert_eq!(l.locate(&KeyPath::parse("shapes[1].radius")), Some((9, 1)));
+        // A missing key points at its table.
+        let (line, _) = l.locate(&KeyPath::parse("shapes[1].center")).unwrap();
+        assert!(line == 7 || line == 8, "{line}");
+        assert_eq!(l.keys(&KeyPath::parse("shapes[1]")), vec!["type", "radius"]);
+    }
+}

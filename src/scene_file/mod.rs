@@ -1,0 +1,213 @@
+//! The scene file format: plain serde structs mirroring the TOML file
+//! (docs/scene-format.md), and the key locator that turns a key path into a
+//! line and column for error messages.
+//!
+//! This module knows nothing of rendering: it parses text into
+//! [`SceneDescription`]. Validation into runtime objects and loading of
+//! meshes and images happen in [`crate::scene_build`].
+
+mod locate;
+
+pub use locate::{KeyPath, Locator};
+
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+/// RGB triple `[r, g, b]` (linear Rec.709) or one grey value.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum ColorValue {
+    Grey(f64),
+    Rgb([f64; 3]),
+}
+
+/// A colour, or the name of a texture.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum ColorOrTexture {
+    Grey(f64),
+    Rgb([f64; 3]),
+    Texture(String),
+}
+
+/// A uniform scale factor or per-axis `[x, y, z]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum ScaleValue {
+    Uniform(f64),
+    PerAxis([f64; 3]),
+}
+
+/// `aperture = "circle" | "square" | { blades = N, rotation_deg = R }`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum ApertureDesc {
+    Named(String),
+    Polygon(PolygonDesc),
+}
+
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PolygonDesc {
+    pub blades: i64,
+    #[serde(default)]
+    pub rotation_deg: f64,
+}
+
+/// The whole file.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SceneDescription {
+    #[serde(default)]
+    pub film: FilmDesc,
+    #[serde(default)]
+    pub render: RenderDesc,
+    pub camera: Option<CameraDesc>,
+    #[serde(default)]
+    pub textures: BTreeMap<String, TextureDesc>,
+    #[serde(default)]
+    pub materials: BTreeMap<String, MaterialDesc>,
+    #[serde(default)]
+    pub shapes: Vec<ShapeDesc>,
+    #[serde(default)]
+    pub lights: Vec<LightDesc>,
+}
+
+/// `[film]`.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FilmDesc {
+    pub width: Option<i64>,
+    pub height: Option<i64>,
+    /// `"box"` (default) or `"gaussian"`.
+    pub filter: Option<String>,
+    /// Gaussian standard deviation, pixels (default 0.5).
+    pub filter_sigma: Option<f64>,
+    /// Gaussian truncation radius, pixels (default 1.5).
+    pub filter_radius: Option<f64>,
+}
+
+/// `[render]`.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RenderDesc {
+    pub spp: Option<i64>,
+    pub max_depth: Option<i64>,
+    pub seed: Option<i64>,
+    pub threads: Option<i64>,
+    pub sampler: Option<String>,
+}
+
+/// `[camera]`.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDesc {
+    pub position: Option<[f64; 3]>,
+    pub look_at: Option<[f64; 3]>,
+    pub up: Option<[f64; 3]>,
+    /// Vertical field of view, degrees.
+    pub fov: Option<f64>,
+    #[serde(default)]
+    pub lens: LensDesc,
+}
+
+/// `[camera.lens]`.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LensDesc {
+    /// `"pinhole"` or `"thin"` (default `"thin"` if an aperture is given,
+    /// else `"pinhole"`).
+    pub model: Option<String>,
+    /// World units.
+    pub aperture_radius: Option<f64>,
+    /// World units along the view axis.
+    pub focus_distance: Option<f64>,
+    pub aperture: Option<ApertureDesc>,
+}
+
+/// `[textures.NAME]`: the keys allowed depend on `type`.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TextureDesc {
+    #[serde(rename = "type")]
+    pub kind: Option<String>,
+    pub color: Option<ColorValue>,
+    pub even: Option<ColorValue>,
+    pub odd: Option<ColorValue>,
+    pub a: Option<ColorValue>,
+    pub b: Option<ColorValue>,
+    pub scale: Option<f64>,
+    pub uv_scale: Option<[f64; 2]>,
+    pub turbulence: Option<f64>,
+    pub space: Option<String>,
+    pub file: Option<String>,
+}
+
+/// `[materials.NAME]`.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialDesc {
+    #[serde(rename = "type")]
+    pub kind: Option<String>,
+    pub albedo: Option<ColorOrTexture>,
+    pub reflectance: Option<ColorOrTexture>,
+    pub ior: Option<f64>,
+    pub radiance: Option<ColorOrTexture>,
+}
+
+/// `[[shapes]]`.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeDesc {
+    #[serde(rename = "type")]
+    pub kind: Option<String>,
+    pub name: Option<String>,
+    pub material: Option<String>,
+    // sphere
+    pub center: Option<[f64; 3]>,
+    pub radius: Option<f64>,
+    // quad
+    pub corner: Option<[f64; 3]>,
+    pub edge_u: Option<[f64; 3]>,
+    pub edge_v: Option<[f64; 3]>,
+    // mesh
+    pub file: Option<String>,
+    pub positions: Option<Vec<[f64; 3]>>,
+    pub indices: Option<Vec<[i64; 3]>>,
+    pub normals: Option<Vec<[f64; 3]>>,
+    pub uvs: Option<Vec<[f64; 2]>>,
+    // transform
+    pub translate: Option<[f64; 3]>,
+    pub rotate: Option<[f64; 3]>,
+    pub scale: Option<ScaleValue>,
+}
+
+/// `[[lights]]`.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LightDesc {
+    #[serde(rename = "type")]
+    pub kind: Option<String>,
+    pub position: Option<[f64; 3]>,
+    pub intensity: Option<ColorValue>,
+    pub direction: Option<[f64; 3]>,
+    pub irradiance: Option<ColorValue>,
+    pub radiance: Option<ColorValue>,
+    pub map: Option<String>,
+}
+
+/// A parse error with its byte span in the text.
+#[derive(Clone, Debug)]
+pub struct ParseError {
+    pub message: String,
+    pub span: Option<std::ops::Range<usize>>,
+}
+
+/// Parses scene text. Syntax errors, unknown keys and wrong value types
+/// are reported with their span.
+pub fn parse(text: &str) -> Result<SceneDescription, ParseError> {
+    toml::from_str(text).map_err(|e| ParseError {
+        message: e.message().to_string(),
+        span: e.span(),
+    })
+}
