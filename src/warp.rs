@@ -142,7 +142,7 @@ mod tests {
     #[test]
     fn concentric_is_area_uniform() {
         // Equal-area annuli receive equal counts.
-        let n = 200;
+        let n = 400;
         let mut bins = [0usize; 4];
         for u in grid(n) {
             let r2 = square_to_concentric_disk(u).length_squared();
@@ -150,7 +150,7 @@ mod tests {
         }
         for b in bins {
             let expected = (n * n / 4) as f64;
-            assert!(((b as f64) - expected).abs() / expected < 0.02, "{bins:?}");
+            assert!(((b as f64) - expected).abs() / expected < 0.01, "{bins:?}");
         }
     }
 
