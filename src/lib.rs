@@ -5,6 +5,7 @@
 //! file to pixels.
 #![forbid(unsafe_code)]
 
+pub mod bvh;
 pub mod geometry;
 pub mod image_io;
 pub mod mesh;

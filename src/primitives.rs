@@ -1,10 +1,52 @@
 //! The world-space primitives of a scene (spheres, quads, triangles) and
 //! the acceleration structure over them: closest-hit and any-hit queries,
 //! and uniform area sampling of a shape for area lights.
+//!
+//! # Conventions
+//!
+//! * Everything is stored in world space. A mesh is transformed at
+//!   [`PrimitivesBuilder::add_mesh`] time: positions with the matrix,
+//!   vertex normals with the normal matrix `(M₃ₓ₃⁻¹)ᵀ` (renormalized).
+//! * Mirroring transforms (`det M < 0`) reverse the winding of the
+//!   transformed vertices. The stored vertex order is kept (so barycentrics
+//!   and uvs keep referring to the original vertices) and the mesh is
+//!   flagged instead: its `ng` is `−normalize((v1−v0) × (v2−v0))` of the
+//!   world vertices, which equals the normal-matrix image of the
+//!   object-space `(v1−v0) × (v2−v0)`. So the front (counter-clockwise in
+//!   object space) stays the front, and `ng` agrees with the transformed
+//!   vertex normals.
+//! * Sphere uv: `n = (p − c)/r` in world space, `φ = atan2(n.y, n.x)` in
+//!   `[0, 2π)`, `θ = acos(n.z)` in `[0, π]`, `uv = (φ/2π, θ/π)`.
+//! * Intersections accept `0 < t < t_max`, with no `t_min` epsilon:
+//!   secondary rays must start at [`crate::geometry::offset_ray_origin`]
+//!   (or use [`crate::geometry::spawn_ray_to`]). Triangles use the
+//!   watertight test of Woop, Benthin and Wald (2013), with the double
+//!   precision fallback on exactly-zero edge functions; the triangle hit
+//!   point is `b0·v0 + b1·v1 + b2·v2` (not `o + t·d`); the sphere uses the
+//!   Hearn–Baker discriminant and the cancellation-free root pair
+//!   `q = −(b + sign(b)·√Δ)`, `t = q/a, c/q`, and its hit point is
+//!   re-projected onto the sphere; the quad hit point is
+//!   `corner + a·u + b·v`.
+//! * Degenerate input is dropped silently: spheres with a radius that is
+//!   not finite and positive, quads with `u × v = 0` or non-finite data,
+//!   triangles with an out-of-range index or a non-finite vertex.
+//!   Zero-area triangles are kept but never hit.
+//!
+//! # Memory
+//!
+//! Per triangle: 12 B of indices, 4 B of BVH primitive reference, ~16 B of
+//! BVH nodes (32-byte nodes, ≤ 4 primitives per leaf) and 4 B of the area
+//! CDF for light sampling; per vertex 12 B position (+12 B normal, +8 B uv
+//! when present). [`Primitives::stats`] reports the capacity of every
+//! vector.
 
+use crate::bvh::{BoxRay, Bvh};
 use crate::geometry::{Aabb, Ray, Transform};
 use crate::mesh::Mesh;
-use glam::{Vec2, Vec3};
+use glam::{Mat4, Vec2, Vec3};
+use std::collections::HashMap;
+use std::f32::consts::PI;
+use std::mem::size_of;
 
 /// A ray–surface intersection.
 #[derive(Clone, Copy, Debug)]
@@ -53,81 +95,813 @@ pub struct PrimitiveStats {
     pub build_seconds: f64,
 }
 
+
+/// Primitive reference tags (top two bits of a `u32`); the low 30 bits are
+/// the index into the triangle, sphere or quad array.
+const TAG_SHIFT: u32 = 30;
+const TAG_TRI: u32 = 0;
+const TAG_SPHERE: u32 = 1;
+const TAG_QUAD: u32 = 2;
+const INDEX_MASK: u32 = (1 << TAG_SHIFT) - 1;
+/// Marks "no normals / no uvs" in [`MeshPart`].
+const NONE: u32 = u32::MAX;
+
+#[derive(Clone, Copy, Debug)]
+struct Sphere {
+    center: Vec3,
+    radius: f32,
+    shape: u32,
+    /// Index into `inv_xforms`.
+    xform: u32,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Quad {
+    corner: Vec3,
+    u: Vec3,
+    v: Vec3,
+    /// `u × v` (not normalized).
+    n: Vec3,
+    shape: u32,
+    xform: u32,
+}
+
+/// One `add_mesh` call: a contiguous range of triangles and vertices.
+#[derive(Clone, Debug)]
+struct MeshPart {
+    first_tri: u32,
+    first_vertex: u32,
+    /// Index in `normals` of the normal of vertex `first_vertex`, or NONE.
+    normal_base: u32,
+    /// Index in `uvs` of the uv of vertex `first_vertex`, or NONE.
+    uv_base: u32,
+    /// The transform mirrors: `ng` is negated (see the module docs).
+    flip: bool,
+    shape: u32,
+    xform: u32,
+    /// Normalized cumulative triangle areas (last = 1), for sampling.
+    cdf: Vec<f32>,
+}
+
+/// A piece of a shape: what one `add_*` call contributed.
+#[derive(Clone, Copy, Debug)]
+enum Part {
+    Sphere(u32),
+    Quad(u32),
+    Mesh(u32),
+}
+
+#[derive(Clone, Debug)]
+struct ShapeEntry {
+    id: u32,
+    parts: Vec<Part>,
+    part_areas: Vec<f64>,
+    /// Normalized cumulative part areas (filled by `build`).
+    cdf: Vec<f32>,
+    area: f32,
+    bounds: Aabb,
+}
+
+/// Storage shared by the builder and the built structure.
+#[derive(Default)]
+struct PrimData {
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    uvs: Vec<Vec2>,
+    tris: Vec<[u32; 3]>,
+    meshes: Vec<MeshPart>,
+    spheres: Vec<Sphere>,
+    quads: Vec<Quad>,
+    /// World → object matrices, one per distinct transform.
+    inv_xforms: Vec<Mat4>,
+    /// Sorted by id after `build`.
+    shapes: Vec<ShapeEntry>,
+}
+
 /// Collects primitives before the acceleration structure is built.
 #[derive(Default)]
-pub struct PrimitivesBuilder {}
+pub struct PrimitivesBuilder {
+    data: PrimData,
+    shape_slot: HashMap<u32, usize>,
+}
 
 impl PrimitivesBuilder {
     pub fn new() -> Self {
         Self::default()
     }
 
+    fn xform_index(&mut self, t: &Transform) -> u32 {
+        let x = &mut self.data.inv_xforms;
+        if x.last() != Some(&t.inv) {
+            x.push(t.inv);
+        }
+        (x.len() - 1) as u32
+    }
+
+    fn add_part(&mut self, shape: u32, part: Part, area: f64, bounds: Aabb) {
+        let shapes = &mut self.data.shapes;
+        let slot = *self.shape_slot.entry(shape).or_insert_with(|| {
+            shapes.push(ShapeEntry {
+                id: shape,
+                parts: Vec::new(),
+                part_areas: Vec::new(),
+                cdf: Vec::new(),
+                area: 0.0,
+                bounds: Aabb::EMPTY,
+            });
+            shapes.len() - 1
+        });
+        let e = &mut shapes[slot];
+        e.parts.push(part);
+        e.part_areas.push(area);
+        e.bounds = e.bounds.union(&bounds);
+    }
+
     /// A sphere of `radius` (world units) at `center` (world).
     /// `object_to_world` only defines `Hit::p_object`.
     pub fn add_sphere(&mut self, center: Vec3, radius: f32, object_to_world: &Transform, shape: u32) {
-        let _ = (center, radius, object_to_world, shape);
-        todo!()
+        if !(radius > 0.0 && radius.is_finite() && center.is_finite()) {
+            return;
+        }
+        let xform = self.xform_index(object_to_world);
+        let i = self.data.spheres.len() as u32;
+        assert!(i <= INDEX_MASK, "too many spheres");
+        self.data.spheres.push(Sphere {
+            center,
+            radius,
+            shape,
+            xform,
+        });
+        let r = radius as f64;
+        let area = 4.0 * std::f64::consts::PI * r * r;
+        let b = Aabb::from_points(center - Vec3::splat(radius), center + Vec3::splat(radius));
+        self.add_part(shape, Part::Sphere(i), area, b);
     }
 
     /// The parallelogram `corner + a·u + b·v`, `a, b ∈ [0, 1]` (world).
     /// `object_to_world` only defines `Hit::p_object`.
     pub fn add_quad(&mut self, corner: Vec3, u: Vec3, v: Vec3, object_to_world: &Transform, shape: u32) {
-        let _ = (corner, u, v, object_to_world, shape);
-        todo!()
+        let n = u.cross(v);
+        if !(corner.is_finite() && n.is_finite() && n.length_squared() > 0.0) {
+            return;
+        }
+        let xform = self.xform_index(object_to_world);
+        let i = self.data.quads.len() as u32;
+        assert!(i <= INDEX_MASK, "too many quads");
+        self.data.quads.push(Quad {
+            corner,
+            u,
+            v,
+            n,
+            shape,
+            xform,
+        });
+        let mut b = Aabb::EMPTY;
+        for p in [corner, corner + u, corner + v, corner + u + v] {
+            b.grow(p);
+        }
+        let area = u.as_dvec3().cross(v.as_dvec3()).length();
+        self.add_part(shape, Part::Quad(i), area, b);
     }
 
     /// A triangle mesh placed in the world by `object_to_world`.
+    ///
+    /// Normals (uvs) are used only when there is one per position.
+    /// Triangles with an out-of-range index or a non-finite world vertex
+    /// are dropped.
     pub fn add_mesh(&mut self, mesh: &Mesh, object_to_world: &Transform, shape: u32) {
-        let _ = (mesh, object_to_world, shape);
-        todo!()
+        let nv = mesh.positions.len();
+        let d = &self.data;
+        assert!(
+            d.positions.len() + nv < u32::MAX as usize,
+            "too many mesh vertices"
+        );
+        let first_vertex = d.positions.len() as u32;
+        let first_tri = d.tris.len() as u32;
+        let normal_base = if mesh.normals.len() == nv && nv > 0 {
+            d.normals.len() as u32
+        } else {
+            NONE
+        };
+        let uv_base = if mesh.uvs.len() == nv && nv > 0 {
+            d.uvs.len() as u32
+        } else {
+            NONE
+        };
+        let xform = self.xform_index(object_to_world);
+        let d = &mut self.data;
+        d.positions
+            .extend(mesh.positions.iter().map(|&p| object_to_world.point(p)));
+        if normal_base != NONE {
+            d.normals.extend(
+                mesh.normals
+                    .iter()
+                    .map(|&n| (object_to_world.normal * n).normalize_or_zero()),
+            );
+        }
+        if uv_base != NONE {
+            d.uvs.extend_from_slice(&mesh.uvs);
+        }
+        let world = &d.positions[first_vertex as usize..];
+        let mut bounds = Aabb::EMPTY;
+        let mut cdf = Vec::with_capacity(mesh.indices.len());
+        let mut total = 0.0f64;
+        for &[a, b, c] in &mesh.indices {
+            let (a, b, c) = (a as usize, b as usize, c as usize);
+            if a >= nv || b >= nv || c >= nv {
+                continue;
+            }
+            let (p0, p1, p2) = (world[a], world[b], world[c]);
+            if !(p0.is_finite() && p1.is_finite() && p2.is_finite()) {
+                continue;
+            }
+            bounds.grow(p0);
+            bounds.grow(p1);
+            bounds.grow(p2);
+            let area = 0.5 * (p1 - p0).as_dvec3().cross((p2 - p0).as_dvec3()).length();
+            total += area;
+            cdf.push(total);
+            let fv = first_vertex;
+            d.tris
+                .push([a as u32 + fv, b as u32 + fv, c as u32 + fv]);
+        }
+        assert!(d.tris.len() <= INDEX_MASK as usize, "too many triangles");
+        if d.tris.len() as u32 == first_tri {
+            return;
+        }
+        let cdf = cdf
+            .iter()
+            .map(|&c| if total > 0.0 { (c / total) as f32 } else { 0.0 })
+            .collect();
+        let mi = d.meshes.len() as u32;
+        d.meshes.push(MeshPart {
+            first_tri,
+            first_vertex,
+            normal_base,
+            uv_base,
+            flip: object_to_world.flips_handedness(),
+            shape,
+            xform,
+            cdf,
+        });
+        self.add_part(shape, Part::Mesh(mi), total, bounds);
     }
 
     /// Builds the BVH.
     pub fn build(self) -> Primitives {
-        todo!()
+        let mut d = self.data;
+        let start = std::time::Instant::now();
+        let n = d.tris.len() + d.spheres.len() + d.quads.len();
+        let mut refs = Vec::with_capacity(n);
+        let mut boxes = Vec::with_capacity(n);
+        let mut push = |tag: u32, i: usize, b: Aabb| {
+            if b.min.is_finite() && b.max.is_finite() && !b.is_empty() {
+                refs.push((tag << TAG_SHIFT) | i as u32);
+                boxes.push(b);
+            }
+        };
+        for (i, t) in d.tris.iter().enumerate() {
+            let mut b = Aabb::EMPTY;
+            for &v in t {
+                b.grow(d.positions[v as usize]);
+            }
+            push(TAG_TRI, i, b);
+        }
+        for (i, s) in d.spheres.iter().enumerate() {
+            let r = Vec3::splat(s.radius);
+            push(TAG_SPHERE, i, Aabb::from_points(s.center - r, s.center + r));
+        }
+        for (i, q) in d.quads.iter().enumerate() {
+            let mut b = Aabb::EMPTY;
+            for p in [q.corner, q.corner + q.u, q.corner + q.v, q.corner + q.u + q.v] {
+                b.grow(p);
+            }
+            push(TAG_QUAD, i, b);
+        }
+        let mut bvh = Bvh::build(&boxes);
+        let prims: Vec<u32> = bvh.order.iter().map(|&i| refs[i as usize]).collect();
+        bvh.order = Vec::new();
+        let build_seconds = start.elapsed().as_secs_f64();
+        drop(boxes);
+        drop(refs);
+
+        for e in &mut d.shapes {
+            let total: f64 = e.part_areas.iter().sum();
+            let mut acc = 0.0;
+            e.cdf = e
+                .part_areas
+                .iter()
+                .map(|&a| {
+                    acc += a;
+                    if total > 0.0 { (acc / total) as f32 } else { 0.0 }
+                })
+                .collect();
+            e.area = total as f32;
+            e.parts.shrink_to_fit();
+            e.part_areas = Vec::new();
+        }
+        d.shapes.sort_by_key(|e| e.id);
+        d.positions.shrink_to_fit();
+        d.normals.shrink_to_fit();
+        d.uvs.shrink_to_fit();
+        d.tris.shrink_to_fit();
+        d.meshes.shrink_to_fit();
+        d.spheres.shrink_to_fit();
+        d.quads.shrink_to_fit();
+        d.inv_xforms.shrink_to_fit();
+        Primitives {
+            d,
+            bounds: bvh.bounds(),
+            bvh,
+            prims,
+            build_seconds,
+        }
     }
 }
 
 /// All primitives of a scene with their BVH.
-pub struct Primitives {}
+pub struct Primitives {
+    d: PrimData,
+    bvh: Bvh,
+    /// Tagged primitive references in BVH leaf order.
+    prims: Vec<u32>,
+    bounds: Aabb,
+    build_seconds: f64,
+}
+
+/// Per-ray constants of the watertight triangle test: the axis `kz` of the
+/// largest `|d|` component, `kx`, `ky` the others (swapped to keep the
+/// winding when `d[kz] < 0`) and the shear `S = (d_kx/d_kz, d_ky/d_kz,
+/// 1/d_kz)`.
+#[derive(Clone, Copy, Debug)]
+struct TriRay {
+    o: Vec3,
+    kx: usize,
+    ky: usize,
+    kz: usize,
+    sx: f32,
+    sy: f32,
+    sz: f32,
+}
+
+impl TriRay {
+    #[inline]
+    fn new(ray: &Ray) -> Self {
+        let d = ray.d;
+        let kz = d.abs().max_position();
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        Self {
+            o: ray.o,
+            kx,
+            ky,
+            kz,
+            sx: d[kx] / d[kz],
+            sy: d[ky] / d[kz],
+            sz: 1.0 / d[kz],
+        }
+    }
+}
+
+/// Watertight ray–triangle test (Woop, Benthin, Wald 2013). Returns
+/// `(t, b1, b2)` for `0 < t < t_max`; both faces are hit.
+#[inline(always)]
+fn intersect_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> Option<(f32, f32, f32)> {
+    let a = (p0 - r.o).to_array();
+    let b = (p1 - r.o).to_array();
+    let c = (p2 - r.o).to_array();
+    let (kx, ky, kz) = (r.kx, r.ky, r.kz);
+    let ax = a[kx] - r.sx * a[kz];
+    let ay = a[ky] - r.sy * a[kz];
+    let bx = b[kx] - r.sx * b[kz];
+    let by = b[ky] - r.sy * b[kz];
+    let cx = c[kx] - r.sx * c[kz];
+    let cy = c[ky] - r.sy * c[kz];
+    let mut u = cx * by - cy * bx;
+    let mut v = ax * cy - ay * cx;
+    let mut w = bx * ay - by * ax;
+    if u == 0.0 || v == 0.0 || w == 0.0 {
+        // Edge functions exactly zero: decide in double precision.
+        let (ax, ay, bx, by, cx, cy) = (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
+        u = (cx * by - cy * bx) as f32;
+        v = (ax * cy - ay * cx) as f32;
+        w = (bx * ay - by * ax) as f32;
+    }
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return None;
+    }
+    let det = u + v + w;
+    if det == 0.0 {
+        return None;
+    }
+    let az = r.sz * a[kz];
+    let bz = r.sz * b[kz];
+    let cz = r.sz * c[kz];
+    let ts = u * az + v * bz + w * cz;
+    let (ts_abs, det_abs) = if det < 0.0 { (-ts, -det) } else { (ts, det) };
+    if ts_abs <= 0.0 || ts_abs >= t_max * det_abs {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let t = ts * inv;
+    if t < t_max && t > 0.0 {
+        Some((t, v * inv, w * inv))
+    } else {
+        None
+    }
+}
+
+/// Ray–sphere: the nearest root in `(0, t_max)`.
+///
+/// With `f = o − c`, `a = d·d`, `b = f·d`, `c = ‖f‖² − r²` the roots of
+/// `a t² + 2b t + c` are computed from the Hearn–Baker discriminant
+/// `Δ = a (r² − ‖f − (b/a) d‖²)` (no cancellation of two large squares),
+/// `c = (‖f‖ − r)(‖f‖ + r)`, and `q = −(b + sign(b)√Δ)`, `t₀ = q/a`,
+/// `t₁ = c/q`.
+#[inline(always)]
+fn intersect_sphere(s: &Sphere, o: Vec3, d: Vec3, t_max: f32) -> Option<f32> {
+    let f = o - s.center;
+    let a = d.length_squared();
+    let b = f.dot(d);
+    let q = f - (b / a) * d;
+    let r = s.radius;
+    let disc = a * (r - q.length()) * (r + q.length());
+    if disc < 0.0 {
+        return None;
+    }
+    let fl = f.length();
+    let c = (fl - r) * (fl + r);
+    let qq = -(b + disc.sqrt().copysign(b));
+    if qq == 0.0 {
+        return None;
+    }
+    let (mut t0, mut t1) = (qq / a, c / qq);
+    if t0 > t1 {
+        std::mem::swap(&mut t0, &mut t1);
+    }
+    if t0 > 0.0 && t0 < t_max {
+        Some(t0)
+    } else if t1 > 0.0 && t1 < t_max {
+        Some(t1)
+    } else {
+        None
+    }
+}
+
+/// Ray–parallelogram: plane `n·(x − corner) = 0`, `n = u × v`, then
+/// `a = w·(h × v)`, `b = w·(u × h)` with `h = p − corner`, `w = n/(n·n)`.
+/// Returns `(t, a, b)`.
+#[inline(always)]
+fn intersect_quad(q: &Quad, o: Vec3, d: Vec3, t_max: f32) -> Option<(f32, f32, f32)> {
+    let denom = q.n.dot(d);
+    if denom == 0.0 {
+        return None;
+    }
+    let t = q.n.dot(q.corner - o) / denom;
+    if !(t > 0.0 && t < t_max) {
+        return None;
+    }
+    let h = o + d * t - q.corner;
+    let w = q.n / q.n.length_squared();
+    let a = w.dot(h.cross(q.v));
+    let b = w.dot(q.u.cross(h));
+    if (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b) {
+        Some((t, a, b))
+    } else {
+        None
+    }
+}
+
+/// Closest hit found so far: primitive reference and two parameters
+/// (triangle barycentrics b1, b2 or quad a, b).
+#[derive(Clone, Copy)]
+struct RawHit {
+    t: f32,
+    prim: u32,
+    s: f32,
+    r: f32,
+}
+
+/// Samples a normalized CDF with `u ∈ [0,1)`; returns the index and `u`
+/// remapped to `[0,1)` inside the chosen interval (keeps stratification).
+fn sample_cdf(cdf: &[f32], u: f32) -> (usize, f32) {
+    let i = cdf.partition_point(|&c| c <= u).min(cdf.len() - 1);
+    let lo = if i == 0 { 0.0 } else { cdf[i - 1] };
+    let hi = cdf[i];
+    let r = if hi > lo {
+        ((u - lo) / (hi - lo)).clamp(0.0, 1.0 - f32::EPSILON / 2.0)
+    } else {
+        0.5
+    };
+    (i, r)
+}
+
+/// Heitz 2019, "A Low-Distortion Map Between Triangle and Square": maps
+/// `u ∈ [0,1)²` uniformly to barycentrics `(b0, b1, b2)`.
+#[inline]
+fn square_to_triangle(u: Vec2) -> (f32, f32, f32) {
+    let (b0, b1) = if u.y > u.x {
+        let b0 = u.x * 0.5;
+        (b0, u.y - b0)
+    } else {
+        let b1 = u.y * 0.5;
+        (u.x - b1, b1)
+    };
+    (b0, b1, (1.0 - b0 - b1).max(0.0))
+}
 
 impl Primitives {
+    #[inline(always)]
+    fn tri_vertices(&self, i: usize) -> (Vec3, Vec3, Vec3) {
+        let [a, b, c] = self.d.tris[i];
+        let p = &self.d.positions;
+        (p[a as usize], p[b as usize], p[c as usize])
+    }
+
+    /// Tests one tagged primitive; on a hit closer than `t_max`, returns it.
+    #[inline(always)]
+    fn test_prim(&self, r: u32, ray: &Ray, tr: &TriRay, t_max: f32) -> Option<RawHit> {
+        let i = (r & INDEX_MASK) as usize;
+        match r >> TAG_SHIFT {
+            TAG_TRI => {
+                let (p0, p1, p2) = self.tri_vertices(i);
+                intersect_triangle(tr, p0, p1, p2, t_max).map(|(t, s, r2)| RawHit {
+                    t,
+                    prim: r,
+                    s,
+                    r: r2,
+                })
+            }
+            TAG_SPHERE => intersect_sphere(&self.d.spheres[i], ray.o, ray.d, t_max).map(|t| RawHit {
+                t,
+                prim: r,
+                s: 0.0,
+                r: 0.0,
+            }),
+            _ => intersect_quad(&self.d.quads[i], ray.o, ray.d, t_max).map(|(t, a, b)| RawHit {
+                t,
+                prim: r,
+                s: a,
+                r: b,
+            }),
+        }
+    }
+
     /// The closest hit with `t < t_max`.
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
-        let _ = (ray, t_max);
-        todo!()
+        let tr = TriRay::new(ray);
+        let br = BoxRay::new(ray.o, ray.d);
+        let mut best: Option<RawHit> = None;
+        self.bvh.traverse_closest(&br, t_max, |first, count, tm| {
+            for &r in &self.prims[first..first + count] {
+                if let Some(h) = self.test_prim(r, ray, &tr, *tm) {
+                    *tm = h.t;
+                    best = Some(h);
+                }
+            }
+        });
+        best.map(|h| self.finish(ray, h))
+    }
+
+    /// Reference closest hit by testing every primitive (O(n); tests and
+    /// debugging).
+    pub fn intersect_brute_force(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
+        let tr = TriRay::new(ray);
+        let mut tm = t_max;
+        let mut best = None;
+        for &r in &self.prims {
+            if let Some(h) = self.test_prim(r, ray, &tr, tm) {
+                tm = h.t;
+                best = Some(h);
+            }
+        }
+        best.map(|h| self.finish(ray, h))
     }
 
     /// True if anything is hit with `t < t_max` (shadow rays).
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        let _ = (ray, t_max);
-        todo!()
+        let tr = TriRay::new(ray);
+        let br = BoxRay::new(ray.o, ray.d);
+        self.bvh.traverse_any(&br, t_max, |first, count| {
+            self.prims[first..first + count]
+                .iter()
+                .any(|&r| self.test_prim(r, ray, &tr, t_max).is_some())
+        })
     }
 
-    /// Total surface area of a shape, world units².
+    /// The mesh part holding global triangle `i`.
+    fn mesh_of(&self, i: u32) -> &MeshPart {
+        let k = self.d.meshes.partition_point(|m| m.first_tri <= i);
+        &self.d.meshes[k - 1]
+    }
+
+    /// Geometric normal of triangle `i` (see the module docs for mirrored
+    /// meshes); zero for a degenerate triangle.
+    fn tri_ng(&self, m: &MeshPart, p0: Vec3, p1: Vec3, p2: Vec3) -> Vec3 {
+        let n = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+        if m.flip { -n } else { n }
+    }
+
+    /// Fills in a [`Hit`] from the raw record.
+    fn finish(&self, ray: &Ray, h: RawHit) -> Hit {
+        let i = h.prim & INDEX_MASK;
+        match h.prim >> TAG_SHIFT {
+            TAG_TRI => {
+                let m = self.mesh_of(i);
+                let [ia, ib, ic] = self.d.tris[i as usize];
+                let (p0, p1, p2) = self.tri_vertices(i as usize);
+                let (b1, b2) = (h.s, h.r);
+                let b0 = 1.0 - b1 - b2;
+                let p = p0 * b0 + p1 * b1 + p2 * b2;
+                let ng = self.tri_ng(m, p0, p1, p2);
+                let local = |v: u32, base: u32| (v - m.first_vertex + base) as usize;
+                let mut ns = ng;
+                if m.normal_base != NONE {
+                    let nn = &self.d.normals;
+                    let n = (nn[local(ia, m.normal_base)] * b0
+                        + nn[local(ib, m.normal_base)] * b1
+                        + nn[local(ic, m.normal_base)] * b2)
+                        .normalize_or_zero();
+                    if n != Vec3::ZERO {
+                        ns = if n.dot(ng) < 0.0 { -n } else { n };
+                    }
+                }
+                let uv = if m.uv_base != NONE {
+                    let uu = &self.d.uvs;
+                    uu[local(ia, m.uv_base)] * b0 + uu[local(ib, m.uv_base)] * b1 + uu[local(ic, m.uv_base)] * b2
+                } else {
+                    Vec2::new(b1, b2)
+                };
+                Hit {
+                    t: h.t,
+                    p,
+                    ng,
+                    ns,
+                    uv,
+                    p_object: self.d.inv_xforms[m.xform as usize].transform_point3(p),
+                    shape: m.shape,
+                }
+            }
+            TAG_SPHERE => {
+                let s = &self.d.spheres[i as usize];
+                let p0 = ray.at(h.t);
+                let n = (p0 - s.center).normalize_or_zero();
+                let n = if n == Vec3::ZERO { Vec3::Z } else { n };
+                let p = s.center + n * s.radius;
+                let mut phi = n.y.atan2(n.x);
+                if phi < 0.0 {
+                    phi += 2.0 * PI;
+                }
+                let theta = n.z.clamp(-1.0, 1.0).acos();
+                Hit {
+                    t: h.t,
+                    p,
+                    ng: n,
+                    ns: n,
+                    uv: Vec2::new((phi / (2.0 * PI)).min(1.0), theta / PI),
+                    p_object: self.d.inv_xforms[s.xform as usize].transform_point3(p),
+                    shape: s.shape,
+                }
+            }
+            _ => {
+                let q = &self.d.quads[i as usize];
+                let (a, b) = (h.s, h.r);
+                let p = q.corner + q.u * a + q.v * b;
+                let ng = q.n.normalize();
+                Hit {
+                    t: h.t,
+                    p,
+                    ng,
+                    ns: ng,
+                    uv: Vec2::new(a, b),
+                    p_object: self.d.inv_xforms[q.xform as usize].transform_point3(p),
+                    shape: q.shape,
+                }
+            }
+        }
+    }
+
+    fn shape(&self, shape: u32) -> Option<&ShapeEntry> {
+        let s = &self.d.shapes;
+        s.binary_search_by_key(&shape, |e| e.id).ok().map(|i| &s[i])
+    }
+
+    /// Total surface area of a shape, world units² (0 for an unknown shape).
     pub fn shape_area(&self, shape: u32) -> f32 {
-        let _ = shape;
-        todo!()
+        self.shape(shape).map_or(0.0, |e| e.area)
     }
 
     /// A point uniformly distributed by area on `shape`; `u` in [0,1)².
+    ///
+    /// The part of the shape (one `add_*` call) is chosen by area with
+    /// `u.x`, then for meshes the triangle, each time remapping the used
+    /// interval of `u.x` back to [0,1); the point is then `corner + u.x·u +
+    /// u.y·v` (quad), `z = 1 − 2u.x, φ = 2π u.y` (sphere) or the
+    /// low-distortion square-to-triangle map (Heitz 2019). `pdf_area =
+    /// 1/shape_area`. An unknown or zero-area shape gives `pdf_area = 0`.
     pub fn sample_shape(&self, shape: u32, u: Vec2) -> ShapeSample {
-        let _ = (shape, u);
-        todo!()
+        let none = ShapeSample {
+            p: Vec3::ZERO,
+            n: Vec3::Z,
+            pdf_area: 0.0,
+        };
+        let Some(e) = self.shape(shape) else {
+            return none;
+        };
+        if !(e.area > 0.0) {
+            return none;
+        }
+        let (pi, ux) = sample_cdf(&e.cdf, u.x);
+        let u = Vec2::new(ux, u.y);
+        let pdf_area = 1.0 / e.area;
+        match e.parts[pi] {
+            Part::Sphere(i) => {
+                let s = &self.d.spheres[i as usize];
+                let z = 1.0 - 2.0 * u.x;
+                let r = (1.0 - z * z).max(0.0).sqrt();
+                let phi = 2.0 * PI * u.y;
+                let n = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+                ShapeSample {
+                    p: s.center + n * s.radius,
+                    n,
+                    pdf_area,
+                }
+            }
+            Part::Quad(i) => {
+                let q = &self.d.quads[i as usize];
+                ShapeSample {
+                    p: q.corner + q.u * u.x + q.v * u.y,
+                    n: q.n.normalize(),
+                    pdf_area,
+                }
+            }
+            Part::Mesh(mi) => {
+                let m = &self.d.meshes[mi as usize];
+                let (ti, ux) = sample_cdf(&m.cdf, u.x);
+                let t = m.first_tri as usize + ti;
+                let (p0, p1, p2) = self.tri_vertices(t);
+                let (b0, b1, b2) = square_to_triangle(Vec2::new(ux, u.y));
+                ShapeSample {
+                    p: p0 * b0 + p1 * b1 + p2 * b2,
+                    n: self.tri_ng(m, p0, p1, p2),
+                    pdf_area,
+                }
+            }
+        }
     }
 
-    /// World bounds of one shape.
+    /// World bounds of one shape (empty for an unknown shape).
     pub fn shape_bounds(&self, shape: u32) -> Aabb {
-        let _ = shape;
-        todo!()
+        self.shape(shape).map_or(Aabb::EMPTY, |e| e.bounds)
     }
 
     /// World bounds of everything.
     pub fn bounds(&self) -> Aabb {
-        todo!()
+        self.bounds
+    }
+
+    /// The ids of all shapes that have primitives, ascending.
+    pub fn shape_ids(&self) -> impl Iterator<Item = u32> + '_ {
+        self.d.shapes.iter().map(|e| e.id)
+    }
+
+    /// The BVH (for statistics and tests).
+    pub fn bvh(&self) -> &Bvh {
+        &self.bvh
     }
 
     pub fn stats(&self) -> PrimitiveStats {
-        todo!()
+        let d = &self.d;
+        fn vb<T>(v: &Vec<T>) -> usize {
+            v.capacity() * size_of::<T>()
+        }
+        let meshes: usize = vb(&d.meshes) + d.meshes.iter().map(|m| vb(&m.cdf)).sum::<usize>();
+        let shapes: usize = vb(&d.shapes)
+            + d.shapes
+                .iter()
+                .map(|e| vb(&e.parts) + vb(&e.part_areas) + vb(&e.cdf))
+                .sum::<usize>();
+        let bytes = vb(&d.positions)
+            + vb(&d.normals)
+            + vb(&d.uvs)
+            + vb(&d.tris)
+            + vb(&d.spheres)
+            + vb(&d.quads)
+            + vb(&d.inv_xforms)
+            + meshes
+            + shapes
+            + vb(&self.prims)
+            + self.bvh.bytes();
+        PrimitiveStats {
+            triangles: d.tris.len(),
+            spheres: d.spheres.len(),
+            quads: d.quads.len(),
+            bvh_nodes: self.bvh.nodes.len(),
+            bytes,
+            build_seconds: self.build_seconds,
+        }
     }
 }
