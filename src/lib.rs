@@ -18,6 +18,7 @@ pub mod integrator;
 pub mod lens;
 pub mod light;
 pub mod material;
+pub mod aov;
 pub mod render;
 pub mod scene;
 pub mod texture;

@@ -1,6 +1,7 @@
 //! The `dofray` command line: parses arguments and calls the library.
 
 use clap::{Args, Parser, Subcommand};
+use dofray::aov;
 use dofray::image_io::{self, OutputImage, RgbImage};
 use dofray::render::{self, Rendered};
 use dofray::scene_build::{self, LoadedScene, Overrides, SceneError};
@@ -78,6 +79,11 @@ struct OverrideArgs {
     /// Distance to the plane in focus along the view axis, world units.
     #[arg(long, allow_negative_numbers = true)]
     focus_distance: Option<f64>,
+    /// AOV layers, comma-separated: depth, distance, coc, focus, normal,
+    /// albedo, spp (replaces the scene's [film] aovs; "" for none). A
+    /// non-EXR output gets them in NAME.aovs.exr next to it.
+    #[arg(long, value_name = "LIST")]
+    aov: Option<String>,
 }
 
 impl OverrideArgs {
@@ -91,6 +97,9 @@ impl OverrideArgs {
             sampler: self.sampler.clone(),
             aperture_radius: self.aperture_radius,
             focus_distance: self.focus_distance,
+            aovs: self.aov.as_ref().map(|l| {
+                l.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect()
+            }),
         }
     }
 }
@@ -184,27 +193,39 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     metadata.push(("dofray:seed".into(), settings.seed.to_string()));
     metadata.push(("dofray:sampler".into(), settings.sampler.name().into()));
     metadata.push(("dofray:filter".into(), settings.filter.name().into()));
+    metadata.extend(aov::metadata(&settings, &rendered));
+    let mean_spp = rendered.mean_spp();
     let image = OutputImage {
         rgb: RgbImage {
             width: rendered.width,
             height: rendered.height,
             pixels: rendered.pixels,
         },
-        layers: Vec::new(),
+        layers: rendered.layers,
         metadata,
     };
-    if let Err(e) = image_io::write_output(&output, &image) {
-        eprintln!("error: {e}");
-        return ExitCode::from(EXIT_FAILURE);
+    let files = aov::output_files(&output, image);
+    for (path, image) in &files {
+        if let Err(e) = image_io::write_output(path, image) {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_FAILURE);
+        }
     }
     if !args.quiet {
         let st = rendered.stats;
+        if let Some((sidecar, _)) = files.get(1) {
+            println!("wrote AOVs to {}", sidecar.display());
+        }
         println!(
             "wrote {} ({}x{}, {} spp) in {:.2} s render + {:.2} s load: {} samples, {:.2} M rays/s on {} threads",
             output.display(),
             rendered.width,
             rendered.height,
-            settings.spp,
+            if settings.adaptive.is_some() {
+                format!("adaptive, mean {mean_spp:.1}")
+            } else {
+                settings.spp.to_string()
+            },
             st.seconds,
             load_seconds,
             st.samples,

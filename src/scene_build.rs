@@ -11,11 +11,12 @@ use crate::light::{EnvMap, Environment, Light};
 use crate::material::Material;
 use crate::mesh::{self, Mesh};
 use crate::primitives::PrimitivesBuilder;
-use crate::render::Settings;
+use crate::aov::Aov;
+use crate::render::{Adaptive, Settings};
 use crate::sampler::SamplerKind;
 use crate::scene::{Scene, ShapeInfo};
 use crate::scene_file::{
-    self, ApertureDesc, ColorOrTexture, ColorValue, KeyPath, Locator, ScaleValue, SceneDescription,
+    self, AdaptiveDesc, ApertureDesc, ColorOrTexture, ColorValue, KeyPath, Locator, ScaleValue, SceneDescription,
 };
 use crate::texture::{NoisePattern, SolidSpace, Texture};
 use glam::{Vec2, Vec3};
@@ -72,6 +73,8 @@ pub struct Overrides {
     pub aperture_radius: Option<f64>,
     /// World units along the view axis.
     pub focus_distance: Option<f64>,
+    /// AOV names (`--aov depth,coc`); replaces `[film] aovs`.
+    pub aovs: Option<Vec<String>>,
 }
 
 /// A scene ready to render, with its settings.
@@ -144,6 +147,7 @@ fn apply_overrides(d: &mut SceneDescription, o: &Overrides) -> Vec<(String, &'st
     set!(o.sampler, d.render.sampler, "render.sampler", "--sampler");
     set!(o.width, d.film.width, "film.width", "--width");
     set!(o.height, d.film.height, "film.height", "--height");
+    set!(o.aovs, d.film.aovs, "film.aovs", "--aov");
     if o.aperture_radius.is_some() || o.focus_distance.is_some() {
         let cam = d.camera.get_or_insert_with(Default::default);
         set!(o.aperture_radius, cam.lens.aperture_radius, "camera.lens.aperture_radius", "--aperture-radius");
@@ -489,7 +493,67 @@ impl Ctx {
                 self.err(&render.key("sampler"), format!("unknown sampler '{name}' (expected one of: {})", SamplerKind::NAMES.join(", ")))
             })?;
         }
+        s.aovs = self.aovs(&film.key("aovs"), d.film.aovs.as_deref())?;
+        if let Some(a) = &d.render.adaptive {
+            let adaptive = self.adaptive(&render.key("adaptive"), a)?;
+            if d.render.spp.is_some() {
+                return Err(self.err(
+                    &render.key("spp"),
+                    "has no effect with render.adaptive (each pixel takes between adaptive.min_spp and adaptive.max_spp samples)",
+                ));
+            }
+            s.spp = adaptive.max_spp;
+            s.adaptive = Some(adaptive);
+        }
         Ok(s)
+    }
+
+    /// `[film] aovs`: known names, no repeats.
+    fn aovs(&self, path: &KeyPath, names: Option<&[String]>) -> R<Vec<Aov>> {
+        // A list given by --aov has no position in the file.
+        let from_cli = self.overridden.iter().any(|(k, _)| *k == path.to_string());
+        let mut out = Vec::new();
+        for (i, name) in names.unwrap_or_default().iter().enumerate() {
+            let item = if from_cli { path.clone() } else { path.index(i) };
+            let a = Aov::from_name(name).ok_or_else(|| {
+                self.err(&item, format!("unknown AOV '{name}' (expected one of: {})", Aov::NAMES.join(", ")))
+            })?;
+            if out.contains(&a) {
+                return Err(self.err(&item, format!("AOV '{name}' is listed twice")));
+            }
+            out.push(a);
+        }
+        Ok(out)
+    }
+
+    /// `[render] adaptive = { min_spp, max_spp, threshold, confidence }`.
+    fn adaptive(&self, path: &KeyPath, a: &AdaptiveDesc) -> R<Adaptive> {
+        let d = Adaptive::default();
+        let min_spp = a.min_spp.unwrap_or(d.min_spp as i64);
+        if !(2..=MAX_SPP).contains(&min_spp) {
+            return Err(self.err(&path.key("min_spp"), format!("must be between 2 and {MAX_SPP} (got {min_spp})")));
+        }
+        let max_spp = a.max_spp.unwrap_or((d.max_spp as i64).max(min_spp));
+        if !(min_spp..=MAX_SPP).contains(&max_spp) {
+            return Err(self.err(
+                &path.key("max_spp"),
+                format!("must be between min_spp ({min_spp}) and {MAX_SPP} (got {max_spp})"),
+            ));
+        }
+        let threshold = self.positive(&path.key("threshold"), a.threshold.unwrap_or(d.threshold as f64))?;
+        let confidence = self.finite(&path.key("confidence"), a.confidence.unwrap_or(d.confidence as f64))?;
+        if !(confidence > 0.0 && confidence < 1.0) {
+            return Err(self.err(
+                &path.key("confidence"),
+                format!("must be strictly between 0 and 1 (got {confidence})"),
+            ));
+        }
+        Ok(Adaptive {
+            min_spp: min_spp as u32,
+            max_spp: max_spp as u32,
+            threshold,
+            confidence,
+        })
     }
 
     fn camera(&self, d: &SceneDescription, s: &Settings) -> R<Camera> {

@@ -85,6 +85,9 @@ pub struct FilmDesc {
     pub filter_sigma: Option<f64>,
     /// Gaussian truncation radius, pixels (default 1.5).
     pub filter_radius: Option<f64>,
+    /// AOV layers to write (`"depth"`, `"distance"`, `"coc"`, `"focus"`,
+    /// `"normal"`, `"albedo"`, `"spp"`); see [`crate::aov`].
+    pub aovs: Option<Vec<String>>,
 }
 
 /// `[render]`.
@@ -96,6 +99,18 @@ pub struct RenderDesc {
     pub seed: Option<i64>,
     pub threads: Option<i64>,
     pub sampler: Option<String>,
+    /// Adaptive sampling; see [`crate::render::Adaptive`].
+    pub adaptive: Option<AdaptiveDesc>,
+}
+
+/// `[render] adaptive = { min_spp, max_spp, threshold, confidence }`.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptiveDesc {
+    pub min_spp: Option<i64>,
+    pub max_spp: Option<i64>,
+    pub threshold: Option<f64>,
+    pub confidence: Option<f64>,
 }
 
 /// `[camera]`.

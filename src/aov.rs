@@ -1,0 +1,307 @@
+//! Arbitrary output variables (AOVs): the extra image layers written next
+//! to the beauty image for people who study defocus (docs/outputs.md).
+//!
+//! | AOV | EXR channels | value |
+//! | --- | --- | --- |
+//! | `depth` | `depth.Z` | planar depth: view-axis z of the surface, world units |
+//! | `distance` | `distance` | radial distance from the lens centre, world units |
+//! | `coc` | `coc` | signed circle-of-confusion diameter, pixels ([`Camera::coc_pixels`]) |
+//! | `focus` | `focus.R`, `focus.G`, `focus.B` | all-in-focus (pinhole) render of the same view |
+//! | `normal` | `normal.X`, `normal.Y`, `normal.Z` | mean world-space shading normal of the camera samples' first hits |
+//! | `albedo` | `albedo.R`, `albedo.G`, `albedo.B` | mean reflectance of the camera samples' first hits |
+//! | `spp` | `spp` | camera samples taken in the pixel |
+//!
+//! Definitions:
+//!
+//! - **Geometric AOVs** (`depth`, `distance`, `coc`) come from one ray per
+//!   pixel: the pinhole ray from the lens centre through the pixel centre
+//!   `(x + ½, y + ½)`. They are therefore sharp (no defocus, no filter) and
+//!   unambiguous: each pixel holds the geometry of one surface point. A
+//!   pixel whose centre ray hits nothing has `depth = distance = +∞` and the
+//!   CoC of a point at infinity (`coc_pixels(z → ∞) = 2A·H / (2f·tan(fov/2))`
+//!   for a thin lens of aperture radius A focused at f, 0 for a pinhole).
+//! - **CoC sign**: negative in front of the plane of focus (`z < f`),
+//!   positive behind it, 0 on it.
+//! - **`focus`**: the beauty render of the same scene and settings (film,
+//!   filter, sampler, seed, spp, adaptive sampling) with the lens replaced by
+//!   [`Lens::Pinhole`]; it is bit-identical to a separate render of the same
+//!   scene with `model = "pinhole"`.
+//! - **`normal`, `albedo`**: averages over *all* camera samples of the pixel
+//!   (the same rays as the beauty image, so they are blurred exactly like
+//!   it: what a denoiser wants). A sample whose ray hits nothing contributes
+//!   zero. Normals are averaged, not renormalized (a pixel straddling an
+//!   edge has a shorter normal). Albedo is the diffuse albedo, mirror
+//!   reflectance, 1 for glass, or the emitted radiance for emitters.
+//! - **`spp`**: the number of camera samples of the pixel; constant without
+//!   adaptive sampling, the per-pixel count with it.
+
+use crate::camera::{Camera, Lens};
+use crate::geometry::Ray;
+use crate::image_io::{Layer, OutputImage};
+use crate::render::{Rendered, Settings};
+use crate::scene::Scene;
+use glam::Vec2;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// One AOV (`[film] aovs`, `--aov`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Aov {
+    /// Planar depth (view-axis z), world units; +∞ for a miss.
+    Depth,
+    /// Radial distance from the lens centre, world units; +∞ for a miss.
+    Distance,
+    /// Signed circle of confusion, pixels.
+    Coc,
+    /// All-in-focus (pinhole) RGB.
+    Focus,
+    /// Mean world-space shading normal.
+    Normal,
+    /// Mean first-hit reflectance, linear RGB.
+    Albedo,
+    /// Camera samples per pixel.
+    Spp,
+}
+
+impl Aov {
+    /// All AOVs, in the order of [`Aov::NAMES`].
+    pub const ALL: [Aov; 7] = [
+        Aov::Depth,
+        Aov::Distance,
+        Aov::Coc,
+        Aov::Focus,
+        Aov::Normal,
+        Aov::Albedo,
+        Aov::Spp,
+    ];
+
+    /// All names, for error messages.
+    pub const NAMES: &'static [&'static str] = &[
+        "depth", "distance", "coc", "focus", "normal", "albedo", "spp",
+    ];
+
+    /// Scene-file / CLI name, also the EXR layer name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Aov::Depth => "depth",
+            Aov::Distance => "distance",
+            Aov::Coc => "coc",
+            Aov::Focus => "focus",
+            Aov::Normal => "normal",
+            Aov::Albedo => "albedo",
+            Aov::Spp => "spp",
+        }
+    }
+
+    /// Parses a scene-file / CLI name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|a| a.name() == s)
+    }
+
+    /// Channel names of the layer (`""`: the bare EXR channel `NAME`).
+    pub fn channels(self) -> &'static [&'static str] {
+        match self {
+            Aov::Depth => &["Z"],
+            Aov::Distance | Aov::Coc | Aov::Spp => &[""],
+            Aov::Focus | Aov::Albedo => &["R", "G", "B"],
+            Aov::Normal => &["X", "Y", "Z"],
+        }
+    }
+
+    /// Whether the AOV needs the camera samples' first hits.
+    pub fn needs_first_hits(self) -> bool {
+        matches!(self, Aov::Normal | Aov::Albedo)
+    }
+
+    /// Whether the AOV comes from the pixel-centre pinhole ray.
+    pub fn is_geometric(self) -> bool {
+        matches!(self, Aov::Depth | Aov::Distance | Aov::Coc)
+    }
+}
+
+/// A layer from per-pixel values.
+pub(crate) fn layer(aov: Aov, data: Vec<f32>) -> Layer {
+    Layer {
+        name: aov.name().to_string(),
+        channels: aov.channels().iter().map(|c| c.to_string()).collect(),
+        data,
+    }
+}
+
+/// The same camera with the lens replaced by a pinhole (same frame, field
+/// of view and film): the camera of the `focus` AOV.
+pub fn pinhole_of(camera: &Camera) -> Camera {
+    let mut c = camera.clone();
+    c.lens = Lens::Pinhole;
+    c
+}
+
+/// Geometry of the pinhole ray through one pixel centre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CentreSample {
+    /// View-axis depth, world units (+∞ for a miss).
+    pub depth: f32,
+    /// Distance from the lens centre, world units (+∞ for a miss).
+    pub distance: f32,
+    /// Signed CoC diameter, pixels.
+    pub coc: f32,
+}
+
+/// The pinhole ray from the lens centre through the centre of pixel
+/// `(x, y)`, and what it sees.
+pub fn centre_sample(scene: &Scene, x: u32, y: u32) -> CentreSample {
+    let cam = &scene.camera;
+    let q = cam.film_to_plane(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+    let ray = Ray {
+        o: cam.frame.position,
+        d: cam.frame.to_world_dir(q).normalize(),
+    };
+    match scene.primitives.intersect(&ray, f32::INFINITY) {
+        Some(hit) => {
+            let depth = cam.depth(hit.p);
+            CentreSample {
+                depth,
+                distance: hit.t,
+                coc: cam.coc_pixels(depth),
+            }
+        }
+        None => CentreSample {
+            depth: f32::INFINITY,
+            distance: f32::INFINITY,
+            // The limit z → ∞ of the CoC formula (finite).
+            coc: cam.coc_pixels(f32::MAX),
+        },
+    }
+}
+
+/// The geometric AOV layers (`depth`, `distance`, `coc`) among `aovs`, in
+/// the order asked, computed on the current rayon pool.
+pub(crate) fn geometric_layers(
+    scene: &Scene,
+    width: u32,
+    height: u32,
+    aovs: &[Aov],
+) -> Vec<(Aov, Layer)> {
+    let wanted: Vec<Aov> = aovs.iter().copied().filter(|a| a.is_geometric()).collect();
+    if wanted.is_empty() {
+        return Vec::new();
+    }
+    let rows: Vec<Vec<CentreSample>> = (0..height)
+        .into_par_iter()
+        .map(|y| (0..width).map(|x| centre_sample(scene, x, y)).collect())
+        .collect();
+    let samples: Vec<CentreSample> = rows.into_iter().flatten().collect();
+    wanted
+        .into_iter()
+        .map(|a| {
+            let data = samples
+                .iter()
+                .map(|s| match a {
+                    Aov::Depth => s.depth,
+                    Aov::Distance => s.distance,
+                    _ => s.coc,
+                })
+                .collect();
+            (a, layer(a, data))
+        })
+        .collect()
+}
+
+/// Where the AOVs of a non-EXR output go: `NAME.aovs.exr` in the same
+/// folder (`shot.png` → `shot.aovs.exr`).
+pub fn sidecar_path(output: &Path) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    output.with_file_name(format!("{stem}.aovs.exr"))
+}
+
+/// Whether `path` names an EXR file (by extension, any case).
+pub fn is_exr(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
+}
+
+/// The files to write for a render to `output`: the image itself and, when
+/// it has layers and `output` is not an EXR, a sidecar EXR
+/// ([`sidecar_path`]) holding the RGB, the layers and the metadata (the
+/// main file then gets the RGB and metadata only).
+pub fn output_files(output: &Path, image: OutputImage) -> Vec<(PathBuf, OutputImage)> {
+    if image.layers.is_empty() || is_exr(output) {
+        return vec![(output.to_path_buf(), image)];
+    }
+    let main = OutputImage {
+        rgb: image.rgb.clone(),
+        layers: Vec::new(),
+        metadata: image.metadata.clone(),
+    };
+    vec![(output.to_path_buf(), main), (sidecar_path(output), image)]
+}
+
+/// Metadata keys for the AOVs and adaptive sampling of a render, added to
+/// the camera's ([`Camera::metadata`]):
+///
+/// - `dofray:aovs`: the layers, comma-separated, in file order (only with
+///   AOVs);
+/// - `dofray:aov_geometry`: how depth, distance and CoC are sampled (only
+///   with one of them);
+/// - `dofray:adaptive_min_spp`, `dofray:adaptive_max_spp`,
+///   `dofray:adaptive_threshold`, `dofray:adaptive_confidence` (only with
+///   adaptive sampling);
+/// - `dofray:mean_spp`: mean camera samples per pixel of the beauty image.
+pub fn metadata(settings: &Settings, rendered: &Rendered) -> Vec<(String, String)> {
+    let mut m = Vec::new();
+    if !settings.aovs.is_empty() {
+        let names: Vec<&str> = settings.aovs.iter().map(|a| a.name()).collect();
+        m.push(("dofray:aovs".into(), names.join(",")));
+    }
+    if settings.aovs.iter().any(|a| a.is_geometric()) {
+        m.push((
+            "dofray:aov_geometry".into(),
+            "depth, distance and coc: pinhole ray from the lens centre through the pixel centre; miss = inf".into(),
+        ));
+    }
+    if let Some(a) = settings.adaptive {
+        m.push(("dofray:adaptive_min_spp".into(), a.min_spp.to_string()));
+        m.push(("dofray:adaptive_max_spp".into(), a.max_spp.to_string()));
+        m.push(("dofray:adaptive_threshold".into(), a.threshold.to_string()));
+        m.push((
+            "dofray:adaptive_confidence".into(),
+            a.confidence.to_string(),
+        ));
+    }
+    m.push((
+        "dofray:mean_spp".into(),
+        format!("{:.3}", rendered.mean_spp()),
+    ));
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for (a, n) in Aov::ALL.iter().zip(Aov::NAMES) {
+            assert_eq!(a.name(), *n);
+            assert_eq!(Aov::from_name(n), Some(*a));
+        }
+        assert_eq!(Aov::from_name("Depth"), None);
+    }
+
+    #[test]
+    fn sidecar_next_to_output() {
+        assert_eq!(
+            sidecar_path(Path::new("out/shot.png")),
+            PathBuf::from("out/shot.aovs.exr")
+        );
+        assert_eq!(
+            sidecar_path(Path::new("a.pfm")),
+            PathBuf::from("a.aovs.exr")
+        );
+        assert!(is_exr(Path::new("x.EXR")));
+        assert!(!is_exr(Path::new("x.png")));
+    }
+}
