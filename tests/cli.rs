@@ -1,0 +1,203 @@
+//! End-to-end tests: the real binary on the demo, a small scene, and a
+//! table of bad scene files.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dofray"))
+}
+
+/// A fresh temporary folder for one test.
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dofray-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const SMALL: &str = r#"
+[film]
+width = 32
+height = 24
+[render]
+spp = 4
+[camera]
+position = [0, 1, 4]
+look_at = [0, 0.5, 0]
+fov = 40
+[camera.lens]
+aperture_radius = 0.05
+focus_distance = 4
+[materials.m]
+type = "diffuse"
+albedo = [0.7, 0.5, 0.3]
+[[shapes]]
+type = "sphere"
+center = [0, 0.5, 0]
+radius = 0.5
+material = "m"
+[[lights]]
+type = "point"
+position = [1, 3, 2]
+intensity = 20
+"#;
+
+fn png_size(path: &Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG", "{} is not a PNG", path.display());
+    let w = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+    let h = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
+    (w, h)
+}
+
+#[test]
+fn renders_the_demo() {
+    let d = temp_dir("demo");
+    let out = d.join("demo.png");
+    let r = bin()
+        .args(["render", "--demo", "--width", "48", "--height", "27", "--spp", "2", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(png_size(&out), (48, 27));
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(stdout.contains("rays/s"), "final line with speed: {stdout}");
+}
+
+#[test]
+fn renders_a_scene_file_to_every_format_and_check_summarizes_it() {
+    let d = temp_dir("small");
+    let scene = d.join("small.toml");
+    std::fs::write(&scene, SMALL).unwrap();
+    for ext in ["png", "exr", "pfm"] {
+        let out = d.join(format!("out.{ext}"));
+        let r = bin().arg("render").arg(&scene).arg("-o").arg(&out).arg("--quiet").output().unwrap();
+        assert!(r.status.success(), "{ext}: {}", String::from_utf8_lossy(&r.stderr));
+        assert!(r.stdout.is_empty(), "--quiet prints nothing");
+        let img = dofray::image_io::load_image(&out).unwrap();
+        assert_eq!((img.width, img.height), (32, 24));
+    }
+    let r = bin().arg("check").arg(&scene).output().unwrap();
+    assert!(r.status.success());
+    let s = String::from_utf8_lossy(&r.stdout);
+    assert!(s.contains("OK") && s.contains("32x24") && s.contains("1 shapes"), "{s}");
+}
+
+#[test]
+fn flags_override_the_file() {
+    let d = temp_dir("override");
+    let scene = d.join("s.toml");
+    std::fs::write(&scene, SMALL).unwrap();
+    let out = d.join("o.png");
+    let r = bin()
+        .arg("render")
+        .arg(&scene)
+        .args(["--width", "20", "--height", "10", "--spp", "1", "--seed", "3", "--threads", "1"])
+        .args(["--aperture-radius", "0.2", "--focus-distance", "2.5", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(png_size(&out), (20, 10));
+    // A bad flag value is reported as coming from the command line.
+    let r = bin().arg("render").arg(&scene).args(["--spp", "0", "-o"]).arg(&out).output().unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&r.stderr);
+    assert!(e.contains("render.spp") && e.contains("--spp"), "{e}");
+}
+
+#[test]
+fn same_seed_same_image_whatever_the_threads() {
+    let d = temp_dir("det");
+    let scene = d.join("s.toml");
+    std::fs::write(&scene, SMALL).unwrap();
+    let mut outs = Vec::new();
+    for t in ["1", "2"] {
+        let out = d.join(format!("t{t}.pfm"));
+        let r = bin().arg("render").arg(&scene).args(["--threads", t, "--quiet", "-o"]).arg(&out).output().unwrap();
+        assert!(r.status.success());
+        outs.push(std::fs::read(&out).unwrap());
+    }
+    assert_eq!(outs[0], outs[1]);
+}
+
+/// Each bad scene: (name, file text, fragments the message must contain).
+const BAD: &[(&str, &str, &[&str])] = &[
+    ("syntax", "[film\nwidth = 3\n", &["bad.toml:1:", "invalid"]),
+    ("unknown key", "[film]\nwidht = 3\n", &["bad.toml:2:1", "unknown field `widht`"]),
+    ("unknown top table", "[flim]\nwidth = 3\n", &["bad.toml:1:", "unknown field `flim`"]),
+    ("key of other type", "[materials.m]\ntype = 'diffuse'\nior = 1.5\n", &["bad.toml:3:1", "materials.m.ior", "diffuse"]),
+    ("unknown material", "[[shapes]]\ntype = 'sphere'\nradius = 1\nmaterial = 'nope'\n", &["bad.toml:4:", "shapes[0].material", "unknown material 'nope'"]),
+    ("unknown texture", "[materials.m]\ntype = 'diffuse'\nalbedo = 'wood'\n", &["bad.toml:3:", "materials.m.albedo", "unknown texture 'wood'"]),
+    ("negative radius", "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'sphere'\nradius = -1\nmaterial = 'm'\n", &["bad.toml:5:", "shapes[0].radius", "greater than 0"]),
+    ("nan", "[camera]\nfov = nan\n", &["bad.toml:2:", "camera.fov", "finite"]),
+    ("infinite", "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'sphere'\nradius = inf\nmaterial = 'm'\n", &["bad.toml:5:", "shapes[0].radius", "finite"]),
+    ("negative aperture", "[camera.lens]\nmodel = 'thin'\naperture_radius = -0.1\n", &["bad.toml:3:", "camera.lens.aperture_radius", "negative"]),
+    ("zero focus", "[camera.lens]\naperture_radius = 0.1\nfocus_distance = 0\n", &["bad.toml:3:", "camera.lens.focus_distance", "greater than 0"]),
+    ("fov 180", "[camera]\nfov = 180\n", &["bad.toml:2:", "camera.fov", "between 0 and 180"]),
+    ("fov 0", "[camera]\nfov = 0\n", &["bad.toml:2:", "camera.fov"]),
+    ("spp 0", "[render]\nspp = 0\n", &["bad.toml:2:", "render.spp"]),
+    ("width 0", "[film]\nwidth = 0\n", &["bad.toml:2:", "film.width"]),
+    ("absurd size", "[film]\nwidth = 30000\nheight = 30000\n", &["bad.toml:2:", "film.width", "larger than the limit"]),
+    ("wrong type", "[film]\nwidth = 'big'\n", &["bad.toml:2:", "invalid type"]),
+    ("missing mesh", "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'mesh'\nfile = 'missing.obj'\nmaterial = 'm'\n", &["bad.toml:5:", "shapes[0].file", "missing.obj"]),
+    ("corrupt mesh", "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'mesh'\nfile = 'corrupt.ply'\nmaterial = 'm'\n", &["bad.toml:5:", "shapes[0].file", "corrupt.ply"]),
+    ("missing image", "[textures.t]\ntype = 'image'\nfile = 'nope.png'\n", &["bad.toml:3:", "textures.t.file", "nope.png"]),
+    ("corrupt image", "[textures.t]\ntype = 'image'\nfile = 'corrupt.png'\n", &["bad.toml:3:", "textures.t.file", "corrupt.png"]),
+    ("look_at = position", "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, 0]\n", &["bad.toml:3:", "camera.look_at"]),
+    ("index out of range", "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'mesh'\npositions = [[0,0,0],[1,0,0],[0,1,0]]\nindices = [[0,1,3]]\nmaterial = 'm'\n", &["bad.toml:6:", "shapes[0].indices[0]", "out of range"]),
+];
+
+#[test]
+fn bad_scenes_fail_cleanly_and_leave_output_untouched() {
+    let d = temp_dir("bad");
+    std::fs::write(d.join("corrupt.ply"), b"ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\nend_header\n\x01\x02").unwrap();
+    std::fs::write(d.join("corrupt.png"), b"\x89PNG\r\n\x1a\nthis is not a png").unwrap();
+    let out = d.join("keep.png");
+    std::fs::write(&out, b"precious").unwrap();
+    for (name, text, fragments) in BAD {
+        let scene = d.join("bad.toml");
+        std::fs::write(&scene, text).unwrap();
+        for cmd in ["render", "check"] {
+            let mut c = bin();
+            c.arg(cmd).arg(&scene);
+            if cmd == "render" {
+                c.arg("-o").arg(&out);
+            }
+            let r = c.output().unwrap();
+            let err = String::from_utf8_lossy(&r.stderr);
+            assert_eq!(r.status.code(), Some(2), "{name} ({cmd}): exit code; stderr: {err}");
+            assert!(!err.contains("panicked"), "{name}: panic: {err}");
+            for f in *fragments {
+                assert!(err.contains(f), "{name} ({cmd}): message lacks '{f}':\n{err}");
+            }
+        }
+        assert_eq!(std::fs::read(&out).unwrap(), b"precious", "{name}: output touched");
+    }
+}
+
+#[test]
+fn bad_output_paths_are_refused_before_rendering() {
+    let d = temp_dir("badout");
+    let scene = d.join("s.toml");
+    std::fs::write(&scene, SMALL).unwrap();
+    let r = bin().arg("render").arg(&scene).arg("-o").arg(d.join("x.jpg")).output().unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("x.jpg"));
+    let r = bin().arg("render").arg(&scene).arg("-o").arg(d.join("no/such/dir/x.png")).output().unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    let r = bin().arg("render").arg(d.join("missing.toml")).output().unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("missing.toml"));
+}
+
+#[test]
+fn help_for_every_subcommand() {
+    for sub in [&["--help"][..], &["render", "--help"], &["check", "--help"]] {
+        let r = bin().args(sub).output().unwrap();
+        assert!(r.status.success());
+        assert!(String::from_utf8_lossy(&r.stdout).contains("Usage"));
+    }
+}
