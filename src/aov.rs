@@ -304,4 +304,264 @@ mod tests {
         assert!(is_exr(Path::new("x.EXR")));
         assert!(!is_exr(Path::new("x.png")));
     }
+
+    use crate::render::{self, Rendered};
+    use crate::scene_build::{LoadedScene, Overrides, load_scene_str};
+    use glam::Vec3;
+
+    fn load(text: &str) -> LoadedScene {
+        load_scene_str(
+            text,
+            Path::new("<test>"),
+            Path::new("."),
+            &Overrides::default(),
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn render_text(text: &str) -> (LoadedScene, Rendered) {
+        let l = load(text);
+        let r = render::render(&l.scene, &l.settings, None).unwrap();
+        (l, r)
+    }
+
+    fn layer_of<'a>(r: &'a Rendered, name: &str) -> &'a Layer {
+        r.layers
+            .iter()
+            .find(|l| l.name == name)
+            .unwrap_or_else(|| panic!("no layer {name}"))
+    }
+
+    /// Camera at the origin looking down −z; a wall facing it at z = −10
+    /// (albedo 0.5) and a sphere of radius 1 at (1.5, 0, −5).
+    fn wall_scene(lens: &str, aovs: &str, extra: &str) -> String {
+        format!(
+            r#"
+[film]
+width = 64
+height = 48
+aovs = {aovs}
+[render]
+spp = 8
+max_depth = 2
+{extra}
+[camera]
+position = [0, 0, 0]
+look_at = [0, 0, -1]
+fov = 40
+{lens}
+[materials.wall]
+type = "diffuse"
+albedo = 0.5
+[materials.ball]
+type = "diffuse"
+albedo = [0.8, 0.2, 0.1]
+[[shapes]]
+type = "quad"
+corner = [-20, -20, -10]
+edge_u = [40, 0, 0]
+edge_v = [0, 40, 0]
+material = "wall"
+[[shapes]]
+type = "sphere"
+center = [1.5, 0, -5]
+radius = 1
+material = "ball"
+[[lights]]
+type = "directional"
+direction = [0.2, -0.3, -1]
+irradiance = 3
+"#
+        )
+    }
+
+    const THIN: &str = "[camera.lens]\nmodel = \"thin\"\naperture_radius = 0.2\nfocus_distance = 5";
+
+    /// Depth, distance and CoC of the pixel-centre ray, computed here from
+    /// first principles (ray–plane and ray–sphere intersection, thin-lens
+    /// CoC `c_px = 2A·(z − f)/z / (2f·tan(fov/2)/H)`), in f64.
+    /// Also returns the ray–sphere discriminant (near 0: grazing ray).
+    fn expected(x: u32, y: u32) -> (f64, f64, f64, f64) {
+        let (w, h) = (64.0, 48.0);
+        let t = (20f64.to_radians()).tan();
+        let px = 2.0 * t / h;
+        let d = [
+            (x as f64 + 0.5 - w / 2.0) * px,
+            (h / 2.0 - (y as f64 + 0.5)) * px,
+            -1.0,
+        ];
+        let len = (d[0] * d[0] + d[1] * d[1] + 1.0).sqrt();
+        let u = [d[0] / len, d[1] / len, d[2] / len];
+        // Sphere: |t·u − c|² = 1.
+        let c = [1.5, 0.0, -5.0];
+        let b = u[0] * c[0] + u[1] * c[1] + u[2] * c[2];
+        let disc = b * b - (c[0] * c[0] + c[1] * c[1] + c[2] * c[2] - 1.0);
+        let dist = if disc >= 0.0 {
+            b - disc.sqrt()
+        } else {
+            10.0 / -u[2]
+        };
+        let z = dist * -u[2];
+        let (a, f) = (0.2, 5.0);
+        let coc = 2.0 * a * (z - f) / z / (2.0 * f * t / h);
+        (z, dist, coc, disc)
+    }
+
+    #[test]
+    fn depth_distance_and_coc_match_the_geometry() {
+        let (_, r) = render_text(&wall_scene(THIN, r#"["depth", "distance", "coc"]"#, ""));
+        let names: Vec<&str> = r.layers.iter().map(|l| l.name.as_str()).collect();
+        assert_eq!(names, ["depth", "distance", "coc"]);
+        assert_eq!(layer_of(&r, "depth").channels, ["Z"]);
+        assert_eq!(layer_of(&r, "coc").channels, [""]);
+        let (depth, dist, coc) = (
+            &layer_of(&r, "depth").data,
+            &layer_of(&r, "distance").data,
+            &layer_of(&r, "coc").data,
+        );
+        let mut on_sphere = 0;
+        for y in 0..48 {
+            for x in 0..64 {
+                let i = (y * 64 + x) as usize;
+                let (z, d, c, disc) = expected(x, y);
+                // A centre ray grazing the sphere's rim is ill-conditioned
+                // in f32; skip the few such pixels.
+                if disc.abs() < 1e-2 {
+                    continue;
+                }
+                if disc > 0.0 {
+                    on_sphere += 1;
+                }
+                assert!(
+                    (depth[i] as f64 - z).abs() < 1e-4 * z,
+                    "depth at ({x},{y}): {} vs {z}",
+                    depth[i]
+                );
+                assert!(
+                    (dist[i] as f64 - d).abs() < 1e-4 * d,
+                    "distance at ({x},{y}): {} vs {d}",
+                    dist[i]
+                );
+                assert!(
+                    (coc[i] as f64 - c).abs() < 1e-3 * c.abs().max(1.0),
+                    "coc at ({x},{y}): {} vs {c}",
+                    coc[i]
+                );
+                // Planar depth ≤ radial distance, equal on the axis only.
+                assert!(depth[i] <= dist[i] * (1.0 + 1e-6));
+                // In front of the focus plane (sphere front at z ≈ 4) the
+                // CoC is negative, behind it positive.
+                assert_eq!(coc[i] < 0.0, z < 5.0, "sign at ({x},{y})");
+            }
+        }
+        assert!(
+            on_sphere > 50,
+            "the sphere covers part of the frame: {on_sphere}"
+        );
+    }
+
+    #[test]
+    fn misses_have_infinite_depth_and_the_coc_of_infinity() {
+        let text = wall_scene(THIN, r#"["depth", "distance", "coc"]"#, "")
+            .replace("corner = [-20, -20, -10]", "corner = [-0.5, -20, -10]");
+        let (l, r) = render_text(&text);
+        // Pixel (0, 24) looks left of the wall, at nothing.
+        let i = 24 * 64;
+        assert_eq!(layer_of(&r, "depth").data[i], f32::INFINITY);
+        assert_eq!(layer_of(&r, "distance").data[i], f32::INFINITY);
+        let coc_inf = 2.0 * 0.2 / l.scene.camera.pixel_footprint(5.0);
+        assert!((layer_of(&r, "coc").data[i] - coc_inf).abs() < 1e-4 * coc_inf);
+        assert!(coc_inf.is_finite() && coc_inf > 0.0);
+    }
+
+    #[test]
+    fn pinhole_coc_is_zero() {
+        let (_, r) = render_text(&wall_scene("", r#"["coc"]"#, ""));
+        assert!(layer_of(&r, "coc").data.iter().all(|&c| c == 0.0));
+    }
+
+    #[test]
+    fn focus_layer_equals_a_pinhole_render_bit_for_bit() {
+        for adaptive in [false, true] {
+            // Adaptive sampling replaces `spp`.
+            let fix = |t: String| {
+                if adaptive {
+                    t.replace("spp = 8\n", "")
+                } else {
+                    t
+                }
+            };
+            let extra = if adaptive {
+                "adaptive = { min_spp = 4, max_spp = 32, threshold = 0.05 }"
+            } else {
+                ""
+            };
+            let thin_text = fix(wall_scene(THIN, r#"["focus", "spp"]"#, extra));
+            let pin_text = fix(wall_scene(
+                "[camera.lens]\nmodel = \"pinhole\"",
+                "[]",
+                extra,
+            ));
+            let (_, thin) = render_text(&thin_text);
+            let (_, pin) = render_text(&pin_text);
+            let focus = layer_of(&thin, "focus");
+            assert_eq!(focus.channels, ["R", "G", "B"]);
+            let want: Vec<f32> = pin.pixels.iter().flat_map(|c| c.to_array()).collect();
+            assert!(
+                focus.data == want,
+                "focus layer differs from the pinhole render (adaptive: {adaptive})"
+            );
+            // And the defocused beauty does differ.
+            assert_ne!(thin.pixels, pin.pixels);
+        }
+    }
+
+    #[test]
+    fn normal_and_albedo_average_the_first_hits() {
+        let (_, r) = render_text(&wall_scene(THIN, r#"["normal", "albedo"]"#, ""));
+        let (n, a) = (&layer_of(&r, "normal").data, &layer_of(&r, "albedo").data);
+        // Top-left pixel sees only the wall (the sphere is to the right).
+        for (x, y) in [(0usize, 0usize), (5, 40)] {
+            let i = (y * 64 + x) * 3;
+            assert!((Vec3::from_slice(&n[i..i + 3]) - Vec3::Z).length() < 1e-5);
+            assert!((Vec3::from_slice(&a[i..i + 3]) - Vec3::splat(0.5)).length() < 1e-5);
+        }
+        // Somewhere on the sphere's blurred image the albedo is a mix of the
+        // two materials.
+        let mixed = (0..64 * 48).any(|p| {
+            let r = a[3 * p];
+            r > 0.55 && r < 0.75
+        });
+        assert!(mixed);
+    }
+
+    #[test]
+    fn spp_layer_is_constant_without_adaptive() {
+        let (_, r) = render_text(&wall_scene("", r#"["spp"]"#, ""));
+        assert!(layer_of(&r, "spp").data.iter().all(|&v| v == 8.0));
+        assert!(r.spp.iter().all(|&v| v == 8));
+    }
+
+    #[test]
+    fn sidecar_split_for_non_exr_outputs() {
+        let img = OutputImage {
+            rgb: crate::image_io::RgbImage {
+                width: 1,
+                height: 1,
+                pixels: vec![Vec3::ONE],
+            },
+            layers: vec![layer(Aov::Spp, vec![4.0])],
+            metadata: vec![("dofray:spp".into(), "4".into())],
+        };
+        let files = output_files(Path::new("d/x.png"), img.clone());
+        assert_eq!(files.len(), 2);
+        assert!(files[0].1.layers.is_empty());
+        assert_eq!(files[0].1.metadata, img.metadata);
+        assert_eq!(files[1].0, PathBuf::from("d/x.aovs.exr"));
+        assert_eq!(files[1].1, img);
+        assert_eq!(
+            output_files(Path::new("x.exr"), img.clone()),
+            vec![(PathBuf::from("x.exr"), img)]
+        );
+    }
 }
