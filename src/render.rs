@@ -507,3 +507,157 @@ fn render_tile(
     }
     (out, rays)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene_build::{LoadedScene, Overrides, load_scene_str};
+    use std::path::Path;
+
+    fn load(text: &str) -> LoadedScene {
+        load_scene_str(
+            text,
+            Path::new("<test>"),
+            Path::new("."),
+            &Overrides::default(),
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Left half: a checker wall far out of focus; right half: a checker
+    /// wall in focus.
+    const SPLIT: &str = r#"
+[film]
+width = 48
+height = 32
+[render]
+max_depth = 2
+adaptive = { min_spp = 8, max_spp = 64, threshold = 0.05 }
+[camera]
+position = [0, 0, 0]
+look_at = [0, 0, -1]
+fov = 40
+[camera.lens]
+aperture_radius = 0.3
+focus_distance = 8
+[textures.fine]
+type = "checker"
+even = 0.9
+odd = 0.05
+scale = 20
+[textures.coarse]
+type = "checker"
+even = 0.9
+odd = 0.05
+scale = 2
+[materials.near]
+type = "diffuse"
+albedo = "fine"
+[materials.far]
+type = "diffuse"
+albedo = "coarse"
+[[shapes]]
+type = "quad"
+corner = [-10, -10, -2]
+edge_u = [10, 0, 0]
+edge_v = [0, 20, 0]
+material = "near"
+[[shapes]]
+type = "quad"
+corner = [0, -10, -8]
+edge_u = [10, 0, 0]
+edge_v = [0, 20, 0]
+material = "far"
+[[lights]]
+type = "directional"
+direction = [0, 0, -1]
+irradiance = 3
+"#;
+
+    #[test]
+    fn normal_quantile_known_values() {
+        for (p, z) in [
+            (0.975, 1.959_963_985),
+            (0.5, 0.0),
+            (0.995, 2.575_829_304),
+            (0.01, -2.326_347_874),
+        ] {
+            assert!(
+                (normal_quantile(p) - z).abs() < 1e-7,
+                "{p}: {}",
+                normal_quantile(p)
+            );
+        }
+        let a = Adaptive::default();
+        assert!((a.z() - 1.96).abs() < 1e-3);
+    }
+
+    #[test]
+    fn relative_mse_definition() {
+        let r = vec![Vec3::new(1.0, 0.0, 2.0)];
+        assert_eq!(relative_mse(&r, &r), 0.0);
+        let x = vec![Vec3::new(2.0, 0.1, 2.0)];
+        let want = (1.0 / 1.01 + 0.01 / 0.01) / 3.0;
+        assert!((relative_mse(&x, &r) - want).abs() < 1e-6);
+    }
+
+    #[test]
+    fn adaptive_puts_samples_where_the_blur_is() {
+        let l = load(SPLIT);
+        let a = l.settings.adaptive.expect("adaptive");
+        assert_eq!(l.settings.spp, 64);
+        let r = render(&l.scene, &l.settings, None).unwrap();
+        for &n in &r.spp {
+            assert!(
+                (a.min_spp..=a.max_spp).contains(&n) && n % a.min_spp == 0,
+                "{n}"
+            );
+        }
+        let side = |left: bool| {
+            let v: Vec<f64> = (0..r.spp.len())
+                .filter(|i| ((i % 48) < 24) == left)
+                .map(|i| r.spp[i] as f64)
+                .collect();
+            v.iter().sum::<f64>() / v.len() as f64
+        };
+        let (blurred, sharp) = (side(true), side(false));
+        assert!(
+            blurred > 2.0 * sharp,
+            "blurred side {blurred} spp, sharp side {sharp} spp"
+        );
+        assert_eq!(
+            r.stats.samples,
+            r.spp.iter().map(|&n| n as u64).sum::<u64>()
+        );
+    }
+
+    #[test]
+    fn adaptive_is_deterministic_across_thread_counts() {
+        let l = load(SPLIT);
+        let mut s1 = l.settings.clone();
+        s1.threads = Some(1);
+        let mut s3 = l.settings.clone();
+        s3.threads = Some(3);
+        let a = render(&l.scene, &s1, None).unwrap();
+        let b = render(&l.scene, &s3, None).unwrap();
+        assert_eq!(a.pixels, b.pixels);
+        assert_eq!(a.spp, b.spp);
+    }
+
+    #[test]
+    fn pixels_at_max_spp_equal_the_uniform_render() {
+        // Batches continue the sample indices: a pixel that ran to max_spp
+        // took exactly the samples of a uniform max_spp render, summed in
+        // the same order.
+        let l = load(&SPLIT.replace("threshold = 0.05", "threshold = 1e-4"));
+        let adaptive = render(&l.scene, &l.settings, None).unwrap();
+        let mut uniform = l.settings.clone();
+        uniform.adaptive = None;
+        let u = render(&l.scene, &uniform, None).unwrap();
+        let at_max: Vec<usize> = (0..u.pixels.len()).filter(|&i| adaptive.spp[i] == 64).collect();
+        assert!(at_max.len() > 100, "{}", at_max.len());
+        for i in at_max {
+            assert_eq!(adaptive.pixels[i], u.pixels[i], "pixel {i}");
+        }
+    }
+}

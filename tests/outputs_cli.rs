@@ -1,0 +1,295 @@
+//! End-to-end tests of the outputs for defocus studies: AOV layers in EXR
+//! (and the sidecar EXR of a PNG), lens metadata, adaptive sampling, and
+//! the errors of their scene keys and flags.
+
+use dofray::image_io::{self, Layer, OutputImage};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dofray"))
+}
+
+/// A fresh temporary folder for one test.
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dofray-outputs-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Camera on the +z axis looking at the origin, a wall at z = 0 (depth 6)
+/// and a sphere in front of it; thin lens focused at 4.
+const SCENE: &str = r#"
+[film]
+width = 64
+height = 48
+[render]
+spp = 4
+max_depth = 2
+[camera]
+position = [0, 0, 6]
+look_at = [0, 0, 0]
+fov = 40
+[camera.lens]
+aperture_radius = 0.1
+focus_distance = 4
+aperture = { blades = 6, rotation_deg = 10 }
+[materials.m]
+type = "diffuse"
+albedo = [0.7, 0.5, 0.3]
+[[shapes]]
+type = "quad"
+corner = [-10, -10, 0]
+edge_u = [20, 0, 0]
+edge_v = [0, 20, 0]
+material = "m"
+[[shapes]]
+type = "sphere"
+center = [1, 0.5, 2]
+radius = 0.5
+material = "m"
+[[lights]]
+type = "directional"
+direction = [0, -0.5, -1]
+irradiance = 2
+"#;
+
+fn run(args: &[&str], scene: &Path, out: &Path) -> Output {
+    let r = bin()
+        .arg("render")
+        .arg(scene)
+        .arg("-o")
+        .arg(out)
+        .args(args)
+        .arg("--quiet")
+        .output()
+        .unwrap();
+    assert!(
+        r.status.success(),
+        "dofray failed: {}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    r
+}
+
+fn layer<'a>(img: &'a OutputImage, name: &str) -> &'a Layer {
+    img.layers
+        .iter()
+        .find(|l| l.name == name)
+        .unwrap_or_else(|| panic!("no layer '{name}'"))
+}
+
+fn meta<'a>(img: &'a OutputImage, key: &str) -> &'a str {
+    img.metadata
+        .iter()
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| v.as_str())
+        .unwrap_or_else(|| panic!("no metadata '{key}' in {:?}", img.metadata))
+}
+
+#[test]
+fn exr_with_every_aov_and_lens_metadata() {
+    let d = temp_dir("exr");
+    let scene = d.join("s.toml");
+    std::fs::write(&scene, SCENE).unwrap();
+    let out = d.join("s.exr");
+    run(
+        &["--aov", "depth,distance,coc,focus,normal,albedo,spp"],
+        &scene,
+        &out,
+    );
+    let img = image_io::read_exr_layers(&out).unwrap();
+    let names: Vec<&str> = img.layers.iter().map(|l| l.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "depth", "distance", "coc", "focus", "normal", "albedo", "spp"
+        ]
+    );
+    let n = 64 * 48;
+    for (name, ch) in [
+        ("depth", 1),
+        ("distance", 1),
+        ("coc", 1),
+        ("focus", 3),
+        ("normal", 3),
+        ("albedo", 3),
+        ("spp", 1),
+    ] {
+        assert_eq!(layer(&img, name).data.len(), n * ch, "{name}");
+    }
+    assert_eq!(layer(&img, "normal").channels, ["X", "Y", "Z"]);
+    // Top-left corner pixel sees the wall at planar depth 6 (exactly: the
+    // wall is perpendicular to the view axis), behind the focus plane.
+    let depth = layer(&img, "depth").data[0];
+    assert!((depth - 6.0).abs() < 1e-4, "{depth}");
+    let dist = layer(&img, "distance").data[0];
+    assert!(dist > depth);
+    // CoC: A·(z − f)·H / (z·f·tan(fov/2)).
+    let coc = layer(&img, "coc").data[0];
+    let want = 0.1 * (6.0 - 4.0) * 48.0 / (6.0 * 4.0 * 20f32.to_radians().tan());
+    assert!((coc - want).abs() < 1e-3 * want, "{coc} vs {want}");
+    assert!(layer(&img, "spp").data.iter().all(|&s| s == 4.0));
+    assert_eq!(meta(&img, "dofray:lens_model"), "thin");
+    assert_eq!(meta(&img, "dofray:aperture_radius"), "0.1");
+    assert_eq!(meta(&img, "dofray:focus_distance"), "4");
+    assert!(meta(&img, "dofray:aperture_shape").contains('6'));
+    assert_eq!(
+        meta(&img, "dofray:aovs"),
+        "depth,distance,coc,focus,normal,albedo,spp"
+    );
+    assert_eq!(meta(&img, "dofray:spp"), "4");
+}
+
+#[test]
+fn scene_aovs_and_png_sidecar() {
+    let d = temp_dir("png");
+    let scene = d.join("s.toml");
+    std::fs::write(
+        &scene,
+        SCENE.replace(
+            "height = 48\n",
+            "height = 48\naovs = [\"coc\", \"depth\"]\n",
+        ),
+    )
+    .unwrap();
+    let out = d.join("shot.png");
+    let r = bin()
+        .arg("render")
+        .arg(&scene)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(String::from_utf8_lossy(&r.stdout).contains("shot.aovs.exr"));
+    // The PNG carries the lens parameters as tEXt chunks.
+    let png = std::fs::read(&out).unwrap();
+    let has = |s: &str| png.windows(s.len()).any(|w| w == s.as_bytes());
+    assert!(has("dofray:aperture_radius\0"));
+    assert!(has("dofray:focus_distance\0"));
+    assert!(has("dofray:lens_model\0thin"));
+    let side = image_io::read_exr_layers(&d.join("shot.aovs.exr")).unwrap();
+    let names: Vec<&str> = side.layers.iter().map(|l| l.name.as_str()).collect();
+    assert_eq!(names, ["coc", "depth"]);
+    assert_eq!(meta(&side, "dofray:lens_model"), "thin");
+    // --aov "" turns the scene's AOVs off: no sidecar.
+    let out2 = d.join("plain.png");
+    run(&["--aov", ""], &scene, &out2);
+    assert!(out2.exists());
+    assert!(!d.join("plain.aovs.exr").exists());
+}
+
+#[test]
+fn adaptive_render_writes_its_spp_layer_and_metadata() {
+    let d = temp_dir("adaptive");
+    let scene = d.join("s.toml");
+    let text = SCENE.replace(
+        "spp = 4\n",
+        "adaptive = { min_spp = 4, max_spp = 16, threshold = 0.05, confidence = 0.9 }\n",
+    );
+    std::fs::write(&scene, text).unwrap();
+    let out = d.join("a.exr");
+    run(&["--aov", "spp"], &scene, &out);
+    let img = image_io::read_exr_layers(&out).unwrap();
+    let spp = &layer(&img, "spp").data;
+    assert!(spp.iter().all(|&s| [4.0, 8.0, 12.0, 16.0].contains(&s)));
+    assert!(
+        spp.contains(&4.0) && spp.contains(&16.0),
+        "counts vary across the frame"
+    );
+    assert_eq!(meta(&img, "dofray:adaptive_min_spp"), "4");
+    assert_eq!(meta(&img, "dofray:adaptive_max_spp"), "16");
+    assert_eq!(meta(&img, "dofray:adaptive_confidence"), "0.9");
+    let mean: f32 = spp.iter().sum::<f32>() / spp.len() as f32;
+    let m: f32 = meta(&img, "dofray:mean_spp").parse().unwrap();
+    assert!((m - mean).abs() < 1e-2);
+}
+
+/// Bad AOV and adaptive settings: exit code 2, message with file:line:col
+/// (or the flag) and the key.
+#[test]
+fn bad_aov_and_adaptive_settings() {
+    let d = temp_dir("bad");
+    let cases: &[(&str, &str, &[&str], &[&str])] = &[
+        (
+            "unknown aov",
+            "[film]\naovs = [\"depth\", \"dept\"]\n",
+            &[],
+            &["bad.toml:2:", "film.aovs[1]", "dept", "expected one of"],
+        ),
+        (
+            "twice",
+            "[film]\naovs = [\"coc\", \"coc\"]\n",
+            &[],
+            &["bad.toml:2:", "film.aovs[1]", "twice"],
+        ),
+        (
+            "bad flag",
+            "",
+            &["--aov", "depth,zzz"],
+            &["film.aovs", "zzz", "--aov"],
+        ),
+        (
+            "spp and adaptive",
+            "[render]\nspp = 4\nadaptive = { max_spp = 64 }\n",
+            &[],
+            &["bad.toml:2:", "render.spp", "adaptive"],
+        ),
+        (
+            "--spp and adaptive",
+            "[render]\nadaptive = { max_spp = 64 }\n",
+            &["--spp", "8"],
+            &["render.spp", "--spp"],
+        ),
+        (
+            "min_spp 1",
+            "[render]\nadaptive = { min_spp = 1 }\n",
+            &[],
+            &["bad.toml:2:", "render.adaptive.min_spp"],
+        ),
+        (
+            "max < min",
+            "[render]\nadaptive = { min_spp = 32, max_spp = 16 }\n",
+            &[],
+            &["bad.toml:2:", "render.adaptive.max_spp"],
+        ),
+        (
+            "confidence",
+            "[render]\nadaptive = { confidence = 1.5 }\n",
+            &[],
+            &["bad.toml:2:", "render.adaptive.confidence"],
+        ),
+        (
+            "threshold",
+            "[render]\nadaptive = { threshold = 0 }\n",
+            &[],
+            &["bad.toml:2:", "render.adaptive.threshold"],
+        ),
+        (
+            "unknown key",
+            "[render]\nadaptive = { thresh = 0.1 }\n",
+            &[],
+            &["bad.toml:2:", "thresh"],
+        ),
+    ];
+    for (name, text, flags, fragments) in cases {
+        let scene = d.join("bad.toml");
+        std::fs::write(&scene, text).unwrap();
+        let r = bin()
+            .arg("render")
+            .arg(&scene)
+            .arg("-o")
+            .arg(d.join("x.exr"))
+            .args(*flags)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{name}: exit code; stderr: {err}");
+        for f in *fragments {
+            assert!(err.contains(f), "{name}: message lacks '{f}':\n{err}");
+        }
+        assert!(!d.join("x.exr").exists());
+    }
+}
