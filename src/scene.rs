@@ -27,7 +27,8 @@ pub struct Scene {
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
     pub lights: Vec<Light>,
-    /// Light-selection distribution for next-event estimation, by power.
+    /// Light-selection distribution for next-event estimation (see
+    /// [`selection_weights`]).
     pub light_select: Distribution1D,
     /// For each shape, the index of its area light (emissive shapes).
     pub shape_light: Vec<Option<u32>>,
@@ -83,8 +84,13 @@ impl Scene {
             world_center,
             world_radius,
         };
-        let power: Vec<f32> = scene.lights.iter().map(|l| scene.light_power(l)).collect();
-        scene.light_select = Distribution1D::new(&power);
+        let refs = scene.reference_points();
+        let importance: Vec<f32> = scene
+            .lights
+            .iter()
+            .map(|l| refs.iter().map(|&x| scene.light_importance(l, x)).sum::<f32>() / refs.len() as f32)
+            .collect();
+        scene.light_select = Distribution1D::new(&selection_weights(&importance));
         scene
     }
 
@@ -94,15 +100,39 @@ impl Scene {
         self.textures[id as usize].eval(tc)
     }
 
-    /// Approximate emitted power (luminance, W) of a light, used only to
-    /// choose lights in proportion to their contribution.
-    fn light_power(&self, l: &Light) -> f32 {
-        let r2 = self.world_radius * self.world_radius;
-        let p = match l {
-            Light::Point { intensity, .. } => 4.0 * PI * luminance(*intensity),
-            Light::Directional { irradiance, .. } => PI * r2 * luminance(*irradiance),
+    /// Points the camera sees (first hits of an 8×8 grid of rays through
+    /// the lens centre); the scene centre if it sees nothing.
+    fn reference_points(&self) -> Vec<Vec3> {
+        let mut pts = Vec::new();
+        let (w, h) = (self.camera.width as f32, self.camera.height as f32);
+        for j in 0..8 {
+            for i in 0..8 {
+                let film = Vec2::new((i as f32 + 0.5) / 8.0 * w, (j as f32 + 0.5) / 8.0 * h);
+                let q = self.camera.film_to_plane(film);
+                let ray = crate::geometry::Ray::new(self.camera.frame.position, self.camera.frame.to_world_dir(q));
+                if let Some(hit) = self.primitives.intersect(&ray, f32::INFINITY) {
+                    pts.push(hit.p);
+                }
+            }
+        }
+        if pts.is_empty() {
+            pts.push(self.world_center);
+        }
+        pts
+    }
+
+    /// Estimated irradiance (luminance, W/m², unoccluded, receiver cosine
+    /// ignored) that a light delivers at the point `x`; used only to choose
+    /// lights in proportion to their contribution to what the camera sees.
+    fn light_importance(&self, l: &Light, x: Vec3) -> f32 {
+        let e = match l {
+            Light::Point { position, intensity } => {
+                luminance(*intensity) / (*position - x).length_squared().max(1e-6)
+            }
+            Light::Directional { irradiance, .. } => luminance(*irradiance),
             Light::Area { shape, radiance } => {
-                // Mean radiance over a few surface samples.
+                // Mean radiance over a few surface samples, times the solid
+                // angle A/d² (d at least the light's own size).
                 let mut sum = 0.0;
                 for i in 0..16 {
                     let u = Vec2::new((i % 4) as f32 / 4.0 + 0.125, (i / 4) as f32 / 4.0 + 0.125);
@@ -114,16 +144,39 @@ impl Scene {
                     };
                     sum += luminance(self.texture(*radiance, &tc));
                 }
-                PI * self.primitives.shape_area(*shape) * sum / 16.0
+                let area = self.primitives.shape_area(*shape);
+                let b = self.primitives.shape_bounds(*shape);
+                let d2 = (b.center() - x).length_squared().max(area).max(1e-6);
+                sum / 16.0 * area / d2
             }
             Light::Environment(env) => {
                 let l = match &env.map {
                     None => env.radiance,
                     Some(m) => env.radiance * m.mean_radiance(),
                 };
-                4.0 * PI * PI * r2 * luminance(l)
+                PI * luminance(l)
             }
         };
-        if p.is_finite() && p > 0.0 { p } else { 0.0 }
+        if e.is_finite() && e > 0.0 { e } else { 0.0 }
     }
+}
+
+/// Light-selection weights from each light's estimated irradiance `Eᵢ` at
+/// the points the camera sees: `wᵢ = 0.9·Eᵢ/ΣE + 0.1/N`.
+///
+/// Selection by total power over-samples a dim environment in a large
+/// scene (its power grows with the scene's bounding sphere) and starves a
+/// nearby lamp; irradiance where the camera looks is what matters. The
+/// uniform tenth bounds every light's probability below by 0.1/N, so no
+/// light is ever left unsampled.
+pub fn selection_weights(importance: &[f32]) -> Vec<f32> {
+    let n = importance.len();
+    let total: f32 = importance.iter().sum();
+    importance
+        .iter()
+        .map(|&p| {
+            let share = if total > 0.0 { p / total } else { 1.0 / n as f32 };
+            0.9 * share + 0.1 / n as f32
+        })
+        .collect()
 }
