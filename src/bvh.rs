@@ -97,18 +97,32 @@ impl BvhNode {
 
     /// Slab test: entry distance of the ray into the box if it overlaps
     /// `[0, t_max]`.
+    ///
+    /// The near and far planes per axis are chosen by the sign of the
+    /// direction (Williams et al. 2005), so a zero direction component
+    /// gives `±∞` or, for an origin exactly on that face, `0·∞ = NaN`;
+    /// `f32::max`/`min` return the other operand for a NaN, so that face
+    /// is ignored, which is exact (the ray stays in the slab plane).
     #[inline(always)]
     fn hit(&self, r: &BoxRay, t_max: f32) -> Option<f32> {
-        let t0x = (self.min[0] - r.o[0]) * r.inv[0];
-        let t1x = (self.max[0] - r.o[0]) * r.inv[0];
-        let t0y = (self.min[1] - r.o[1]) * r.inv[1];
-        let t1y = (self.max[1] - r.o[1]) * r.inv[1];
-        let t0z = (self.min[2] - r.o[2]) * r.inv[2];
-        let t1z = (self.max[2] - r.o[2]) * r.inv[2];
-        // f32::min/max ignore NaN (0·∞ when the origin lies on a slab of a
-        // flat box), which only makes the test more conservative.
-        let near = t0x.min(t1x).max(t0y.min(t1y)).max(t0z.min(t1z)).max(0.0);
-        let far = t0x.max(t1x).min(t0y.max(t1y)).min(t0z.max(t1z)) * ROBUST_FAR;
+        let pick = |k: usize| {
+            if r.neg[k] {
+                (self.max[k], self.min[k])
+            } else {
+                (self.min[k], self.max[k])
+            }
+        };
+        let (nx, fx) = pick(0);
+        let (ny, fy) = pick(1);
+        let (nz, fz) = pick(2);
+        let near = ((nx - r.o[0]) * r.inv[0])
+            .max((ny - r.o[1]) * r.inv[1])
+            .max((nz - r.o[2]) * r.inv[2])
+            .max(0.0);
+        let far = ((fx - r.o[0]) * r.inv[0])
+            .min((fy - r.o[1]) * r.inv[1])
+            .min((fz - r.o[2]) * r.inv[2])
+            * ROBUST_FAR;
         let far = far.min(t_max);
         if near <= far { Some(near) } else { None }
     }
@@ -121,16 +135,20 @@ const ROBUST_FAR: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f3
 #[derive(Clone, Copy, Debug)]
 pub struct BoxRay {
     o: [f32; 3],
-    /// `1/d` per component (±∞ for a zero component).
+    /// `1/d` per component (`±∞` for a zero component, sign of the zero).
     inv: [f32; 3],
+    /// `inv < 0` per component: the max face is the near one.
+    neg: [bool; 3],
 }
 
 impl BoxRay {
     #[inline]
     pub fn new(o: Vec3, d: Vec3) -> Self {
+        let inv = d.recip().to_array();
         Self {
             o: o.to_array(),
-            inv: d.recip().to_array(),
+            inv,
+            neg: inv.map(|v| v.is_sign_negative()),
         }
     }
 }
