@@ -809,4 +809,210 @@ mod tests {
             }
         }
     }
+
+    fn tmp(name: &str) -> PathBuf {
+        use std::sync::atomic::{AtomicU32, Ordering};
+        static N: AtomicU32 = AtomicU32::new(0);
+        let dir = std::env::temp_dir().join(format!(
+            "dofray-mesh-test-{}-{}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::Relaxed)
+        ));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(name)
+    }
+
+    /// Per triangle corner: position, normal, uv (loader-independent
+    /// comparison: OBJ re-indexes vertices).
+    fn corners(m: &Mesh) -> Vec<(Vec3, Option<Vec3>, Option<Vec2>)> {
+        m.indices
+            .iter()
+            .flatten()
+            .map(|&i| {
+                let i = i as usize;
+                (m.positions[i], m.normals.get(i).copied(), m.uvs.get(i).copied())
+            })
+            .collect()
+    }
+
+    fn sample_mesh() -> Mesh {
+        let mut m = subdivided_sphere(3);
+        // Non-trivial coordinates.
+        for p in &mut m.positions {
+            *p = *p * Vec3::new(1.5, 0.7, 2.25) + Vec3::new(0.1, -3.0, 1e3);
+        }
+        m
+    }
+
+    #[test]
+    fn obj_and_ply_load_identically() {
+        let m = sample_mesh();
+        let (obj, ascii, bin) = (tmp("a.obj"), tmp("a.ply"), tmp("b.PLY"));
+        write_obj(&m, &obj).unwrap();
+        write_ply_ascii(&m, &ascii).unwrap();
+        write_ply_binary(&m, &bin).unwrap();
+        let lo = load_mesh(&obj).unwrap();
+        let la = load_mesh(&ascii).unwrap();
+        let lb = load_mesh(&bin).unwrap();
+        assert_eq!(la, lb, "ascii and binary PLY");
+        assert_eq!(lb.positions, m.positions);
+        assert_eq!(lb.indices, m.indices);
+        assert_eq!(corners(&lo), corners(&la), "OBJ vs PLY");
+        assert_eq!(lo.indices.len(), m.indices.len());
+        // Without normals and uvs too.
+        let bare = Mesh {
+            positions: m.positions.clone(),
+            indices: m.indices.clone(),
+            ..Default::default()
+        };
+        let (obj, bin) = (tmp("bare.obj"), tmp("bare.ply"));
+        write_obj(&bare, &obj).unwrap();
+        write_ply_binary(&bare, &bin).unwrap();
+        let lo = load_mesh(&obj).unwrap();
+        let lb = load_mesh(&bin).unwrap();
+        assert!(lo.normals.is_empty() && lo.uvs.is_empty());
+        assert_eq!(lb, bare);
+        assert_eq!(corners(&lo), corners(&lb));
+    }
+
+    #[test]
+    fn obj_merges_models_and_triangulates() {
+        let p = tmp("multi.obj");
+        std::fs::write(
+            &p,
+            "o a\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\no b\nv 0 0 1\nv 1 0 1\nv 0 1 1\nf 5 6 7\nl 1 2\n",
+        )
+        .unwrap();
+        let m = load_mesh(&p).unwrap();
+        assert_eq!(m.indices.len(), 3);
+        assert_eq!(m.positions.len(), 7);
+        let tri = m.indices[2].map(|i| m.positions[i as usize]);
+        assert_eq!(tri, [Vec3::Z, Vec3::new(1.0, 0.0, 1.0), Vec3::new(0.0, 1.0, 1.0)]);
+    }
+
+    #[test]
+    fn ply_types_extra_elements_and_polygons() {
+        // double coords, uchar normals-free, s/t uvs, an unknown property
+        // and list on vertices and faces, an unknown element before and
+        // after, a quad (fan-triangulated), `vertex_index`, CRLF header.
+        let header = "ply\r\nformat ascii 1.0\r\ncomment hi\r\nelement camera 1\r\nproperty float fov\r\nproperty list uchar int ids\r\n\
+            element vertex 4\r\nproperty double x\r\nproperty double y\r\nproperty double z\r\nproperty uchar red\r\n\
+            property list ushort float junk\r\nproperty float s\r\nproperty float t\r\n\
+            element face 2\r\nproperty uchar flags\r\nproperty list uchar uint vertex_index\r\nproperty list int char more\r\n\
+            element edge 1\r\nproperty int a\r\nproperty int b\r\nend_header\r\n";
+        let body = "40 2 7 8\n0 0 0 255 2 1.5 2.5 0 0\n1 0 0 1 0 1 0\n1 1 0 2 1 9 1 1\n0 1 0 3 0 0 1\n\
+                    1 4 0 1 2 3 0\n0 2 0 1 1 5\n0 1\n";
+        let p = tmp("types.ply");
+        std::fs::write(&p, format!("{header}{body}")).unwrap();
+        let m = load_mesh(&p).unwrap();
+        assert_eq!(m.positions, vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y]);
+        assert_eq!(m.uvs[2], Vec2::new(1.0, 1.0));
+        assert_eq!(m.indices, vec![[0, 1, 2], [0, 2, 3]]);
+        assert!(m.normals.is_empty());
+
+        // The same in binary big- and little-endian with mixed types.
+        for (fmt, le) in [("binary_little_endian", true), ("binary_big_endian", false)] {
+            let mut out = format!(
+                "ply\nformat {fmt} 1.0\nelement vertex 3\nproperty float x\nproperty short extra\nproperty double y\nproperty float z\n\
+                 property float nx\nproperty float ny\nproperty float nz\nproperty float texture_u\nproperty float texture_v\n\
+                 element face 1\nproperty list uchar int vertex_indices\nproperty double w\nend_header\n"
+            )
+            .into_bytes();
+            macro_rules! put {
+                ($v:expr) => {
+                    if le { out.extend($v.to_le_bytes()) } else { out.extend($v.to_be_bytes()) }
+                };
+            }
+            for (x, y) in [(0.0f32, 0.0f64), (1.0, 0.0), (0.0, 1.0)] {
+                put!(x);
+                put!(-7i16);
+                put!(y);
+                put!(0.0f32);
+                put!(0.0f32);
+                put!(0.0f32);
+                put!(2.0f32);
+                put!(x);
+                put!(y as f32);
+            }
+            out.push(3);
+            for i in [0i32, 1, 2] {
+                put!(i);
+            }
+            put!(1.0f64);
+            let p = tmp("typed.ply");
+            std::fs::write(&p, &out).unwrap();
+            let m = load_mesh(&p).unwrap();
+            assert_eq!(m.positions, vec![Vec3::ZERO, Vec3::X, Vec3::Y], "{fmt}");
+            assert_eq!(m.normals, vec![Vec3::Z; 3], "normalized");
+            assert_eq!(m.uvs[1], Vec2::X);
+            assert_eq!(m.indices, vec![[0, 1, 2]]);
+            // Truncating anywhere gives an error, never a panic.
+            for cut in (0..out.len()).step_by(3) {
+                std::fs::write(&p, &out[..cut]).unwrap();
+                assert!(load_mesh(&p).is_err(), "cut at {cut}");
+            }
+        }
+    }
+
+    fn expect_err(name: &str, content: &[u8], needle: &str) {
+        let p = tmp(name);
+        std::fs::write(&p, content).unwrap();
+        let e = load_mesh(&p).unwrap_err().to_string();
+        assert!(e.contains(name), "error names the file: {e}");
+        assert!(e.contains(needle), "'{needle}' not in: {e}");
+    }
+
+    #[test]
+    fn corrupt_files_give_errors() {
+        let ply = |body: &str| {
+            format!(
+                "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+                 element face 1\nproperty list uchar int vertex_indices\nend_header\n{body}"
+            )
+        };
+        expect_err("idx.ply", ply("0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n").as_bytes(), "out of range");
+        expect_err("neg.ply", ply("0 0 0\n1 0 0\n0 1 0\n3 0 1 -1\n").as_bytes(), "out of range");
+        expect_err("nan.ply", ply("0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n").as_bytes(), "non-finite");
+        expect_err("short.ply", ply("0 0 0\n1 0 0\n0 1 0\n3 0 1\n").as_bytes(), "truncated");
+        expect_err("word.ply", ply("0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n").as_bytes(), "cannot parse");
+        expect_err("nofaces.ply", ply("0 0 0\n1 0 0\n0 1 0\n2 0 1\n").as_bytes(), "no faces");
+        expect_err("magic.ply", b"plx\nformat ascii 1.0\nend_header\n", "magic");
+        expect_err("fmt.ply", b"ply\nformat binary_middle_endian 1.0\nend_header\n", "unknown PLY format");
+        expect_err("noend.ply", b"ply\nformat ascii 1.0\nelement vertex 1\n", "end_header");
+        expect_err("type.ply", b"ply\nformat ascii 1.0\nelement vertex 1\nproperty quad x\nend_header\n", "unknown property type");
+        expect_err("count.ply", b"ply\nformat ascii 1.0\nelement vertex -1\nend_header\n", "bad count");
+        expect_err(
+            "huge.ply",
+            b"ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n\0\0",
+            "truncated",
+        );
+        expect_err("nov.ply", b"ply\nformat ascii 1.0\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n", "no 'vertex'");
+        expect_err("bad.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "malformed");
+        expect_err("nan.obj", b"v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "mesh file");
+        expect_err("empty.obj", b"v 0 0 0\n", "no faces");
+        expect_err("x.stl", b"solid", "unsupported format");
+        let missing = std::env::temp_dir().join("dofray-definitely-missing-file.ply");
+        assert!(matches!(load_mesh(&missing), Err(MeshError::Io { .. })));
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(200))]
+        /// Random byte edits of valid files never panic.
+        #[test]
+        fn corrupted_bytes_never_panic(
+            edits in proptest::collection::vec((0usize..10_000, proptest::prelude::any::<u8>()), 1..8),
+            binary in proptest::prelude::any::<bool>(),
+        ) {
+            let m = subdivided_sphere(1);
+            let p = tmp(if binary { "fuzz.ply" } else { "fuzz_a.ply" });
+            if binary { write_ply_binary(&m, &p).unwrap() } else { write_ply_ascii(&m, &p).unwrap() }
+            let mut bytes = std::fs::read(&p).unwrap();
+            for (at, b) in edits {
+                let n = bytes.len();
+                bytes[at % n] = b;
+            }
+            let _ = parse_ply(&p, &bytes);
+            let _ = parse_obj(&p, &bytes);
+        }
+    }
 }

@@ -1,0 +1,179 @@
+//! BVH benchmark: build time, memory and ray throughput on procedural
+//! geodesic spheres (`mesh::subdivided_sphere`).
+//!
+//! `cargo bench --bench bvh` (plain `std::time::Instant`, no harness).
+//! Reports, for a 1 003 520-triangle sphere and for the 5 × 250 880 =
+//! 1 254 400-triangle scene: build time with 1 and 2 rayon threads, bytes
+//! per triangle, and rays/s (closest hit and any hit) for primary-like
+//! (camera raster order) and incoherent (random origin and direction) rays
+//! with 1 and 2 threads.
+
+use dofray::geometry::{Ray, Transform};
+use dofray::mesh::{Mesh, subdivided_sphere};
+use dofray::primitives::{Primitives, PrimitivesBuilder};
+use glam::Vec3;
+use rayon::prelude::*;
+use std::time::Instant;
+
+struct Rng(u64);
+impl Rng {
+    fn f(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 40) as f32) / (1u64 << 24) as f32
+    }
+    fn dir(&mut self) -> Vec3 {
+        let z = 1.0 - 2.0 * self.f();
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let phi = std::f32::consts::TAU * self.f();
+        Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    }
+}
+
+fn pool(n: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()
+}
+
+fn build(parts: &[(Mesh, Transform)], threads: usize) -> Primitives {
+    pool(threads).install(|| {
+        let mut b = PrimitivesBuilder::new();
+        for (i, (m, t)) in parts.iter().enumerate() {
+            b.add_mesh(m, t, i as u32);
+        }
+        b.build()
+    })
+}
+
+/// Pinhole camera rays in raster order, `res × res`, jittered.
+fn primary_rays(eye: Vec3, target: Vec3, fov_deg: f32, res: usize) -> Vec<Ray> {
+    let mut rng = Rng(1);
+    let fwd = (target - eye).normalize();
+    let right = fwd.cross(Vec3::Y).normalize();
+    let up = right.cross(fwd);
+    let h = (fov_deg.to_radians() * 0.5).tan();
+    let mut rays = Vec::with_capacity(res * res);
+    for y in 0..res {
+        for x in 0..res {
+            let sx = ((x as f32 + rng.f()) / res as f32 * 2.0 - 1.0) * h;
+            let sy = (1.0 - (y as f32 + rng.f()) / res as f32 * 2.0) * h;
+            rays.push(Ray::new(eye, fwd + right * sx + up * sy));
+        }
+    }
+    rays
+}
+
+fn incoherent_rays(lo: Vec3, hi: Vec3, n: usize) -> Vec<Ray> {
+    let mut rng = Rng(2);
+    (0..n)
+        .map(|_| {
+            let o = lo + (hi - lo) * Vec3::new(rng.f(), rng.f(), rng.f());
+            Ray::new(o, rng.dir())
+        })
+        .collect()
+}
+
+/// Million rays per second; also the hit fraction.
+fn trace(p: &Primitives, rays: &[Ray], threads: usize, any: bool) -> (f64, f64) {
+    let pool = pool(threads);
+    let run = || {
+        pool.install(|| {
+            rays.par_chunks(1024)
+                .map(|c| {
+                    c.iter()
+                        .filter(|r| {
+                            if any {
+                                p.occluded(r, f32::INFINITY)
+                            } else {
+                                p.intersect(r, f32::INFINITY).is_some()
+                            }
+                        })
+                        .count()
+                })
+                .sum::<usize>()
+        })
+    };
+    run(); // warm-up
+    let t = Instant::now();
+    let mut hits = 0;
+    let reps = 3;
+    for _ in 0..reps {
+        hits = run();
+    }
+    let s = t.elapsed().as_secs_f64() / reps as f64;
+    (rays.len() as f64 / s / 1e6, hits as f64 / rays.len() as f64)
+}
+
+fn report(name: &str, parts: &[(Mesh, Transform)], eye: Vec3, target: Vec3, lo: Vec3, hi: Vec3) {
+    println!("== {name}");
+    let mut prims = None;
+    for threads in [1, 2] {
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let p = build(parts, threads);
+            best = best.min(p.stats().build_seconds);
+            prims = Some(p);
+        }
+        println!("  build ({threads} thread(s)), best of 3: {:.3} s", best);
+    }
+    let p = prims.unwrap();
+    let st = p.stats();
+    println!(
+        "  triangles {}  bvh nodes {}  depth {}  bytes {:.1} MiB = {:.1} B/triangle",
+        st.triangles,
+        st.bvh_nodes,
+        p.bvh().depth(),
+        st.bytes as f64 / (1 << 20) as f64,
+        st.bytes as f64 / st.triangles as f64
+    );
+    let primary = primary_rays(eye, target, 40.0, 1024);
+    let incoherent = incoherent_rays(lo, hi, 1 << 20);
+    for (kind, rays) in [("primary", &primary), ("incoherent", &incoherent)] {
+        for threads in [1, 2] {
+            let (c, hc) = trace(&p, rays, threads, false);
+            let (a, _) = trace(&p, rays, threads, true);
+            println!(
+                "  {kind:<10} {threads} thread(s): closest {c:6.2} Mrays/s, any-hit {a:6.2} Mrays/s (hit fraction {hc:.2})"
+            );
+        }
+    }
+}
+
+fn main() {
+    let t = Instant::now();
+    let big = subdivided_sphere(224);
+    println!(
+        "generated sphere f=224: {} triangles in {:.2} s",
+        big.indices.len(),
+        t.elapsed().as_secs_f64()
+    );
+    report(
+        "1M-triangle sphere",
+        &[(big, Transform::IDENTITY)],
+        Vec3::new(0.3, 0.4, 3.0),
+        Vec3::ZERO,
+        Vec3::splat(-1.5),
+        Vec3::splat(1.5),
+    );
+    let small = subdivided_sphere(112);
+    let parts: Vec<(Mesh, Transform)> = (0..5)
+        .map(|i| {
+            let t = Transform::from_srt(
+                Vec3::splat(1.0),
+                Vec3::new(10.0 * i as f32, 20.0 * i as f32, 0.0),
+                Vec3::new(2.2 * (i as f32 - 2.0), 0.3 * i as f32, -0.5 * i as f32),
+            )
+            .unwrap();
+            (small.clone(), t)
+        })
+        .collect();
+    report(
+        "5 x 250k-triangle spheres",
+        &parts,
+        Vec3::new(0.0, 1.0, 8.0),
+        Vec3::ZERO,
+        Vec3::new(-6.0, -2.0, -4.0),
+        Vec3::new(6.0, 3.0, 2.0),
+    );
+}
