@@ -33,7 +33,10 @@ impl Rng {
 }
 
 fn pool(n: usize) -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .unwrap()
 }
 
 fn build(parts: &[(Mesh, Transform)], threads: usize) -> Primitives {

@@ -429,7 +429,7 @@ fn find_split(refs: &[PrimRef], cb: &Aabb) -> Option<Split> {
     }
     let mut best: Option<Split> = None;
     for (a, bins) in bins.iter().enumerate() {
-        if !(ext[a] > 0.0) {
+        if ext[a].partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             continue;
         }
         // Right-to-left sweep: area·count of bins i.. .
@@ -573,7 +573,9 @@ mod tests {
     fn random_boxes(n: usize, seed: u64) -> Vec<Aabb> {
         let mut s = seed;
         let mut rnd = move || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 40) as f32) / (1u64 << 24) as f32
         };
         (0..n)

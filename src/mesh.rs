@@ -90,20 +90,19 @@ pub fn parse_obj(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
         single_index: true,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     let mut reader = bytes;
-    let (models, _materials) = tobj::load_obj_buf(&mut reader, &opts, |_| Err(tobj::LoadError::OpenFileFailed))
-        .map_err(|e| malformed(path, format!("OBJ parse error: {e}")))?;
+    let (models, _materials) =
+        tobj::load_obj_buf(&mut reader, &opts, |_| Err(tobj::LoadError::OpenFileFailed))
+            .map_err(|e| malformed(path, format!("OBJ parse error: {e}")))?;
     let nonempty = |m: &&tobj::Model| !m.mesh.positions.is_empty();
     let all_normals = models
         .iter()
         .filter(nonempty)
         .all(|m| m.mesh.normals.len() == m.mesh.positions.len());
-    let all_uvs = models
-        .iter()
-        .filter(nonempty)
-        .all(|m| m.mesh.texcoords.len() / 2 == m.mesh.positions.len() / 3 && !m.mesh.texcoords.is_empty());
+    let all_uvs = models.iter().filter(nonempty).all(|m| {
+        m.mesh.texcoords.len() / 2 == m.mesh.positions.len() / 3 && !m.mesh.texcoords.is_empty()
+    });
     let mut mesh = Mesh::default();
     for m in &models {
         let tm = &m.mesh;
@@ -111,11 +110,17 @@ pub fn parse_obj(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
         if base + tm.positions.len() / 3 > u32::MAX as usize {
             return Err(malformed(path, "too many vertices"));
         }
-        mesh.positions
-            .extend(tm.positions.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])));
+        mesh.positions.extend(
+            tm.positions
+                .chunks_exact(3)
+                .map(|c| Vec3::new(c[0], c[1], c[2])),
+        );
         if all_normals {
-            mesh.normals
-                .extend(tm.normals.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])));
+            mesh.normals.extend(
+                tm.normals
+                    .chunks_exact(3)
+                    .map(|c| Vec3::new(c[0], c[1], c[2])),
+            );
         }
         if all_uvs {
             mesh.uvs
@@ -126,7 +131,10 @@ pub fn parse_obj(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
             if c.iter().any(|&i| i as usize >= nv) {
                 return Err(malformed(
                     path,
-                    format!("face {f} of model '{}' has a vertex index out of range", m.name),
+                    format!(
+                        "face {f} of model '{}' has a vertex index out of range",
+                        m.name
+                    ),
                 ));
             }
             let b = base as u32;
@@ -140,24 +148,40 @@ pub fn parse_obj(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
 fn validate(path: &Path, mut mesh: Mesh) -> Result<Mesh, MeshError> {
     let nv = mesh.positions.len();
     if let Some(i) = mesh.positions.iter().position(|p| !p.is_finite()) {
-        return Err(malformed(path, format!("vertex {i} has a non-finite (NaN or infinite) coordinate")));
+        return Err(malformed(
+            path,
+            format!("vertex {i} has a non-finite (NaN or infinite) coordinate"),
+        ));
     }
     if !mesh.normals.is_empty() && mesh.normals.len() != nv {
         return Err(malformed(path, "normal count differs from vertex count"));
     }
     if !mesh.uvs.is_empty() && mesh.uvs.len() != nv {
-        return Err(malformed(path, "texture coordinate count differs from vertex count"));
+        return Err(malformed(
+            path,
+            "texture coordinate count differs from vertex count",
+        ));
     }
     if let Some(i) = mesh.normals.iter().position(|n| !n.is_finite()) {
-        return Err(malformed(path, format!("normal of vertex {i} is not finite")));
+        return Err(malformed(
+            path,
+            format!("normal of vertex {i} is not finite"),
+        ));
     }
     if let Some(i) = mesh.uvs.iter().position(|n| !n.is_finite()) {
-        return Err(malformed(path, format!("texture coordinate of vertex {i} is not finite")));
+        return Err(malformed(
+            path,
+            format!("texture coordinate of vertex {i} is not finite"),
+        ));
     }
     for n in &mut mesh.normals {
         *n = n.normalize_or_zero();
     }
-    if let Some(f) = mesh.indices.iter().position(|t| t.iter().any(|&i| i as usize >= nv)) {
+    if let Some(f) = mesh
+        .indices
+        .iter()
+        .position(|t| t.iter().any(|&i| i as usize >= nv))
+    {
         return Err(malformed(
             path,
             format!("triangle {f} has a vertex index out of range (the mesh has {nv} vertices)"),
@@ -260,7 +284,11 @@ impl Body<'_> {
             ($t:ty, $n:expr) => {{
                 let mut a = [0u8; $n];
                 a.copy_from_slice(b);
-                (if le { <$t>::from_le_bytes(a) } else { <$t>::from_be_bytes(a) }) as f64
+                (if le {
+                    <$t>::from_le_bytes(a)
+                } else {
+                    <$t>::from_be_bytes(a)
+                }) as f64
             }};
         }
         Ok(match s {
@@ -289,8 +317,11 @@ impl Body<'_> {
         if start == i {
             return Err("unexpected end of ASCII data (file truncated)".into());
         }
-        let tok = std::str::from_utf8(&d[start..i]).map_err(|_| "non-ASCII data in ASCII body".to_string())?;
-        let v: f64 = tok.parse().map_err(|_| format!("cannot parse '{tok}' as a number"))?;
+        let tok = std::str::from_utf8(&d[start..i])
+            .map_err(|_| "non-ASCII data in ASCII body".to_string())?;
+        let v: f64 = tok
+            .parse()
+            .map_err(|_| format!("cannot parse '{tok}' as a number"))?;
         let integral = !matches!(s, Scalar::F32 | Scalar::F64);
         if integral && v.fract() != 0.0 {
             return Err(format!("'{tok}' is not an integer"));
@@ -425,7 +456,8 @@ fn parse_header(data: &[u8]) -> Result<(Encoding, Vec<Element>, usize), String> 
 /// elements and properties are read and skipped. `path` only names the file
 /// in errors.
 pub fn parse_ply(path: &Path, data: &[u8]) -> Result<Mesh, MeshError> {
-    let (enc, elements, body_start) = parse_header(data).map_err(|m| malformed(path, format!("PLY header: {m}")))?;
+    let (enc, elements, body_start) =
+        parse_header(data).map_err(|m| malformed(path, format!("PLY header: {m}")))?;
     let mut body = Body {
         enc,
         data,
@@ -440,11 +472,12 @@ pub fn parse_ply(path: &Path, data: &[u8]) -> Result<Mesh, MeshError> {
             continue;
         }
         let find = |names: &[&str]| {
-            el.props
-                .iter()
-                .position(|p| names.contains(&p.name.as_str()) && matches!(p.kind, PropKind::Scalar(_)))
+            el.props.iter().position(|p| {
+                names.contains(&p.name.as_str()) && matches!(p.kind, PropKind::Scalar(_))
+            })
         };
-        let err = |i: usize, m: String| malformed(path, format!("element '{}' item {i}: {m}", el.name));
+        let err =
+            |i: usize, m: String| malformed(path, format!("element '{}' item {i}: {m}", el.name));
         match el.name.as_str() {
             "vertex" => {
                 if have_vertices {
@@ -474,7 +507,9 @@ pub fn parse_ply(path: &Path, data: &[u8]) -> Result<Mesh, MeshError> {
                             kind => body.skip(kind).map_err(|m| err(i, m))?,
                         }
                     }
-                    let v3 = |[a, b, c]: [usize; 3]| Vec3::new(vals[a] as f32, vals[b] as f32, vals[c] as f32);
+                    let v3 = |[a, b, c]: [usize; 3]| {
+                        Vec3::new(vals[a] as f32, vals[b] as f32, vals[c] as f32)
+                    };
                     mesh.positions.push(v3([x, y, z]));
                     if let Some(n) = normal {
                         mesh.normals.push(v3(n));
@@ -490,7 +525,10 @@ pub fn parse_ply(path: &Path, data: &[u8]) -> Result<Mesh, MeshError> {
                     .iter()
                     .position(|p| matches!(p.name.as_str(), "vertex_indices" | "vertex_index"))
                 else {
-                    return Err(malformed(path, "face element lacks a 'vertex_indices' list"));
+                    return Err(malformed(
+                        path,
+                        "face element lacks a 'vertex_indices' list",
+                    ));
                 };
                 let PropKind::List(ct, it) = el.props[li].kind else {
                     return Err(malformed(path, "face 'vertex_indices' is not a list"));
@@ -830,7 +868,11 @@ mod tests {
             .flatten()
             .map(|&i| {
                 let i = i as usize;
-                (m.positions[i], m.normals.get(i).copied(), m.uvs.get(i).copied())
+                (
+                    m.positions[i],
+                    m.normals.get(i).copied(),
+                    m.uvs.get(i).copied(),
+                )
             })
             .collect()
     }
@@ -887,7 +929,10 @@ mod tests {
         assert_eq!(m.indices.len(), 3);
         assert_eq!(m.positions.len(), 7);
         let tri = m.indices[2].map(|i| m.positions[i as usize]);
-        assert_eq!(tri, [Vec3::Z, Vec3::new(1.0, 0.0, 1.0), Vec3::new(0.0, 1.0, 1.0)]);
+        assert_eq!(
+            tri,
+            [Vec3::Z, Vec3::new(1.0, 0.0, 1.0), Vec3::new(0.0, 1.0, 1.0)]
+        );
     }
 
     #[test]
@@ -905,7 +950,10 @@ mod tests {
         let p = tmp("types.ply");
         std::fs::write(&p, format!("{header}{body}")).unwrap();
         let m = load_mesh(&p).unwrap();
-        assert_eq!(m.positions, vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y]);
+        assert_eq!(
+            m.positions,
+            vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y]
+        );
         assert_eq!(m.uvs[2], Vec2::new(1.0, 1.0));
         assert_eq!(m.indices, vec![[0, 1, 2], [0, 2, 3]]);
         assert!(m.normals.is_empty());
@@ -920,7 +968,11 @@ mod tests {
             .into_bytes();
             macro_rules! put {
                 ($v:expr) => {
-                    if le { out.extend($v.to_le_bytes()) } else { out.extend($v.to_be_bytes()) }
+                    if le {
+                        out.extend($v.to_le_bytes())
+                    } else {
+                        out.extend($v.to_be_bytes())
+                    }
                 };
             }
             for (x, y) in [(0.0f32, 0.0f64), (1.0, 0.0), (0.0, 1.0)] {
@@ -970,25 +1022,73 @@ mod tests {
                  element face 1\nproperty list uchar int vertex_indices\nend_header\n{body}"
             )
         };
-        expect_err("idx.ply", ply("0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n").as_bytes(), "out of range");
-        expect_err("neg.ply", ply("0 0 0\n1 0 0\n0 1 0\n3 0 1 -1\n").as_bytes(), "out of range");
-        expect_err("nan.ply", ply("0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n").as_bytes(), "non-finite");
-        expect_err("short.ply", ply("0 0 0\n1 0 0\n0 1 0\n3 0 1\n").as_bytes(), "truncated");
-        expect_err("word.ply", ply("0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n").as_bytes(), "cannot parse");
-        expect_err("nofaces.ply", ply("0 0 0\n1 0 0\n0 1 0\n2 0 1\n").as_bytes(), "no faces");
+        expect_err(
+            "idx.ply",
+            ply("0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n").as_bytes(),
+            "out of range",
+        );
+        expect_err(
+            "neg.ply",
+            ply("0 0 0\n1 0 0\n0 1 0\n3 0 1 -1\n").as_bytes(),
+            "out of range",
+        );
+        expect_err(
+            "nan.ply",
+            ply("0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n").as_bytes(),
+            "non-finite",
+        );
+        expect_err(
+            "short.ply",
+            ply("0 0 0\n1 0 0\n0 1 0\n3 0 1\n").as_bytes(),
+            "truncated",
+        );
+        expect_err(
+            "word.ply",
+            ply("0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n").as_bytes(),
+            "cannot parse",
+        );
+        expect_err(
+            "nofaces.ply",
+            ply("0 0 0\n1 0 0\n0 1 0\n2 0 1\n").as_bytes(),
+            "no faces",
+        );
         expect_err("magic.ply", b"plx\nformat ascii 1.0\nend_header\n", "magic");
-        expect_err("fmt.ply", b"ply\nformat binary_middle_endian 1.0\nend_header\n", "unknown PLY format");
-        expect_err("noend.ply", b"ply\nformat ascii 1.0\nelement vertex 1\n", "end_header");
-        expect_err("type.ply", b"ply\nformat ascii 1.0\nelement vertex 1\nproperty quad x\nend_header\n", "unknown property type");
-        expect_err("count.ply", b"ply\nformat ascii 1.0\nelement vertex -1\nend_header\n", "bad count");
+        expect_err(
+            "fmt.ply",
+            b"ply\nformat binary_middle_endian 1.0\nend_header\n",
+            "unknown PLY format",
+        );
+        expect_err(
+            "noend.ply",
+            b"ply\nformat ascii 1.0\nelement vertex 1\n",
+            "end_header",
+        );
+        expect_err(
+            "type.ply",
+            b"ply\nformat ascii 1.0\nelement vertex 1\nproperty quad x\nend_header\n",
+            "unknown property type",
+        );
+        expect_err(
+            "count.ply",
+            b"ply\nformat ascii 1.0\nelement vertex -1\nend_header\n",
+            "bad count",
+        );
         expect_err(
             "huge.ply",
             b"ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty float y\nproperty float z\nend_header\n\0\0",
             "truncated",
         );
         expect_err("nov.ply", b"ply\nformat ascii 1.0\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n", "no 'vertex'");
-        expect_err("bad.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "malformed");
-        expect_err("nan.obj", b"v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "mesh file");
+        expect_err(
+            "bad.obj",
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n",
+            "malformed",
+        );
+        expect_err(
+            "nan.obj",
+            b"v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n",
+            "mesh file",
+        );
         expect_err("empty.obj", b"v 0 0 0\n", "no faces");
         expect_err("x.stl", b"solid", "unsupported format");
         let missing = std::env::temp_dir().join("dofray-definitely-missing-file.ply");

@@ -95,7 +95,6 @@ pub struct PrimitiveStats {
     pub build_seconds: f64,
 }
 
-
 /// Primitive reference tags (top two bits of a `u32`); the low 30 bits are
 /// the index into the triangle, sphere or quad array.
 const TAG_SHIFT: u32 = 30;
@@ -219,7 +218,13 @@ impl PrimitivesBuilder {
 
     /// A sphere of `radius` (world units) at `center` (world).
     /// `object_to_world` only defines `Hit::p_object`.
-    pub fn add_sphere(&mut self, center: Vec3, radius: f32, object_to_world: &Transform, shape: u32) {
+    pub fn add_sphere(
+        &mut self,
+        center: Vec3,
+        radius: f32,
+        object_to_world: &Transform,
+        shape: u32,
+    ) {
         if !(radius > 0.0 && radius.is_finite() && center.is_finite()) {
             return;
         }
@@ -240,7 +245,14 @@ impl PrimitivesBuilder {
 
     /// The parallelogram `corner + a·u + b·v`, `a, b ∈ [0, 1]` (world).
     /// `object_to_world` only defines `Hit::p_object`.
-    pub fn add_quad(&mut self, corner: Vec3, u: Vec3, v: Vec3, object_to_world: &Transform, shape: u32) {
+    pub fn add_quad(
+        &mut self,
+        corner: Vec3,
+        u: Vec3,
+        v: Vec3,
+        object_to_world: &Transform,
+        shape: u32,
+    ) {
         let n = u.cross(v);
         if !(corner.is_finite() && n.is_finite() && n.length_squared() > 0.0) {
             return;
@@ -322,8 +334,7 @@ impl PrimitivesBuilder {
             total += area;
             cdf.push(total);
             let fv = first_vertex;
-            d.tris
-                .push([a as u32 + fv, b as u32 + fv, c as u32 + fv]);
+            d.tris.push([a as u32 + fv, b as u32 + fv, c as u32 + fv]);
         }
         assert!(d.tris.len() <= INDEX_MASK as usize, "too many triangles");
         if d.tris.len() as u32 == first_tri {
@@ -373,7 +384,12 @@ impl PrimitivesBuilder {
         }
         for (i, q) in d.quads.iter().enumerate() {
             let mut b = Aabb::EMPTY;
-            for p in [q.corner, q.corner + q.u, q.corner + q.v, q.corner + q.u + q.v] {
+            for p in [
+                q.corner,
+                q.corner + q.u,
+                q.corner + q.v,
+                q.corner + q.u + q.v,
+            ] {
                 b.grow(p);
             }
             push(TAG_QUAD, i, b);
@@ -393,7 +409,11 @@ impl PrimitivesBuilder {
                 .iter()
                 .map(|&a| {
                     acc += a;
-                    if total > 0.0 { (acc / total) as f32 } else { 0.0 }
+                    if total > 0.0 {
+                        (acc / total) as f32
+                    } else {
+                        0.0
+                    }
                 })
                 .collect();
             e.area = total as f32;
@@ -469,7 +489,13 @@ impl TriRay {
 /// Watertight ray–triangle test (Woop, Benthin, Wald 2013). Returns
 /// `(t, b1, b2)` for `0 < t < t_max`; both faces are hit.
 #[inline(always)]
-fn intersect_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> Option<(f32, f32, f32)> {
+fn intersect_triangle(
+    r: &TriRay,
+    p0: Vec3,
+    p1: Vec3,
+    p2: Vec3,
+    t_max: f32,
+) -> Option<(f32, f32, f32)> {
     let a = (p0 - r.o).to_array();
     let b = (p1 - r.o).to_array();
     let c = (p2 - r.o).to_array();
@@ -485,7 +511,9 @@ fn intersect_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> O
     let mut w = bx * ay - by * ax;
     if u == 0.0 || v == 0.0 || w == 0.0 {
         // Edge functions exactly zero: decide in double precision.
-        let (ax, ay, bx, by, cx, cy) = (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
+        let (ax, ay, bx, by, cx, cy) = (
+            ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
+        );
         u = (cx * by - cy * bx) as f32;
         v = (ax * cy - ay * cx) as f32;
         w = (bx * ay - by * ax) as f32;
@@ -635,12 +663,14 @@ impl Primitives {
                     r: r2,
                 })
             }
-            TAG_SPHERE => intersect_sphere(&self.d.spheres[i], ray.o, ray.d, t_max).map(|t| RawHit {
-                t,
-                prim: r,
-                s: 0.0,
-                r: 0.0,
-            }),
+            TAG_SPHERE => {
+                intersect_sphere(&self.d.spheres[i], ray.o, ray.d, t_max).map(|t| RawHit {
+                    t,
+                    prim: r,
+                    s: 0.0,
+                    r: 0.0,
+                })
+            }
             _ => intersect_quad(&self.d.quads[i], ray.o, ray.d, t_max).map(|(t, a, b)| RawHit {
                 t,
                 prim: r,
@@ -731,7 +761,9 @@ impl Primitives {
                 }
                 let uv = if m.uv_base != NONE {
                     let uu = &self.d.uvs;
-                    uu[local(ia, m.uv_base)] * b0 + uu[local(ib, m.uv_base)] * b1 + uu[local(ic, m.uv_base)] * b2
+                    uu[local(ia, m.uv_base)] * b0
+                        + uu[local(ib, m.uv_base)] * b1
+                        + uu[local(ic, m.uv_base)] * b2
                 } else {
                     Vec2::new(b1, b2)
                 };
@@ -811,7 +843,7 @@ impl Primitives {
         let Some(e) = self.shape(shape) else {
             return none;
         };
-        if !(e.area > 0.0) {
+        if e.area.is_nan() || e.area <= 0.0 {
             return none;
         }
         let (pi, ux) = sample_cdf(&e.cdf, u.x);
@@ -916,7 +948,10 @@ mod tests {
     struct Lcg(u64);
     impl Lcg {
         fn f(&mut self) -> f32 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((self.0 >> 40) as f32) / (1u64 << 24) as f32
         }
         fn v2(&mut self) -> Vec2 {
@@ -941,12 +976,16 @@ mod tests {
     #[test]
     fn sphere_hit_conventions() {
         let mut b = PrimitivesBuilder::new();
-        let xf = Transform::from_srt(Vec3::splat(2.0), Vec3::ZERO, Vec3::new(1.0, 2.0, 3.0)).unwrap();
+        let xf =
+            Transform::from_srt(Vec3::splat(2.0), Vec3::ZERO, Vec3::new(1.0, 2.0, 3.0)).unwrap();
         b.add_sphere(Vec3::new(1.0, 2.0, 3.0), 2.0, &xf, 7);
         let prims = b.build();
         // From +x towards the centre: hits (3, 2, 3), φ = 0, θ = π/2.
         let h = prims
-            .intersect(&Ray::new(Vec3::new(10.0, 2.0, 3.0), -Vec3::X), f32::INFINITY)
+            .intersect(
+                &Ray::new(Vec3::new(10.0, 2.0, 3.0), -Vec3::X),
+                f32::INFINITY,
+            )
             .unwrap();
         assert!((h.t - 7.0).abs() < 1e-5);
         assert!((h.p - Vec3::new(3.0, 2.0, 3.0)).length() < 1e-5);
@@ -980,7 +1019,13 @@ mod tests {
     #[test]
     fn quad_hit_conventions() {
         let mut b = PrimitivesBuilder::new();
-        b.add_quad(Vec3::ZERO, Vec3::X * 2.0, Vec3::Y * 4.0, &Transform::IDENTITY, 3);
+        b.add_quad(
+            Vec3::ZERO,
+            Vec3::X * 2.0,
+            Vec3::Y * 4.0,
+            &Transform::IDENTITY,
+            3,
+        );
         let prims = b.build();
         // Hit from below: ng = u × v = +z regardless.
         let h = prims
@@ -1006,28 +1051,48 @@ mod tests {
         m.normals = vec![Vec3::new(0.1, 0.0, -1.0).normalize(); 3];
         let mut b = PrimitivesBuilder::new();
         b.add_mesh(&m, &Transform::IDENTITY, 1);
-        let mirror = Transform::from_matrix(Mat4::from_translation(Vec3::new(0.0, 0.0, 5.0)) * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0))).unwrap();
+        let mirror = Transform::from_matrix(
+            Mat4::from_translation(Vec3::new(0.0, 0.0, 5.0))
+                * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)),
+        )
+        .unwrap();
         let mut m2 = tri_mesh([Vec3::ZERO, Vec3::X, Vec3::Y]);
         m2.normals = vec![Vec3::Z; 3];
         m2.uvs = vec![Vec2::ZERO, Vec2::X, Vec2::Y];
         b.add_mesh(&m2, &mirror, 2);
         let prims = b.build();
         let h = prims
-            .intersect(&Ray::new(Vec3::new(0.25, 0.5, 1.0), -Vec3::Z), f32::INFINITY)
+            .intersect(
+                &Ray::new(Vec3::new(0.25, 0.5, 1.0), -Vec3::Z),
+                f32::INFINITY,
+            )
             .unwrap();
         assert_eq!(h.shape, 1);
         assert!((h.ng - Vec3::Z).length() < 1e-6, "ng = e1 × e2");
         assert!(h.ns.dot(h.ng) > 0.0);
-        assert!((h.uv - Vec2::new(0.25, 0.5)).length() < 1e-6, "barycentrics");
+        assert!(
+            (h.uv - Vec2::new(0.25, 0.5)).length() < 1e-6,
+            "barycentrics"
+        );
         assert!((h.p - Vec3::new(0.25, 0.5, 0.0)).length() < 1e-6);
         // Mirrored copy at z = 5, x mirrored: object-space ng (+z) maps to +z.
         let h = prims
-            .intersect(&Ray::new(Vec3::new(-0.25, 0.5, 10.0), -Vec3::Z), f32::INFINITY)
+            .intersect(
+                &Ray::new(Vec3::new(-0.25, 0.5, 10.0), -Vec3::Z),
+                f32::INFINITY,
+            )
             .unwrap();
         assert_eq!(h.shape, 2);
-        assert!((h.ng - Vec3::Z).length() < 1e-6, "mirroring keeps the front: {:?}", h.ng);
+        assert!(
+            (h.ng - Vec3::Z).length() < 1e-6,
+            "mirroring keeps the front: {:?}",
+            h.ng
+        );
         assert!((h.ns - Vec3::Z).length() < 1e-6);
-        assert!((h.uv - Vec2::new(0.25, 0.5)).length() < 1e-6, "interpolated uv");
+        assert!(
+            (h.uv - Vec2::new(0.25, 0.5)).length() < 1e-6,
+            "interpolated uv"
+        );
         assert!((h.p_object - Vec3::new(0.25, 0.5, 0.0)).length() < 1e-5);
         let s = prims.sample_shape(2, Vec2::new(0.3, 0.6));
         assert!((s.n - Vec3::Z).length() < 1e-6 && (s.pdf_area - 2.0).abs() < 1e-5);
@@ -1051,7 +1116,10 @@ mod tests {
             let target = Vec3::new(s, s, 0.0);
             let o = Vec3::new(rng.f() * 4.0 - 2.0, rng.f() * 4.0 - 2.0, 1.0 + rng.f());
             let ray = Ray::new(o, target - o);
-            assert!(prims.intersect(&ray, f32::INFINITY).is_some(), "crack at {target}");
+            assert!(
+                prims.intersect(&ray, f32::INFINITY).is_some(),
+                "crack at {target}"
+            );
         }
     }
 
@@ -1094,7 +1162,10 @@ mod tests {
         }
         // Binomial p = 1/4: σ = √(n p (1−p)) ≈ 87; allow 5σ.
         let expect = n as f64 / 4.0;
-        assert!((first as f64 - expect).abs() < 5.0 * (n as f64 * 0.25 * 0.75).sqrt(), "{first}");
+        assert!(
+            (first as f64 - expect).abs() < 5.0 * (n as f64 * 0.25 * 0.75).sqrt(),
+            "{first}"
+        );
         // Mean x of the big triangle = centroid (2+5+2)/3 = 3.
         let mean = sum_x_in_big / (n - first) as f64;
         assert!((mean - 3.0).abs() < 0.02, "mean {mean}");
@@ -1288,7 +1359,9 @@ mod tests {
         assert_eq!(st.spheres, 0);
         assert!(st.bvh_nodes > 0 && st.bytes > st.triangles * 12);
         assert!((prims.shape_area(0) - 4.0 * PI).abs() < 0.1);
-        let h = prims.intersect(&Ray::new(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z), f32::INFINITY).unwrap();
+        let h = prims
+            .intersect(&Ray::new(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z), f32::INFINITY)
+            .unwrap();
         assert!((h.t - 4.0).abs() < 1e-2 && h.ng.z > 0.99 && h.ns.z > 0.99);
     }
 }
