@@ -32,6 +32,23 @@ impl Rng {
     }
 }
 
+/// CPU seconds (user + system, all threads) used by this process so far,
+/// from `/proc/self/stat` (Linux, 100 ticks/s); 0 where unavailable. The
+/// build machine is shared, so wall-clock figures are inflated by other
+/// load; CPU seconds are not.
+fn cpu_seconds() -> f64 {
+    let Ok(s) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    let Some(rest) = s.rsplit_once(')').map(|(_, r)| r) else {
+        return 0.0;
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    // Fields after the command: state is 3rd overall, utime 14th, stime 15th.
+    let tick = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    (tick(11) + tick(12)) / 100.0
+}
+
 fn pool(n: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()
         .num_threads(n)
@@ -77,8 +94,8 @@ fn incoherent_rays(lo: Vec3, hi: Vec3, n: usize) -> Vec<Ray> {
         .collect()
 }
 
-/// Million rays per second; also the hit fraction.
-fn trace(p: &Primitives, rays: &[Ray], threads: usize, any: bool) -> (f64, f64) {
+/// Million rays per wall second and per CPU second; also the hit fraction.
+fn trace(p: &Primitives, rays: &[Ray], threads: usize, any: bool) -> (f64, f64, f64) {
     let pool = pool(threads);
     let run = || {
         pool.install(|| {
@@ -99,26 +116,34 @@ fn trace(p: &Primitives, rays: &[Ray], threads: usize, any: bool) -> (f64, f64) 
     };
     run(); // warm-up
     let t = Instant::now();
+    let c = cpu_seconds();
     let mut hits = 0;
-    let reps = 3;
+    let reps = 2;
     for _ in 0..reps {
         hits = run();
     }
     let s = t.elapsed().as_secs_f64() / reps as f64;
-    (rays.len() as f64 / s / 1e6, hits as f64 / rays.len() as f64)
+    let cs = (cpu_seconds() - c) / reps as f64;
+    let n = rays.len() as f64;
+    (n / s / 1e6, n / cs / 1e6, hits as f64 / n)
 }
 
 fn report(name: &str, parts: &[(Mesh, Transform)], eye: Vec3, target: Vec3, lo: Vec3, hi: Vec3) {
     println!("== {name}");
     let mut prims = None;
     for threads in [1, 2] {
-        let mut best = f64::INFINITY;
+        let (mut best, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
         for _ in 0..3 {
+            drop(prims.take());
+            let c = cpu_seconds();
             let p = build(parts, threads);
+            best_cpu = best_cpu.min(cpu_seconds() - c);
             best = best.min(p.stats().build_seconds);
             prims = Some(p);
         }
-        println!("  build ({threads} thread(s)), best of 3: {:.3} s", best);
+        println!(
+            "  build ({threads} thread(s)), best of 3: {best:.3} s wall (BVH only); {best_cpu:.2} CPU-s (add_mesh + BVH)"
+        );
     }
     let p = prims.unwrap();
     let st = p.stats();
@@ -130,14 +155,14 @@ fn report(name: &str, parts: &[(Mesh, Transform)], eye: Vec3, target: Vec3, lo: 
         st.bytes as f64 / (1 << 20) as f64,
         st.bytes as f64 / st.triangles as f64
     );
-    let primary = primary_rays(eye, target, 40.0, 1024);
-    let incoherent = incoherent_rays(lo, hi, 1 << 20);
+    let primary = primary_rays(eye, target, 40.0, 512);
+    let incoherent = incoherent_rays(lo, hi, 1 << 18);
     for (kind, rays) in [("primary", &primary), ("incoherent", &incoherent)] {
         for threads in [1, 2] {
-            let (c, hc) = trace(&p, rays, threads, false);
-            let (a, _) = trace(&p, rays, threads, true);
+            let (c, ccpu, hc) = trace(&p, rays, threads, false);
+            let (a, acpu, _) = trace(&p, rays, threads, true);
             println!(
-                "  {kind:<10} {threads} thread(s): closest {c:6.2} Mrays/s, any-hit {a:6.2} Mrays/s (hit fraction {hc:.2})"
+                "  {kind:<10} {threads} thread(s): closest {c:5.2} Mrays/s ({ccpu:5.2} per CPU-s), any-hit {a:5.2} Mrays/s ({acpu:5.2} per CPU-s), hit fraction {hc:.2}"
             );
         }
     }

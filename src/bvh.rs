@@ -3,8 +3,14 @@
 //!
 //! # Why a hand-written BVH (and not `obvhs` or `bvh`)
 //!
-//! * It meets the targets on the 2-core build machine (see
-//!   `benches/bvh.rs`: a 1M-triangle mesh builds in a few hundred ms).
+//! * It meets the build target on the 2-core build machine (see
+//!   `benches/bvh.rs`): a 1 003 520-triangle mesh takes 1.2 CPU-seconds
+//!   including `add_mesh` (measured on the shared machine, load average
+//!   ≈ 11, so wall-clock figures there were 3× higher), at 58 bytes per
+//!   triangle for all primitive and BVH storage. `obvhs` (faster to trace
+//!   with its 8-wide CWBVH) would add an indirection layer (its own
+//!   primitive ids and triangle copies) and a dependency whose
+//!   thread-count determinism we would have to verify.
 //! * The primitives are stored in BVH leaf order by [`crate::primitives`],
 //!   so a leaf is a contiguous range of tagged primitive references and no
 //!   extra indirection or per-primitive "primitive id" table is needed;
@@ -23,7 +29,7 @@
 //!
 //! `C = C_trav · A(N) + C_isect · (A(L)·|L| + A(R)·|R|)`
 //!
-//! (`A` = box surface area, `C_trav = C_isect = 1`) is chosen and the
+//! (`A` = box surface area, `C_isect = 1`, `C_trav` = [`C_TRAV`]) is chosen and the
 //! primitives are partitioned in place. A node becomes a leaf when it holds
 //! at most [`MAX_LEAF`] primitives and the leaf cost `A(N)·|N|` is not
 //! larger than the best split, or when no split separates the centroids
@@ -64,6 +70,9 @@ pub const PARALLEL_THRESHOLD: usize = 4096;
 /// Depth from which only median splits are made (bounds the tree depth to
 /// `MEDIAN_DEPTH + 32`).
 pub const MEDIAN_DEPTH: u32 = 48;
+/// Cost of visiting an interior node (two box tests) relative to one
+/// primitive test, in the SAH: `C = C_TRAV·A(N) + A(L)·|L| + A(R)·|R|`.
+pub const C_TRAV: f32 = 2.0;
 /// Traversal stack size (≥ the largest possible depth).
 const STACK_SIZE: usize = 96;
 
@@ -504,7 +513,7 @@ fn build_rec(out: &mut Vec<BvhNode>, refs: &mut [PrimRef], first: u32, bounds: A
     let (mid, lb, rb) = match split {
         Some(s) => {
             let leaf_cost = bounds.surface_area() * n as f32;
-            let split_cost = bounds.surface_area() + s.cost;
+            let split_cost = C_TRAV * bounds.surface_area() + s.cost;
             if n <= MAX_LEAF && leaf_cost <= split_cost {
                 out.push(leaf_node(bounds, first, n));
                 return;
