@@ -105,8 +105,9 @@ impl Camera {
         let tan_half_y = (fov_y * 0.5).tan();
         let lens = match lens {
             Lens::Thin {
-                aperture_radius, ..
-            } if aperture_radius == 0.0 => Lens::Pinhole,
+                aperture_radius: 0.0,
+                ..
+            } => Lens::Pinhole,
             l => l,
         };
         Self {
@@ -179,7 +180,10 @@ impl Camera {
                 let focus_point = q * *focus_distance;
                 Ray {
                     o: self.frame.to_world_point(lens_point),
-                    d: self.frame.to_world_dir(focus_point - lens_point).normalize(),
+                    d: self
+                        .frame
+                        .to_world_dir(focus_point - lens_point)
+                        .normalize(),
                 }
             }
         }
@@ -194,10 +198,16 @@ impl Camera {
     /// header and PNG text chunks.
     pub fn metadata(&self) -> Vec<(String, String)> {
         let mut m = vec![
-            ("dofray:camera_position".into(), fmt_vec(self.frame.position)),
+            (
+                "dofray:camera_position".into(),
+                fmt_vec(self.frame.position),
+            ),
             ("dofray:camera_forward".into(), fmt_vec(self.frame.forward)),
             ("dofray:camera_up".into(), fmt_vec(self.frame.up)),
-            ("dofray:fov_y_deg".into(), format!("{}", self.fov_y.to_degrees())),
+            (
+                "dofray:fov_y_deg".into(),
+                format!("{}", self.fov_y.to_degrees()),
+            ),
         ];
         match &self.lens {
             Lens::Pinhole => m.push(("dofray:lens_model".into(), "pinhole".into())),
@@ -207,7 +217,10 @@ impl Camera {
                 aperture,
             } => {
                 m.push(("dofray:lens_model".into(), "thin".into()));
-                m.push(("dofray:aperture_radius".into(), format!("{aperture_radius}")));
+                m.push((
+                    "dofray:aperture_radius".into(),
+                    format!("{aperture_radius}"),
+                ));
                 m.push(("dofray:focus_distance".into(), format!("{focus_distance}")));
                 m.push(("dofray:aperture_shape".into(), aperture.describe()));
             }
@@ -237,7 +250,11 @@ impl Camera {
                 aperture_radius,
                 focus_distance,
                 ..
-            } => 2.0 * aperture_radius * (z - focus_distance) / z / self.pixel_footprint(*focus_distance),
+            } => {
+                2.0 * aperture_radius * (z - focus_distance)
+                    / z
+                    / self.pixel_footprint(*focus_distance)
+            }
         }
     }
 }
@@ -300,7 +317,11 @@ mod tests {
             },
         ] {
             let cam = thin(ap);
-            for film in [Vec2::new(10.3, 20.7), Vec2::new(160.0, 100.0), Vec2::new(319.0, 199.0)] {
+            for film in [
+                Vec2::new(10.3, 20.7),
+                Vec2::new(160.0, 100.0),
+                Vec2::new(319.0, 199.0),
+            ] {
                 // The point on the focus plane seen through the lens centre.
                 let q = cam.film_to_plane(film) * 5.0;
                 let target = cam.frame.to_world_point(q);

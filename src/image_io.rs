@@ -1146,6 +1146,31 @@ fn build_exr(image: &OutputImage) -> Result<ExrWriteImage, String> {
     Ok(exr::image::Image::from_layer(layer))
 }
 
+/// Checks, before a long render, that `path` has a supported extension and
+/// that its folder exists.
+pub fn check_output_path(path: &Path) -> Result<(), ImageError> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if !matches!(ext.as_str(), "png" | "exr" | "pfm") {
+        return Err(ImageError::UnsupportedFormat {
+            path: path.to_path_buf(),
+        });
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(ImageError::Write {
+            path: path.to_path_buf(),
+            message: format!("folder '{}' does not exist", dir.display()),
+        });
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1972,29 +1997,4 @@ mod tests {
             ));
         }
     }
-}
-
-/// Checks, before a long render, that `path` has a supported extension and
-/// that its folder exists.
-pub fn check_output_path(path: &Path) -> Result<(), ImageError> {
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
-    if !matches!(ext.as_str(), "png" | "exr" | "pfm") {
-        return Err(ImageError::UnsupportedFormat {
-            path: path.to_path_buf(),
-        });
-    }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        return Err(ImageError::Write {
-            path: path.to_path_buf(),
-            message: format!("folder '{}' does not exist", dir.display()),
-        });
-    }
-    Ok(())
 }

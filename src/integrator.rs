@@ -88,7 +88,10 @@ pub fn trace(scene: &Scene, ray: Ray, s: &mut SampleStream, max_depth: i32) -> P
                 let w = if specular {
                     1.0
                 } else {
-                    power_heuristic(prev_pdf, scene.light_select.pmf(li as usize) * env.pdf(ray.d))
+                    power_heuristic(
+                        prev_pdf,
+                        scene.light_select.pmf(li as usize) * env.pdf(ray.d),
+                    )
                 };
                 radiance += beta * le * w;
             }
@@ -184,24 +187,25 @@ pub fn trace(scene: &Scene, ray: Ray, s: &mut SampleStream, max_depth: i32) -> P
         let wo_local = frame.to_local(wo);
 
         // Next-event estimation.
-        if !bsdf.is_specular() && !scene.lights.is_empty() {
-            if let Some(ls) = sample_light(scene, hit.p, ng, u_select, u_light) {
-                let wi_local = frame.to_local(ls.wi);
-                // Reject light from below the geometric surface (leaks
-                // through shading normals).
-                if ls.wi.dot(ng) > 0.0 {
-                    let (f, bsdf_pdf) = bsdf.eval(wo_local, wi_local);
-                    if f != Vec3::ZERO && {
-                        rays += 1;
-                        !scene.primitives.occluded(&ls.shadow, ls.shadow_t)
-                    } {
-                        let w = if ls.delta {
-                            1.0
-                        } else {
-                            power_heuristic(ls.pdf, bsdf_pdf)
-                        };
-                        radiance += beta * f * wi_local.z.abs() * ls.li * (w / ls.pdf);
-                    }
+        if !bsdf.is_specular()
+            && !scene.lights.is_empty()
+            && let Some(ls) = sample_light(scene, hit.p, ng, u_select, u_light)
+        {
+            let wi_local = frame.to_local(ls.wi);
+            // Reject light from below the geometric surface (leaks
+            // through shading normals).
+            if ls.wi.dot(ng) > 0.0 {
+                let (f, bsdf_pdf) = bsdf.eval(wo_local, wi_local);
+                if f != Vec3::ZERO && {
+                    rays += 1;
+                    !scene.primitives.occluded(&ls.shadow, ls.shadow_t)
+                } {
+                    let w = if ls.delta {
+                        1.0
+                    } else {
+                        power_heuristic(ls.pdf, bsdf_pdf)
+                    };
+                    radiance += beta * f * wi_local.z.abs() * ls.li * (w / ls.pdf);
                 }
             }
         }
@@ -242,7 +246,13 @@ pub fn trace(scene: &Scene, ray: Ray, s: &mut SampleStream, max_depth: i32) -> P
 
 /// Picks a light by power and samples it from the point `p` with (oriented)
 /// geometric normal `ng`.
-fn sample_light(scene: &Scene, p: Vec3, ng: Vec3, u_select: f32, u: glam::Vec2) -> Option<LightSample> {
+fn sample_light(
+    scene: &Scene,
+    p: Vec3,
+    ng: Vec3,
+    u_select: f32,
+    u: glam::Vec2,
+) -> Option<LightSample> {
     let (li, pmf, _) = scene.light_select.sample_discrete(u_select);
     if pmf <= 0.0 {
         return None;

@@ -38,7 +38,9 @@ impl Aperture {
         match self {
             Aperture::Circle => warp::square_to_concentric_disk(u),
             Aperture::Square => (2.0 * u - Vec2::ONE) * FRAC_1_SQRT_2,
-            Aperture::Polygon { blades, rotation } => warp::square_to_polygon(u, *blades, *rotation),
+            Aperture::Polygon { blades, rotation } => {
+                warp::square_to_polygon(u, *blades, *rotation)
+            }
         }
     }
 
@@ -57,7 +59,10 @@ impl Aperture {
             Aperture::Circle => "circle".into(),
             Aperture::Square => "square".into(),
             Aperture::Polygon { blades, rotation } => {
-                format!("polygon(blades={blades}, rotation_deg={})", rotation.to_degrees())
+                format!(
+                    "polygon(blades={blades}, rotation_deg={})",
+                    rotation.to_degrees()
+                )
             }
         }
     }

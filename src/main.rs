@@ -13,7 +13,11 @@ use std::time::Instant;
 const DEMO_SCENE: &str = include_str!("../scenes/demo.toml");
 
 #[derive(Parser)]
-#[command(name = "dofray", version, about = "A physically based ray tracer built around depth of field")]
+#[command(
+    name = "dofray",
+    version,
+    about = "A physically based ray tracer built around depth of field"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -111,7 +115,9 @@ fn main() -> ExitCode {
 fn load(scene: Option<&Path>, overrides: &Overrides) -> Result<LoadedScene, SceneError> {
     match scene {
         Some(p) => scene_build::load_scene_file(p, overrides),
-        None => scene_build::load_scene_str(DEMO_SCENE, Path::new("<demo>"), Path::new("."), overrides),
+        None => {
+            scene_build::load_scene_str(DEMO_SCENE, Path::new("<demo>"), Path::new("."), overrides)
+        }
     }
 }
 
@@ -138,7 +144,9 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
         }
     };
     let load_seconds = t_load.elapsed().as_secs_f64();
-    let LoadedScene { scene, settings, .. } = loaded;
+    let LoadedScene {
+        scene, settings, ..
+    } = loaded;
     if args.stats && !args.quiet {
         let s = scene.primitives.stats();
         println!(
@@ -159,8 +167,10 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     let bar = indicatif::ProgressBar::new(0);
     if show_progress {
         bar.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} tiles, ETA {eta}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            indicatif::ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} tiles, ETA {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
     } else {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());

@@ -52,7 +52,7 @@ impl SamplerKind {
 pub fn grid_dims(n: u32) -> (u32, u32) {
     let n = n.max(1);
     let mut rows = (n as f64).sqrt() as u32;
-    while rows > 1 && n % rows != 0 {
+    while rows > 1 && !n.is_multiple_of(rows) {
         rows -= 1;
     }
     (n / rows.max(1), rows.max(1))
@@ -169,7 +169,11 @@ impl SampleStream<'_> {
                 let n = cols * rows;
                 // A different permutation of the strata per pixel and per
                 // dimension pair decorrelates pixel and lens.
-                let cell = permute(self.index % n, n, (self.pixel_hash ^ mix64(d as u64)) as u32);
+                let cell = permute(
+                    self.index % n,
+                    n,
+                    (self.pixel_hash ^ mix64(d as u64)) as u32,
+                );
                 let (cx, cy) = (cell % cols, cell / cols);
                 let (jx, jy) = if s.kind == SamplerKind::Uniform {
                     (0.5, 0.5)
@@ -285,7 +289,8 @@ mod tests {
                 let l = st.lens_2d();
                 for (v, count) in [(p, &mut pix), (l, &mut lens)] {
                     assert!((0.0..1.0).contains(&v.x) && (0.0..1.0).contains(&v.y));
-                    let c = (v.x * cols as f32) as usize + (v.y * rows as f32) as usize * cols as usize;
+                    let c =
+                        (v.x * cols as f32) as usize + (v.y * rows as f32) as usize * cols as usize;
                     count[c] += 1;
                 }
             }

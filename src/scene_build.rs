@@ -146,8 +146,18 @@ fn apply_overrides(d: &mut SceneDescription, o: &Overrides) -> Vec<(String, &'st
     set!(o.height, d.film.height, "film.height", "--height");
     if o.aperture_radius.is_some() || o.focus_distance.is_some() {
         let cam = d.camera.get_or_insert_with(Default::default);
-        set!(o.aperture_radius, cam.lens.aperture_radius, "camera.lens.aperture_radius", "--aperture-radius");
-        set!(o.focus_distance, cam.lens.focus_distance, "camera.lens.focus_distance", "--focus-distance");
+        set!(
+            o.aperture_radius,
+            cam.lens.aperture_radius,
+            "camera.lens.aperture_radius",
+            "--aperture-radius"
+        );
+        set!(
+            o.focus_distance,
+            cam.lens.focus_distance,
+            "camera.lens.focus_distance",
+            "--focus-distance"
+        );
     }
     out
 }
@@ -171,7 +181,11 @@ struct Plan {
 
 enum TexturePlan {
     Ready(Texture),
-    Image { file: PathBuf, key: KeyPath, scale: Vec2 },
+    Image {
+        file: PathBuf,
+        key: KeyPath,
+        scale: Vec2,
+    },
 }
 
 enum ShapeKind {
@@ -190,7 +204,10 @@ struct ShapePlan {
 
 enum LightPlan {
     Ready(Light),
-    Environment { radiance: Vec3, map: Option<(PathBuf, KeyPath)> },
+    Environment {
+        radiance: Vec3,
+        map: Option<(PathBuf, KeyPath)>,
+    },
 }
 
 struct Assets {
@@ -276,7 +293,10 @@ impl Ctx {
             if k != "type" && !allowed.contains(&k.as_str()) {
                 return Err(self.err(
                     &path.key(&k),
-                    format!("is not a key of type '{kind}' (allowed: type, {})", allowed.join(", ")),
+                    format!(
+                        "is not a key of type '{kind}' (allowed: type, {})",
+                        allowed.join(", ")
+                    ),
                 ));
             }
         }
@@ -287,14 +307,21 @@ impl Ctx {
         options.iter().find(|o| **o == v).copied().ok_or_else(|| {
             self.err(
                 path,
-                format!("unknown value '{v}' (expected one of: {})", options.join(", ")),
+                format!(
+                    "unknown value '{v}' (expected one of: {})",
+                    options.join(", ")
+                ),
             )
         })
     }
 
     fn asset_path(&self, p: &str) -> PathBuf {
         let p = Path::new(p);
-        if p.is_absolute() { p.to_path_buf() } else { self.base_dir.join(p) }
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
     }
 
     fn validate(&self, d: &SceneDescription) -> R<Plan> {
@@ -309,25 +336,43 @@ impl Ctx {
             tex_ids.insert(name.clone(), textures.len() as u32);
             textures.push(self.texture(&path, t)?);
         }
-        let color_tex = |path: &KeyPath, c: &ColorOrTexture, textures: &mut Vec<TexturePlan>| -> R<u32> {
-            let v = match c {
-                ColorOrTexture::Texture(name) => {
-                    return tex_ids.get(name).copied().ok_or_else(|| {
-                        self.err(path, format!("unknown texture '{name}' (textures defined: {})", list(d.textures.keys())))
-                    });
-                }
-                ColorOrTexture::Grey(g) => self.color(path, &ColorValue::Grey(*g))?,
-                ColorOrTexture::Rgb(c) => self.color(path, &ColorValue::Rgb(*c))?,
+        let color_tex =
+            |path: &KeyPath, c: &ColorOrTexture, textures: &mut Vec<TexturePlan>| -> R<u32> {
+                let v = match c {
+                    ColorOrTexture::Texture(name) => {
+                        return tex_ids.get(name).copied().ok_or_else(|| {
+                            self.err(
+                                path,
+                                format!(
+                                    "unknown texture '{name}' (textures defined: {})",
+                                    list(d.textures.keys())
+                                ),
+                            )
+                        });
+                    }
+                    ColorOrTexture::Grey(g) => self.color(path, &ColorValue::Grey(*g))?,
+                    ColorOrTexture::Rgb(c) => self.color(path, &ColorValue::Rgb(*c))?,
+                };
+                textures.push(TexturePlan::Ready(Texture::Constant(v)));
+                Ok(textures.len() as u32 - 1)
             };
-            textures.push(TexturePlan::Ready(Texture::Constant(v)));
-            Ok(textures.len() as u32 - 1)
-        };
         let mut materials = Vec::new();
         let mut mat_ids = HashMap::new();
         for (name, m) in &d.materials {
             let path = root.key("materials").key(name);
             let kind = self.required(&path.key("type"), &m.kind, "a material")?;
-            let kind = self.choice(&path.key("type"), kind, &["diffuse", "mirror", "conductor", "dielectric", "glass", "emissive"])?;
+            let kind = self.choice(
+                &path.key("type"),
+                kind,
+                &[
+                    "diffuse",
+                    "mirror",
+                    "conductor",
+                    "dielectric",
+                    "glass",
+                    "emissive",
+                ],
+            )?;
             let mat = match kind {
                 "diffuse" => {
                     self.only_keys(&path, kind, &["albedo"])?;
@@ -347,13 +392,17 @@ impl Ctx {
                     self.only_keys(&path, kind, &["ior"])?;
                     let ior = self.positive(&path.key("ior"), m.ior.unwrap_or(1.5))?;
                     if ior == 1.0 || ior > 10.0 {
-                        return Err(self.err(&path.key("ior"), format!("must be in (0, 10] and not 1 (got {ior})")));
+                        return Err(self.err(
+                            &path.key("ior"),
+                            format!("must be in (0, 10] and not 1 (got {ior})"),
+                        ));
                     }
                     Material::Dielectric { ior }
                 }
                 _ => {
                     self.only_keys(&path, kind, &["radiance"])?;
-                    let r = self.required(&path.key("radiance"), &m.radiance, "an emissive material")?;
+                    let r =
+                        self.required(&path.key("radiance"), &m.radiance, "an emissive material")?;
                     Material::Emissive {
                         radiance: color_tex(&path.key("radiance"), r, &mut textures)?,
                     }
@@ -372,7 +421,11 @@ impl Ctx {
         for (i, l) in d.lights.iter().enumerate() {
             let path = root.key("lights").index(i);
             let kind = self.required(&path.key("type"), &l.kind, "a light")?;
-            let kind = self.choice(&path.key("type"), kind, &["point", "directional", "environment"])?;
+            let kind = self.choice(
+                &path.key("type"),
+                kind,
+                &["point", "directional", "environment"],
+            )?;
             let lp = match kind {
                 "point" => {
                     self.only_keys(&path, kind, &["position", "intensity"])?;
@@ -385,8 +438,13 @@ impl Ctx {
                 }
                 "directional" => {
                     self.only_keys(&path, kind, &["direction", "irradiance"])?;
-                    let dir = self.required(&path.key("direction"), &l.direction, "a directional light")?;
-                    let e = self.required(&path.key("irradiance"), &l.irradiance, "a directional light")?;
+                    let dir =
+                        self.required(&path.key("direction"), &l.direction, "a directional light")?;
+                    let e = self.required(
+                        &path.key("irradiance"),
+                        &l.irradiance,
+                        "a directional light",
+                    )?;
                     let dir = self.vec3(&path.key("direction"), *dir)?;
                     let Some(direction) = dir.try_normalize() else {
                         return Err(self.err(&path.key("direction"), "must not be the zero vector"));
@@ -399,7 +457,9 @@ impl Ctx {
                 _ => {
                     self.only_keys(&path, kind, &["radiance", "map"])?;
                     if env_seen {
-                        return Err(self.err(&path.key("type"), "only one environment light is allowed"));
+                        return Err(
+                            self.err(&path.key("type"), "only one environment light is allowed")
+                        );
                     }
                     env_seen = true;
                     let radiance = match &l.radiance {
@@ -408,7 +468,10 @@ impl Ctx {
                     };
                     LightPlan::Environment {
                         radiance,
-                        map: l.map.as_ref().map(|m| (self.asset_path(m), path.key("map"))),
+                        map: l
+                            .map
+                            .as_ref()
+                            .map(|m| (self.asset_path(m), path.key("map"))),
                     }
                 }
             };
@@ -433,7 +496,10 @@ impl Ctx {
             match v {
                 None => Ok(default),
                 Some(v) if (1..=MAX_IMAGE_SIDE).contains(&v) => Ok(v as u32),
-                Some(v) => Err(self.err(&film.key(key), format!("must be between 1 and {MAX_IMAGE_SIDE} pixels (got {v})"))),
+                Some(v) => Err(self.err(
+                    &film.key(key),
+                    format!("must be between 1 and {MAX_IMAGE_SIDE} pixels (got {v})"),
+                )),
             }
         };
         s.width = side("width", d.film.width, s.width)?;
@@ -441,7 +507,10 @@ impl Ctx {
         if s.width as i64 * s.height as i64 > MAX_IMAGE_PIXELS {
             return Err(self.err(
                 &film.key("width"),
-                format!("image of {}×{} pixels is larger than the limit of {MAX_IMAGE_PIXELS} pixels", s.width, s.height),
+                format!(
+                    "image of {}×{} pixels is larger than the limit of {MAX_IMAGE_PIXELS} pixels",
+                    s.width, s.height
+                ),
             ));
         }
         let filter = d.film.filter.as_deref().unwrap_or("box");
@@ -455,38 +524,62 @@ impl Ctx {
                 Filter::Box
             }
             _ => {
-                let sigma = self.positive(&film.key("filter_sigma"), d.film.filter_sigma.unwrap_or(0.5))?;
-                let radius = self.positive(&film.key("filter_radius"), d.film.filter_radius.unwrap_or(3.0 * sigma as f64))?;
+                let sigma = self.positive(
+                    &film.key("filter_sigma"),
+                    d.film.filter_sigma.unwrap_or(0.5),
+                )?;
+                let radius = self.positive(
+                    &film.key("filter_radius"),
+                    d.film.filter_radius.unwrap_or(3.0 * sigma as f64),
+                )?;
                 Filter::Gaussian { sigma, radius }
             }
         };
         if let Some(spp) = d.render.spp {
             if !(1..=MAX_SPP).contains(&spp) {
-                return Err(self.err(&render.key("spp"), format!("must be between 1 and {MAX_SPP} (got {spp})")));
+                return Err(self.err(
+                    &render.key("spp"),
+                    format!("must be between 1 and {MAX_SPP} (got {spp})"),
+                ));
             }
             s.spp = spp as u32;
         }
         if let Some(m) = d.render.max_depth {
             if !(-1..=1024).contains(&m) || m == 0 {
-                return Err(self.err(&render.key("max_depth"), format!("must be -1 (unlimited) or between 1 and 1024 (got {m})")));
+                return Err(self.err(
+                    &render.key("max_depth"),
+                    format!("must be -1 (unlimited) or between 1 and 1024 (got {m})"),
+                ));
             }
             s.max_depth = m as i32;
         }
         if let Some(seed) = d.render.seed {
             if seed < 0 {
-                return Err(self.err(&render.key("seed"), format!("must not be negative (got {seed})")));
+                return Err(self.err(
+                    &render.key("seed"),
+                    format!("must not be negative (got {seed})"),
+                ));
             }
             s.seed = seed as u64;
         }
         if let Some(t) = d.render.threads {
             if !(1..=1024).contains(&t) {
-                return Err(self.err(&render.key("threads"), format!("must be between 1 and 1024 (got {t})")));
+                return Err(self.err(
+                    &render.key("threads"),
+                    format!("must be between 1 and 1024 (got {t})"),
+                ));
             }
             s.threads = Some(t as usize);
         }
         if let Some(name) = &d.render.sampler {
             s.sampler = SamplerKind::from_name(name).ok_or_else(|| {
-                self.err(&render.key("sampler"), format!("unknown sampler '{name}' (expected one of: {})", SamplerKind::NAMES.join(", ")))
+                self.err(
+                    &render.key("sampler"),
+                    format!(
+                        "unknown sampler '{name}' (expected one of: {})",
+                        SamplerKind::NAMES.join(", ")
+                    ),
+                )
             })?;
         }
         Ok(s)
@@ -501,10 +594,16 @@ impl Ctx {
         let up = self.vec3(&path.key("up"), c.up.unwrap_or([0.0, 1.0, 0.0]))?;
         let fov = self.finite(&path.key("fov"), c.fov.unwrap_or(40.0))?;
         if !(fov > 0.0 && fov < 180.0) {
-            return Err(self.err(&path.key("fov"), format!("must be strictly between 0 and 180 degrees (got {fov})")));
+            return Err(self.err(
+                &path.key("fov"),
+                format!("must be strictly between 0 and 180 degrees (got {fov})"),
+            ));
         }
         let frame = CameraFrame::look_at(position, look_at, up).ok_or_else(|| {
-            self.err(&path.key("look_at"), "must differ from position, and the view direction must not be parallel to up")
+            self.err(
+                &path.key("look_at"),
+                "must differ from position, and the view direction must not be parallel to up",
+            )
         })?;
         let lp = path.key("lens");
         let l = &c.lens;
@@ -516,14 +615,20 @@ impl Ctx {
         let lens = match model {
             "pinhole" => {
                 for k in ["aperture_radius", "focus_distance", "aperture"] {
-                    if self.locator.keys(&lp).iter().any(|x| x == k) || self.overridden.iter().any(|(o, _)| o.ends_with(k)) {
+                    if self.locator.keys(&lp).iter().any(|x| x == k)
+                        || self.overridden.iter().any(|(o, _)| o.ends_with(k))
+                    {
                         return Err(self.err(&lp.key(k), "only applies to model = \"thin\""));
                     }
                 }
                 Lens::Pinhole
             }
             _ => {
-                let r = self.required(&lp.key("aperture_radius"), &l.aperture_radius, "a thin lens")?;
+                let r = self.required(
+                    &lp.key("aperture_radius"),
+                    &l.aperture_radius,
+                    "a thin lens",
+                )?;
                 let aperture_radius = self.non_negative(&lp.key("aperture_radius"), *r)?;
                 let focus_distance = match l.focus_distance {
                     Some(f) => self.positive(&lp.key("focus_distance"), f)?,
@@ -550,7 +655,10 @@ impl Ctx {
             },
             Some(ApertureDesc::Polygon(p)) => {
                 if !(3..=16).contains(&p.blades) {
-                    return Err(self.err(&path.key("blades"), format!("must be between 3 and 16 (got {})", p.blades)));
+                    return Err(self.err(
+                        &path.key("blades"),
+                        format!("must be between 3 and 16 (got {})", p.blades),
+                    ));
                 }
                 let rot = self.finite(&path.key("rotation_deg"), p.rotation_deg)?;
                 Aperture::Polygon {
@@ -563,7 +671,18 @@ impl Ctx {
 
     fn texture(&self, path: &KeyPath, t: &scene_file::TextureDesc) -> R<TexturePlan> {
         let kind = self.required(&path.key("type"), &t.kind, "a texture")?;
-        let kind = self.choice(&path.key("type"), kind, &["constant", "checker", "solid_checker", "image", "marble", "wood"])?;
+        let kind = self.choice(
+            &path.key("type"),
+            kind,
+            &[
+                "constant",
+                "checker",
+                "solid_checker",
+                "image",
+                "marble",
+                "wood",
+            ],
+        )?;
         let col = |k: &str, v: &Option<ColorValue>, def: f64| -> R<Vec3> {
             self.color(&path.key(k), v.as_ref().unwrap_or(&ColorValue::Grey(def)))
         };
@@ -602,7 +721,10 @@ impl Ctx {
                 self.only_keys(path, kind, &["file", "uv_scale"])?;
                 let f = self.required(&path.key("file"), &t.file, "an image texture")?;
                 let s = t.uv_scale.unwrap_or([1.0, 1.0]);
-                let scale = Vec2::new(self.positive(&path.key("uv_scale").index(0), s[0])?, self.positive(&path.key("uv_scale").index(1), s[1])?);
+                let scale = Vec2::new(
+                    self.positive(&path.key("uv_scale").index(0), s[0])?,
+                    self.positive(&path.key("uv_scale").index(1), s[1])?,
+                );
                 TexturePlan::Image {
                     file: self.asset_path(f),
                     key: path.key("file"),
@@ -611,13 +733,21 @@ impl Ctx {
             }
             _ => {
                 self.only_keys(path, kind, &["a", "b", "scale", "turbulence", "space"])?;
-                let pattern = if kind == "marble" { NoisePattern::Marble } else { NoisePattern::Wood };
+                let pattern = if kind == "marble" {
+                    NoisePattern::Marble
+                } else {
+                    NoisePattern::Wood
+                };
                 TexturePlan::Ready(Texture::Noise {
                     pattern,
                     a: col("a", &t.a, if kind == "marble" { 0.9 } else { 0.55 })?,
                     b: col("b", &t.b, if kind == "marble" { 0.2 } else { 0.3 })?,
                     scale: self.positive(&path.key("scale"), t.scale.unwrap_or(1.0))?,
-                    turbulence: self.non_negative(&path.key("turbulence"), t.turbulence.unwrap_or(if kind == "marble" { 5.0 } else { 1.0 }))?,
+                    turbulence: self.non_negative(
+                        &path.key("turbulence"),
+                        t.turbulence
+                            .unwrap_or(if kind == "marble" { 5.0 } else { 1.0 }),
+                    )?,
                     space: space(&t.space)?,
                 })
             }
@@ -639,7 +769,13 @@ impl Ctx {
         }
         let m = self.required(&path.key("material"), &s.material, "a shape")?;
         let material = *mat_ids.get(m).ok_or_else(|| {
-            self.err(&path.key("material"), format!("unknown material '{m}' (materials defined: {})", list(d.materials.keys())))
+            self.err(
+                &path.key("material"),
+                format!(
+                    "unknown material '{m}' (materials defined: {})",
+                    list(d.materials.keys())
+                ),
+            )
         })?;
         let translate = self.vec3(&path.key("translate"), s.translate.unwrap_or([0.0; 3]))?;
         let rotate = self.vec3(&path.key("rotate"), s.rotate.unwrap_or([0.0; 3]))?;
@@ -670,11 +806,23 @@ impl Ctx {
             }
             "quad" => {
                 self.only_keys(path, kind, &with(&["corner", "edge_u", "edge_v"]))?;
-                let c = self.vec3(&path.key("corner"), *self.required(&path.key("corner"), &s.corner, "a quad")?)?;
-                let u = self.vec3(&path.key("edge_u"), *self.required(&path.key("edge_u"), &s.edge_u, "a quad")?)?;
-                let v = self.vec3(&path.key("edge_v"), *self.required(&path.key("edge_v"), &s.edge_v, "a quad")?)?;
+                let c = self.vec3(
+                    &path.key("corner"),
+                    *self.required(&path.key("corner"), &s.corner, "a quad")?,
+                )?;
+                let u = self.vec3(
+                    &path.key("edge_u"),
+                    *self.required(&path.key("edge_u"), &s.edge_u, "a quad")?,
+                )?;
+                let v = self.vec3(
+                    &path.key("edge_v"),
+                    *self.required(&path.key("edge_v"), &s.edge_v, "a quad")?,
+                )?;
                 if u.cross(v).length() <= 1e-12 {
-                    return Err(self.err(&path.key("edge_v"), "edge_u and edge_v must not be parallel or zero"));
+                    return Err(self.err(
+                        &path.key("edge_v"),
+                        "edge_u and edge_v must not be parallel or zero",
+                    ));
                 }
                 ShapeKind::Quad {
                     corner: transform.point(c),
@@ -683,7 +831,11 @@ impl Ctx {
                 }
             }
             _ => {
-                self.only_keys(path, kind, &with(&["file", "positions", "indices", "normals", "uvs"]))?;
+                self.only_keys(
+                    path,
+                    kind,
+                    &with(&["file", "positions", "indices", "normals", "uvs"]),
+                )?;
                 match (&s.file, &s.positions) {
                     (Some(f), None) => {
                         for k in ["indices", "normals", "uvs"] {
@@ -691,11 +843,23 @@ impl Ctx {
                                 return Err(self.err(&path.key(k), "cannot be combined with file"));
                             }
                         }
-                        ShapeKind::MeshFile { file: self.asset_path(f) }
+                        ShapeKind::MeshFile {
+                            file: self.asset_path(f),
+                        }
                     }
                     (None, Some(_)) => ShapeKind::MeshInline(self.inline_mesh(path, s)?),
-                    (Some(_), Some(_)) => return Err(self.err(&path.key("positions"), "give either file or positions, not both")),
-                    (None, None) => return Err(self.err(&path.key("file"), "missing: a mesh needs file or positions + indices")),
+                    (Some(_), Some(_)) => {
+                        return Err(self.err(
+                            &path.key("positions"),
+                            "give either file or positions, not both",
+                        ));
+                    }
+                    (None, None) => {
+                        return Err(self.err(
+                            &path.key("file"),
+                            "missing: a mesh needs file or positions + indices",
+                        ));
+                    }
                 }
             }
         };
@@ -723,7 +887,14 @@ impl Ctx {
             let mut tri = [0u32; 3];
             for k in 0..3 {
                 if t[k] < 0 || t[k] as usize >= positions.len() {
-                    return Err(self.err(&path.key("indices").index(i), format!("vertex index {} is out of range (mesh has {} positions)", t[k], positions.len())));
+                    return Err(self.err(
+                        &path.key("indices").index(i),
+                        format!(
+                            "vertex index {} is out of range (mesh has {} positions)",
+                            t[k],
+                            positions.len()
+                        ),
+                    ));
                 }
                 tri[k] = t[k] as u32;
             }
@@ -736,13 +907,18 @@ impl Ctx {
             None => Vec::new(),
             Some(n) => {
                 if n.len() != positions.len() {
-                    return Err(self.err(&path.key("normals"), format!("has {} entries, positions has {}", n.len(), positions.len())));
+                    return Err(self.err(
+                        &path.key("normals"),
+                        format!("has {} entries, positions has {}", n.len(), positions.len()),
+                    ));
                 }
                 n.iter()
                     .enumerate()
                     .map(|(i, v)| {
                         let v = self.vec3(&path.key("normals").index(i), *v)?;
-                        v.try_normalize().ok_or_else(|| self.err(&path.key("normals").index(i), "must not be zero"))
+                        v.try_normalize().ok_or_else(|| {
+                            self.err(&path.key("normals").index(i), "must not be zero")
+                        })
                     })
                     .collect::<R<Vec<_>>>()?
             }
@@ -751,7 +927,10 @@ impl Ctx {
             None => Vec::new(),
             Some(u) => {
                 if u.len() != positions.len() {
-                    return Err(self.err(&path.key("uvs"), format!("has {} entries, positions has {}", u.len(), positions.len())));
+                    return Err(self.err(
+                        &path.key("uvs"),
+                        format!("has {} entries, positions has {}", u.len(), positions.len()),
+                    ));
                 }
                 u.iter()
                     .enumerate()
@@ -781,7 +960,10 @@ impl Ctx {
             }
         }
         for l in &plan.lights {
-            if let LightPlan::Environment { map: Some((f, k)), .. } = l {
+            if let LightPlan::Environment {
+                map: Some((f, k)), ..
+            } = l
+            {
                 image_files.push((f.clone(), k.clone()));
             }
         }
@@ -845,20 +1027,37 @@ impl Ctx {
         for (i, s) in plan.shapes.into_iter().enumerate() {
             let id = i as u32;
             match &s.kind {
-                ShapeKind::Sphere { center, radius } => builder.add_sphere(*center, *radius, &s.transform, id),
-                ShapeKind::Quad { corner, u, v } => builder.add_quad(*corner, *u, *v, &s.transform, id),
-                ShapeKind::MeshFile { file } => builder.add_mesh(&assets.meshes[file], &s.transform, id),
+                ShapeKind::Sphere { center, radius } => {
+                    builder.add_sphere(*center, *radius, &s.transform, id)
+                }
+                ShapeKind::Quad { corner, u, v } => {
+                    builder.add_quad(*corner, *u, *v, &s.transform, id)
+                }
+                ShapeKind::MeshFile { file } => {
+                    builder.add_mesh(&assets.meshes[file], &s.transform, id)
+                }
                 ShapeKind::MeshInline(m) => builder.add_mesh(m, &s.transform, id),
             }
             shapes.push(s.info);
         }
         let primitives = builder.build();
-        let scene = Scene::new(plan.camera, primitives, shapes, plan.materials, textures, lights);
+        let scene = Scene::new(
+            plan.camera,
+            primitives,
+            shapes,
+            plan.materials,
+            textures,
+            lights,
+        );
         Ok((scene, plan.settings))
     }
 }
 
 fn list<'a>(names: impl Iterator<Item = &'a String>) -> String {
     let v: Vec<&str> = names.map(|s| s.as_str()).collect();
-    if v.is_empty() { "none".into() } else { v.join(", ") }
+    if v.is_empty() {
+        "none".into()
+    } else {
+        v.join(", ")
+    }
 }

@@ -158,7 +158,9 @@ mod tests {
     fn cosine_hemisphere_mean_cos() {
         // E[cos θ] under p = cos/π is 2/3.
         let n = 100;
-        let mean: f32 = grid(n).map(|u| square_to_cosine_hemisphere(u).z).sum::<f32>()
+        let mean: f32 = grid(n)
+            .map(|u| square_to_cosine_hemisphere(u).z)
+            .sum::<f32>()
             / (n * n) as f32;
         assert!((mean - 2.0 / 3.0).abs() < 2e-3, "{mean}");
     }

@@ -105,13 +105,12 @@ impl Locator {
         for seg in &path.0 {
             let next = match seg {
                 Segment::Key(k) => {
-                    if let Some(t) = item.as_table_like() {
-                        // The key's own span is the most precise anchor.
-                        if let Some((key, _)) = t.get_key_value(k) {
-                            if let Some(s) = key.span() {
-                                best = Some(s);
-                            }
-                        }
+                    // The key's own span is the most precise anchor.
+                    if let Some(t) = item.as_table_like()
+                        && let Some((key, _)) = t.get_key_value(k)
+                        && let Some(s) = key.span()
+                    {
+                        best = Some(s);
                     }
                     item.get(k.as_str())
                 }
@@ -123,10 +122,10 @@ impl Locator {
                         if !matches!(seg, Segment::Key(_)) || best.is_none() {
                             best = Some(s);
                         }
-                    } else if let Some(t) = n.as_table() {
-                        if let Some(s) = t.span() {
-                            best = Some(s);
-                        }
+                    } else if let Some(t) = n.as_table()
+                        && let Some(s) = t.span()
+                    {
+                        best = Some(s);
                     }
                     item = n;
                 }
