@@ -654,7 +654,9 @@ irradiance = 3
         let mut uniform = l.settings.clone();
         uniform.adaptive = None;
         let u = render(&l.scene, &uniform, None).unwrap();
-        let at_max: Vec<usize> = (0..u.pixels.len()).filter(|&i| adaptive.spp[i] == 64).collect();
+        let at_max: Vec<usize> = (0..u.pixels.len())
+            .filter(|&i| adaptive.spp[i] == 64)
+            .collect();
         assert!(at_max.len() > 100, "{}", at_max.len());
         for i in at_max {
             assert_eq!(adaptive.pixels[i], u.pixels[i], "pixel {i}");
