@@ -7,7 +7,7 @@
 use glam::Vec2;
 
 /// A piecewise-constant density on [0,1) with `n` equal-width bins.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Distribution1D {
     /// Non-negative bin weights as given.
     pub func: Vec<f32>,
@@ -112,7 +112,7 @@ const ONE_MINUS: f32 = 1.0 - f32::EPSILON / 2.0;
 
 /// A piecewise-constant density on [0,1)² over a `width × height` grid
 /// (row 0 at v = 0): marginal over rows, conditional within each row.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Distribution2D {
     conditional: Vec<Distribution1D>,
     marginal: Distribution1D,

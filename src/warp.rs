@@ -116,6 +116,93 @@ pub fn polygon_area(n: u32) -> f32 {
     0.5 * n as f32 * (TAU / n as f32).sin()
 }
 
+/// Uniform point in a regular polygon with curved blades: `n ≥ 3` corners on
+/// the unit circle at the angles of [`square_to_polygon`], and between two
+/// corners a boundary that blends the straight edge toward the circular arc.
+///
+/// In wedge coordinates (angle `ψ ∈ [−α, α]` from the wedge's mid-line,
+/// `α = π/n`) the boundary radius is
+/// `r_b(ψ)² = (1−k)·cos²α / cos²ψ + k`, `k = roundness ∈ [0, 1]`: the straight
+/// edge (`r = cos α / cos ψ`) at `k = 0`, the unit circle at `k = 1`, and the
+/// corners stay on the unit circle for every `k`.
+///
+/// Area-uniform without rejection: `u.x` picks one of the `n` equal wedges
+/// and, rescaled, the angle by inverting the wedge's area CDF
+/// `F(ψ) = ½[(1−k)cos²α·tan ψ + kψ]` (Newton with a bisection bracket; the
+/// map is monotone in `u.x`); `u.y` is the radial coordinate,
+/// `r = r_b(ψ)·√u.y`. Both are monotone, so stratification is kept.
+/// Density `1/area`, area from [`rounded_polygon_area`].
+pub fn square_to_rounded_polygon(u: Vec2, n: u32, rotation: f32, roundness: f32) -> Vec2 {
+    let nf = n as f64;
+    let s = u.x as f64 * nf;
+    let wedge = (s as u32).min(n - 1);
+    let ux = (s - wedge as f64).clamp(0.0, 1.0);
+    let alpha = std::f64::consts::PI / nf;
+    let k = roundness.clamp(0.0, 1.0) as f64;
+    let a = (1.0 - k) * alpha.cos() * alpha.cos();
+    // Twice the area CDF (odd in ψ) and its derivative r_b².
+    let f = |p: f64| a * p.tan() + k * p;
+    let total = f(alpha);
+    let target = (2.0 * ux - 1.0) * total;
+    let (mut lo, mut hi) = (-alpha, alpha);
+    let mut psi = target / (a + k);
+    psi = psi.clamp(lo, hi);
+    for _ in 0..32 {
+        let v = f(psi) - target;
+        if v.abs() < 1e-12 {
+            break;
+        }
+        if v > 0.0 {
+            hi = psi;
+        } else {
+            lo = psi;
+        }
+        let c = psi.cos();
+        let d = a / (c * c) + k;
+        let mut next = psi - v / d;
+        if !(next > lo && next < hi) {
+            next = 0.5 * (lo + hi);
+        }
+        if (next - psi).abs() < 1e-10 {
+            psi = next;
+            break;
+        }
+        psi = next;
+    }
+    let c = psi.cos();
+    let rb = (a / (c * c) + k).sqrt();
+    let r = rb * (u.y as f64).max(0.0).sqrt();
+    let angle = std::f64::consts::FRAC_PI_2 + rotation as f64 + std::f64::consts::TAU * wedge as f64 / nf + alpha + psi;
+    Vec2::new((r * angle.cos()) as f32, (r * angle.sin()) as f32)
+}
+
+/// Area of the rounded polygon of [`square_to_rounded_polygon`] (unit
+/// circumradius): `n·[(1−k)·sin α·cos α + k·α]`, `α = π/n`; the straight
+/// polygon's area at `k = 0`, π at `k = 1`.
+pub fn rounded_polygon_area(n: u32, roundness: f32) -> f32 {
+    let alpha = PI / n as f32;
+    let k = roundness.clamp(0.0, 1.0);
+    n as f32 * ((1.0 - k) * alpha.sin() * alpha.cos() + k * alpha)
+}
+
+/// True if `p` lies inside the rounded polygon of
+/// [`square_to_rounded_polygon`] (boundary included, tolerance `eps`).
+pub fn rounded_polygon_contains(p: Vec2, n: u32, rotation: f32, roundness: f32, eps: f32) -> bool {
+    let r = p.length();
+    if r == 0.0 {
+        return true;
+    }
+    let alpha = PI / n as f32;
+    let k = roundness.clamp(0.0, 1.0);
+    // Angle from the first wedge's mid-line, folded into [−α, α].
+    let phi = p.y.atan2(p.x) - (FRAC_PI_2 + rotation + alpha);
+    let w = TAU / n as f32;
+    let psi = phi - w * (phi / w).round();
+    let c = alpha.cos();
+    let rb = ((1.0 - k) * c * c / (psi.cos() * psi.cos()) + k).sqrt();
+    r <= rb + eps
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
