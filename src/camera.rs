@@ -8,10 +8,142 @@
 //!   view axis toward the scene, +x right, +y up. Depth means view-space z
 //!   (distance along the view axis), not distance from the eye.
 //! - The virtual image plane sits at z = 1 with half-height `tan(fov/2)`.
+//!   Lens shift moves the image window on that plane ([`LensOptions::shift`]).
+//!
+//! Photographic units ([`Sensor`]): a focal length and a sensor in mm, and
+//! `units_per_meter` for the scene's scale (`world = mm/1000·units_per_meter`).
+//! Focus is *planar*: `focus_distance` is measured along the view axis and
+//! every point of the plane `z = focus_distance` is sharp (a real lens's
+//! plane of focus), unlike radial focus (a sphere of constant distance from
+//! the eye, sharp only at the centre of a wide view). A tilted lens turns
+//! that plane about the hinge line (Scheimpflug; [`LensOptions::tilt`]).
 
 use crate::geometry::Ray;
 use crate::lens::Aperture;
 use glam::{Vec2, Vec3};
+
+/// Full-frame sensor width, mm (the default).
+pub const FULL_FRAME_WIDTH_MM: f32 = 36.0;
+/// Full-frame sensor height, mm (the default).
+pub const FULL_FRAME_HEIGHT_MM: f32 = 24.0;
+
+/// The photographic description of the camera: focal length and sensor in
+/// millimetres, and the scene's scale.
+///
+/// The film (the rendered image) is the largest rectangle of its own aspect
+/// ratio centred inside the sensor: if the film is wider than the sensor
+/// (`w/h ≥ W/H`) it spans the sensor's width and is cropped vertically,
+/// otherwise it spans the sensor's height. `film_height_mm` is the height
+/// of that rectangle, and the vertical field of view is
+/// `fov_y = 2·atan(film_height_mm / (2·focal_length_mm))`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sensor {
+    /// Focal length, mm.
+    pub focal_length_mm: f32,
+    /// Sensor width, mm (default 36).
+    pub width_mm: f32,
+    /// Sensor height, mm (default 24).
+    pub height_mm: f32,
+    /// Height of the part of the sensor the film covers, mm.
+    pub film_height_mm: f32,
+    /// World units per metre (default 1: the scene is in metres).
+    pub units_per_meter: f32,
+}
+
+impl Sensor {
+    /// Height, mm, of the film (`film_w × film_h` pixels) fitted inside a
+    /// `width_mm × height_mm` sensor: `min(H, W·h/w)`.
+    pub fn fit_height_mm(width_mm: f32, height_mm: f32, film_w: u32, film_h: u32) -> f32 {
+        height_mm.min(width_mm * film_h as f32 / film_w as f32)
+    }
+
+    /// The sensor whose focal length gives vertical field of view `fov_y`
+    /// (radians) for the film fitted into `width_mm × height_mm`.
+    pub fn from_fov(
+        fov_y: f32,
+        width_mm: f32,
+        height_mm: f32,
+        film_w: u32,
+        film_h: u32,
+        units_per_meter: f32,
+    ) -> Self {
+        let film_height_mm = Self::fit_height_mm(width_mm, height_mm, film_w, film_h);
+        Self {
+            focal_length_mm: film_height_mm / (2.0 * (0.5 * fov_y).tan()),
+            width_mm,
+            height_mm,
+            film_height_mm,
+            units_per_meter,
+        }
+    }
+
+    /// Vertical field of view, radians: `2·atan(film_height / (2f))`.
+    pub fn fov_y(&self) -> f32 {
+        2.0 * (self.film_height_mm / (2.0 * self.focal_length_mm)).atan()
+    }
+
+    /// Millimetres → world units: `mm/1000·units_per_meter`.
+    #[inline]
+    pub fn mm_to_world(&self, mm: f32) -> f32 {
+        mm / 1000.0 * self.units_per_meter
+    }
+
+    /// World units → millimetres.
+    #[inline]
+    pub fn world_to_mm(&self, w: f32) -> f32 {
+        w * 1000.0 / self.units_per_meter
+    }
+
+    /// Focal length, world units.
+    pub fn focal_length(&self) -> f32 {
+        self.mm_to_world(self.focal_length_mm)
+    }
+
+    /// Aperture radius (world units) of f-number `n`: `f/(2N)`.
+    pub fn aperture_radius_for(&self, f_number: f32) -> f32 {
+        self.focal_length() / (2.0 * f_number)
+    }
+}
+
+/// Thin-lens options beyond the aperture shape. `Default` is a plain lens.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LensOptions {
+    /// Anamorphic squeeze of the aperture: lens x is multiplied by `aspect`
+    /// (y unchanged), so the bokeh is `aspect` times as wide as it is tall
+    /// (`0.5`: the tall ovals of a 2× anamorphic lens). Default 1.
+    pub aspect: f32,
+    /// Optical vignetting strength (cat's-eye bokeh), ≥ 0; 0 = off. A second
+    /// circular stop of the aperture's radius, displaced toward the image
+    /// centre by `cat_eye · ρ` aperture radii, where `ρ` is the film
+    /// position's distance from the optical axis relative to the image's
+    /// half-diagonal (1 in the corners). Lens points outside it are blocked
+    /// (ray weight 0): light is lost toward the frame edges, as in a real
+    /// lens, and the bokeh turns into the two stops' intersection.
+    pub cat_eye: f32,
+    /// Lens tilt, radians: `x` about the camera's horizontal axis (positive
+    /// swings the plane of focus so its near part lies below the camera —
+    /// a ground plane), `y` about the vertical axis (positive: near part to
+    /// the right). See [`Camera::generate_ray`] for the geometry.
+    pub tilt: Vec2,
+    /// Lens shift, image-plane units (z = 1; positive x right, y up): the
+    /// image window moves by this much, the perspective stays.
+    pub shift: Vec2,
+    /// Radiance factor of every camera ray (the exposure of an image
+    /// aperture, see [`crate::lens::ImageAperture::exposure`]). Default 1.
+    pub exposure: f32,
+}
+
+impl Default for LensOptions {
+    fn default() -> Self {
+        Self {
+            aspect: 1.0,
+            cat_eye: 0.0,
+            tilt: Vec2::ZERO,
+            shift: Vec2::ZERO,
+            exposure: 1.0,
+        }
+    }
+}
 
 /// Camera placement: an orthonormal frame in world space.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -95,6 +227,16 @@ pub struct Camera {
     tan_half_y: f32,
     /// Image-plane units (at z = 1) per pixel: `2·tan(fov_y/2)/height`.
     plane_per_pixel: f32,
+    /// Photographic description (derived from the fov and a full-frame
+    /// sensor unless set by [`Camera::with_optics`]).
+    pub sensor: Sensor,
+    /// Aspect, cat's eye, tilt, shift, exposure.
+    pub options: LensOptions,
+    /// Tilted plane of focus: `(n.x, n.y)/f` (1/world units) with `n` the
+    /// tilted lens axis and `f` the focal length; zero = no tilt.
+    tilt_g: Vec2,
+    /// `1/half-diagonal` of the image window, image-plane units.
+    inv_half_diag: f32,
 }
 
 impl Camera {
@@ -109,6 +251,7 @@ impl Camera {
             } if aperture_radius == 0.0 => Lens::Pinhole,
             l => l,
         };
+        let plane_per_pixel = 2.0 * tan_half_y / height as f32;
         Self {
             frame,
             width,
@@ -116,16 +259,96 @@ impl Camera {
             fov_y,
             lens,
             tan_half_y,
-            plane_per_pixel: 2.0 * tan_half_y / height as f32,
+            plane_per_pixel,
+            sensor: Sensor::from_fov(
+                fov_y,
+                FULL_FRAME_WIDTH_MM,
+                FULL_FRAME_HEIGHT_MM,
+                width,
+                height,
+                1.0,
+            ),
+            options: LensOptions::default(),
+            tilt_g: Vec2::ZERO,
+            inv_half_diag: 2.0
+                / (plane_per_pixel * ((width as f32).powi(2) + (height as f32).powi(2)).sqrt()),
         }
     }
 
-    /// Image-plane point (camera space, z = 1) of a film position.
+    /// Sets the photographic description and the lens options (the field
+    /// of view stays as given to [`Camera::new`]).
+    pub fn with_optics(mut self, sensor: Sensor, options: LensOptions) -> Self {
+        self.sensor = sensor;
+        self.options = options;
+        let t = options.tilt;
+        // Tilted lens axis: ẑ turned by tilt.y about y, then tilt.x about x.
+        let n = Vec2::new(t.x.cos() * t.y.sin(), -t.x.sin());
+        self.tilt_g = if t == Vec2::ZERO {
+            Vec2::ZERO
+        } else {
+            n / sensor.focal_length()
+        };
+        self
+    }
+
+    /// Shift in mm on the sensor → image-plane units: the film's height
+    /// `film_height_mm` spans `2·tan(fov_y/2)`.
+    pub fn shift_mm_to_plane(&self, shift_mm: Vec2) -> Vec2 {
+        shift_mm * (2.0 * self.tan_half_y / self.sensor.film_height_mm)
+    }
+
+    /// Hinge line distance `J = f/sin θ` from the lens (world units) for
+    /// the current tilt; `None` without tilt.
+    pub fn hinge_distance(&self) -> Option<f32> {
+        let l = self.tilt_g.length();
+        if l == 0.0 { None } else { Some(1.0 / l) }
+    }
+
+    /// Sets the focus distance so that the plane of focus passes through
+    /// the world point `p` (tilted or not). Errors if `p` is not in front
+    /// of the lens or a tilted plane through `p` would not cross the view
+    /// axis in front of the lens. No effect on a pinhole.
+    pub fn focus_through(&mut self, p: Vec3) -> Result<f32, String> {
+        let x = self.frame.to_camera_point(p);
+        if x.z <= 0.0 {
+            return Err(format!(
+                "the point {p} is not in front of the camera (depth {})",
+                x.z
+            ));
+        }
+        // Plane of focus: g·X = 1 with g = (tilt_g, 1/s).
+        let inv_s = (1.0 - self.tilt_g.dot(x.truncate())) / x.z;
+        if !(inv_s > 0.0) || !(1.0 / inv_s).is_finite() {
+            return Err(format!(
+                "with this tilt no plane of focus through {p} crosses the view axis in front of the lens"
+            ));
+        }
+        let s = 1.0 / inv_s;
+        if let Lens::Thin { focus_distance, .. } = &mut self.lens {
+            *focus_distance = s;
+        }
+        Ok(s)
+    }
+
+    /// The primary ray from the lens centre (the chief ray) through a film
+    /// position.
+    pub fn chief_ray(&self, film: Vec2) -> Ray {
+        Ray {
+            o: self.frame.position,
+            d: self
+                .frame
+                .to_world_dir(self.film_to_plane(film))
+                .normalize(),
+        }
+    }
+
+    /// Image-plane point (camera space, z = 1) of a film position,
+    /// including the lens shift.
     #[inline]
     pub fn film_to_plane(&self, film: Vec2) -> Vec3 {
         Vec3::new(
-            (film.x - 0.5 * self.width as f32) * self.plane_per_pixel,
-            (0.5 * self.height as f32 - film.y) * self.plane_per_pixel,
+            (film.x - 0.5 * self.width as f32) * self.plane_per_pixel + self.options.shift.x,
+            (0.5 * self.height as f32 - film.y) * self.plane_per_pixel + self.options.shift.y,
             1.0,
         )
     }
@@ -136,8 +359,8 @@ impl Camera {
         if p.z <= 0.0 {
             return None;
         }
-        let x = p.x / p.z;
-        let y = p.y / p.z;
+        let x = p.x / p.z - self.options.shift.x;
+        let y = p.y / p.z - self.options.shift.y;
         Some(Vec2::new(
             x / self.plane_per_pixel + 0.5 * self.width as f32,
             0.5 * self.height as f32 - y / self.plane_per_pixel,
@@ -155,32 +378,78 @@ impl Camera {
         (p - self.frame.position).dot(self.frame.forward)
     }
 
-    /// The primary ray for a film position and a lens sample `u` ∈ [0,1)².
-    ///
-    /// Thin lens: the ray through the lens centre meets the plane of focus
-    /// `z = focus_distance` at `P = q·focus_distance` (`q` the image-plane
-    /// point, z = 1); the ray starts at the lens point
-    /// `L = aperture_radius·aperture(u)` (z = 0) and goes through `P`.
+    /// The primary ray for a film position and a lens sample `u` ∈ [0,1)²
+    /// (the ray of [`Camera::generate_ray_weighted`] without its weight).
     #[inline]
     pub fn generate_ray(&self, film: Vec2, u: Vec2) -> Ray {
+        self.generate_ray_weighted(film, u).0
+    }
+
+    /// The primary ray for a film position and a lens sample `u` ∈ [0,1)²,
+    /// and the RGB weight its radiance is multiplied by.
+    ///
+    /// Thin lens: the lens point is `L = aperture_radius·(aspect·a.x, a.y)`
+    /// (z = 0) for the aperture point `a = aperture(u)`; the ray goes from
+    /// `L` through the point `P` where the chief ray (through the lens
+    /// centre and the image-plane point `q`, z = 1) meets the plane of
+    /// focus, so every lens point sees `P` at the same film position.
+    /// - Untilted: the plane is `z = focus_distance = s`, `P = q·s`.
+    /// - Tilted by `θ` (Scheimpflug, hinge rule): the lens axis turns to
+    ///   `n`; the plane of focus turns about the *hinge line*, where the
+    ///   lens's front focal plane `n·X = f` meets the plane `z = 0`, at
+    ///   distance `J = f/sin θ` from the lens, and still crosses the view
+    ///   axis at `z = s`. It is `g·X = 1` with `g = (n.x/f, n.y/f, 1/s)`,
+    ///   and `P = q/(g·q)`; where `g·q ≤ 0` the chief ray never meets it and
+    ///   that direction is focused at infinity (rays parallel to `q`). The
+    ///   aperture itself stays in the plane z = 0 (no cos θ foreshortening).
+    ///
+    /// Weight: `exposure` × the aperture's colour weight
+    /// ([`Aperture::sample_weighted`]), and 0 where the cat's-eye stop
+    /// blocks the lens point. A pinhole's weight is always 1.
+    #[inline]
+    pub fn generate_ray_weighted(&self, film: Vec2, u: Vec2) -> (Ray, Vec3) {
         let q = self.film_to_plane(film);
         match &self.lens {
-            Lens::Pinhole => Ray {
-                o: self.frame.position,
-                d: self.frame.to_world_dir(q).normalize(),
-            },
+            Lens::Pinhole => (
+                Ray {
+                    o: self.frame.position,
+                    d: self.frame.to_world_dir(q).normalize(),
+                },
+                Vec3::ONE,
+            ),
             Lens::Thin {
                 aperture_radius,
                 focus_distance,
                 aperture,
             } => {
-                let l = aperture.sample(u) * *aperture_radius;
-                let lens_point = Vec3::new(l.x, l.y, 0.0);
-                let focus_point = q * *focus_distance;
-                Ray {
-                    o: self.frame.to_world_point(lens_point),
-                    d: self.frame.to_world_dir(focus_point - lens_point).normalize(),
+                let (a, mut weight) = aperture.sample_weighted(u);
+                let o = &self.options;
+                let a = Vec2::new(a.x * o.aspect, a.y);
+                if o.exposure != 1.0 {
+                    weight *= o.exposure;
                 }
+                if o.cat_eye > 0.0 {
+                    // The second stop's centre, unit lens radii.
+                    let c2 = -o.cat_eye * self.inv_half_diag * q.truncate();
+                    if (a - c2).length_squared() > 1.0 {
+                        weight = Vec3::ZERO;
+                    }
+                }
+                let l = a * *aperture_radius;
+                let lens_point = Vec3::new(l.x, l.y, 0.0);
+                let d = if self.tilt_g == Vec2::ZERO {
+                    q * *focus_distance - lens_point
+                } else {
+                    let gq = self.tilt_g.dot(q.truncate()) + q.z / *focus_distance;
+                    if gq > 1e-12 { q / gq - lens_point } else { q }
+                };
+                (
+                    Ray {
+                        o: self.frame.to_world_point(lens_point),
+                        d: self.frame.to_world_dir(d).normalize(),
+                    },
+                    weight,
+                )
             }
         }
     }
@@ -194,11 +463,36 @@ impl Camera {
     /// header and PNG text chunks.
     pub fn metadata(&self) -> Vec<(String, String)> {
         let mut m = vec![
-            ("dofray:camera_position".into(), fmt_vec(self.frame.position)),
+            (
+                "dofray:camera_position".into(),
+                fmt_vec(self.frame.position),
+            ),
             ("dofray:camera_forward".into(), fmt_vec(self.frame.forward)),
             ("dofray:camera_up".into(), fmt_vec(self.frame.up)),
-            ("dofray:fov_y_deg".into(), format!("{}", self.fov_y.to_degrees())),
+            (
+                "dofray:fov_y_deg".into(),
+                format!("{}", self.fov_y.to_degrees()),
+            ),
+            (
+                "dofray:focal_length_mm".into(),
+                format!("{}", self.sensor.focal_length_mm),
+            ),
+            (
+                "dofray:sensor_mm".into(),
+                format!("{} {}", self.sensor.width_mm, self.sensor.height_mm),
+            ),
+            (
+                "dofray:units_per_meter".into(),
+                format!("{}", self.sensor.units_per_meter),
+            ),
         ];
+        let o = &self.options;
+        if o.shift != Vec2::ZERO {
+            m.push((
+                "dofray:shift_plane".into(),
+                format!("{} {}", o.shift.x, o.shift.y),
+            ));
+        }
         match &self.lens {
             Lens::Pinhole => m.push(("dofray:lens_model".into(), "pinhole".into())),
             Lens::Thin {
@@ -207,9 +501,26 @@ impl Camera {
                 aperture,
             } => {
                 m.push(("dofray:lens_model".into(), "thin".into()));
-                m.push(("dofray:aperture_radius".into(), format!("{aperture_radius}")));
+                m.push((
+                    "dofray:aperture_radius".into(),
+                    format!("{aperture_radius}"),
+                ));
                 m.push(("dofray:focus_distance".into(), format!("{focus_distance}")));
                 m.push(("dofray:aperture_shape".into(), aperture.describe()));
+                let n = self.sensor.focal_length() / (2.0 * aperture_radius);
+                m.push(("dofray:f_number".into(), format!("{n}")));
+                if o.aspect != 1.0 {
+                    m.push(("dofray:aperture_aspect".into(), format!("{}", o.aspect)));
+                }
+                if o.cat_eye != 0.0 {
+                    m.push(("dofray:cat_eye".into(), format!("{}", o.cat_eye)));
+                }
+                if o.tilt != Vec2::ZERO {
+                    m.push((
+                        "dofray:tilt_deg".into(),
+                        format!("{} {}", o.tilt.x.to_degrees(), o.tilt.y.to_degrees()),
+                    ));
+                }
             }
         }
         m
@@ -237,7 +548,11 @@ impl Camera {
                 aperture_radius,
                 focus_distance,
                 ..
-            } => 2.0 * aperture_radius * (z - focus_distance) / z / self.pixel_footprint(*focus_distance),
+            } => {
+                2.0 * aperture_radius * (z - focus_distance)
+                    / z
+                    / self.pixel_footprint(*focus_distance)
+            }
         }
     }
 }
@@ -300,7 +615,11 @@ mod tests {
             },
         ] {
             let cam = thin(ap);
-            for film in [Vec2::new(10.3, 20.7), Vec2::new(160.0, 100.0), Vec2::new(319.0, 199.0)] {
+            for film in [
+                Vec2::new(10.3, 20.7),
+                Vec2::new(160.0, 100.0),
+                Vec2::new(319.0, 199.0),
+            ] {
                 // The point on the focus plane seen through the lens centre.
                 let q = cam.film_to_plane(film) * 5.0;
                 let target = cam.frame.to_world_point(q);

@@ -25,7 +25,9 @@ impl Distribution1D {
         let func: Vec<f32> = if func.is_empty() {
             vec![1.0]
         } else {
-            func.iter().map(|&f| if f.is_finite() && f > 0.0 { f } else { 0.0 }).collect()
+            func.iter()
+                .map(|&f| if f.is_finite() && f > 0.0 { f } else { 0.0 })
+                .collect()
         };
         let mut cdf = Vec::with_capacity(n + 1);
         cdf.push(0.0f64);
@@ -66,7 +68,11 @@ impl Distribution1D {
     pub fn sample_discrete(&self, u: f32) -> (usize, f32, f32) {
         let i = self.find(u);
         let p = self.pmf(i);
-        let rest = if p > 0.0 { ((u - self.cdf[i]) / p).clamp(0.0, ONE_MINUS) } else { 0.0 };
+        let rest = if p > 0.0 {
+            ((u - self.cdf[i]) / p).clamp(0.0, ONE_MINUS)
+        } else {
+            0.0
+        };
         (i, p, rest)
     }
 
@@ -95,7 +101,11 @@ impl Distribution1D {
         let mut hi = n;
         while lo + 1 < hi {
             let mid = (lo + hi) / 2;
-            if self.cdf[mid] <= u { lo = mid } else { hi = mid }
+            if self.cdf[mid] <= u {
+                lo = mid
+            } else {
+                hi = mid
+            }
         }
         let mut i = lo;
         while i + 1 < n && self.pmf(i) == 0.0 {

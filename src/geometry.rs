@@ -21,7 +21,10 @@ impl Ray {
     /// A ray from `o` along `d` (normalized here).
     #[inline]
     pub fn new(o: Vec3, d: Vec3) -> Self {
-        Self { o, d: d.normalize() }
+        Self {
+            o,
+            d: d.normalize(),
+        }
     }
 
     /// The point at distance `t`.
@@ -240,13 +243,7 @@ pub fn spawn_ray_to(p: Vec3, ng: Vec3, target: Vec3) -> (Ray, f32) {
     let o = offset_ray_origin(p, ng, d);
     let to = target - o;
     let dist = to.length();
-    (
-        Ray {
-            o,
-            d: to / dist,
-        },
-        dist * (1.0 - 1e-4),
-    )
+    (Ray { o, d: to / dist }, dist * (1.0 - 1e-4))
 }
 
 #[cfg(test)]

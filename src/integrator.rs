@@ -88,7 +88,10 @@ pub fn trace(scene: &Scene, ray: Ray, s: &mut SampleStream, max_depth: i32) -> P
                 let w = if specular {
                     1.0
                 } else {
-                    power_heuristic(prev_pdf, scene.light_select.pmf(li as usize) * env.pdf(ray.d))
+                    power_heuristic(
+                        prev_pdf,
+                        scene.light_select.pmf(li as usize) * env.pdf(ray.d),
+                    )
                 };
                 radiance += beta * le * w;
             }
@@ -242,7 +245,13 @@ pub fn trace(scene: &Scene, ray: Ray, s: &mut SampleStream, max_depth: i32) -> P
 
 /// Picks a light by power and samples it from the point `p` with (oriented)
 /// geometric normal `ng`.
-fn sample_light(scene: &Scene, p: Vec3, ng: Vec3, u_select: f32, u: glam::Vec2) -> Option<LightSample> {
+fn sample_light(
+    scene: &Scene,
+    p: Vec3,
+    ng: Vec3,
+    u_select: f32,
+    u: glam::Vec2,
+) -> Option<LightSample> {
     let (li, pmf, _) = scene.light_select.sample_discrete(u_select);
     if pmf <= 0.0 {
         return None;

@@ -65,12 +65,17 @@ impl Aperture {
         match self {
             Aperture::Circle => (warp::square_to_concentric_disk(u), Vec3::ONE),
             Aperture::Square => ((2.0 * u - Vec2::ONE) * FRAC_1_SQRT_2, Vec3::ONE),
-            Aperture::Polygon { blades, rotation } => (warp::square_to_polygon(u, *blades, *rotation), Vec3::ONE),
+            Aperture::Polygon { blades, rotation } => {
+                (warp::square_to_polygon(u, *blades, *rotation), Vec3::ONE)
+            }
             Aperture::Rounded {
                 blades,
                 rotation,
                 roundness,
-            } => (warp::square_to_rounded_polygon(u, *blades, *rotation, *roundness), Vec3::ONE),
+            } => (
+                warp::square_to_rounded_polygon(u, *blades, *rotation, *roundness),
+                Vec3::ONE,
+            ),
             Aperture::Image(img) => img.sample(u),
         }
     }
@@ -82,7 +87,9 @@ impl Aperture {
             Aperture::Circle => std::f32::consts::PI,
             Aperture::Square => 2.0,
             Aperture::Polygon { blades, .. } => warp::polygon_area(*blades),
-            Aperture::Rounded { blades, roundness, .. } => warp::rounded_polygon_area(*blades, *roundness),
+            Aperture::Rounded {
+                blades, roundness, ..
+            } => warp::rounded_polygon_area(*blades, *roundness),
             Aperture::Image(img) => img.open_area,
         }
     }
@@ -93,7 +100,10 @@ impl Aperture {
             Aperture::Circle => "circle".into(),
             Aperture::Square => "square".into(),
             Aperture::Polygon { blades, rotation } => {
-                format!("polygon(blades={blades}, rotation_deg={})", rotation.to_degrees())
+                format!(
+                    "polygon(blades={blades}, rotation_deg={})",
+                    rotation.to_degrees()
+                )
             }
             Aperture::Rounded {
                 blades,
@@ -103,7 +113,10 @@ impl Aperture {
                 "polygon(blades={blades}, rotation_deg={}, roundness={roundness})",
                 rotation.to_degrees()
             ),
-            Aperture::Image(img) => format!("image({}x{}, open_area={})", img.width, img.height, img.open_area),
+            Aperture::Image(img) => format!(
+                "image({}x{}, open_area={})",
+                img.width, img.height, img.open_area
+            ),
         }
     }
 }
@@ -179,7 +192,9 @@ impl ImageAperture {
             .zip(&lum)
             .map(|(&c, &l)| if l > 0.0 { c / l } else { Vec3::ZERO })
             .collect();
-        let coloured = pixels.iter().any(|c| (c.x - c.y).abs() > 1e-6 * c.max_element() || (c.y - c.z).abs() > 1e-6 * c.max_element());
+        let coloured = pixels.iter().any(|c| {
+            (c.x - c.y).abs() > 1e-6 * c.max_element() || (c.y - c.z).abs() > 1e-6 * c.max_element()
+        });
         Ok(Self {
             width: img.width,
             height: img.height,
@@ -285,14 +300,22 @@ mod tests {
             x2 += (pc - pe) * (pc - pe) / pe;
             dof += 1;
         } else {
-            assert!(pc <= pe + 10.0, "samples where the density is ~0: {pc} vs {pe}");
+            assert!(
+                pc <= pe + 10.0,
+                "samples where the density is ~0: {pc} vs {pe}"
+            );
         }
         (x2, dof.saturating_sub(1))
     }
 
     /// χ² of `n` samples of a polygon-like aperture over a 16×16 grid on
     /// [−1,1]², expected counts from the exact inside test.
-    fn polygon_chi2(a: &Aperture, contains: &dyn Fn(Vec2) -> bool, area: f32, points: &[Vec2]) -> (f64, usize) {
+    fn polygon_chi2(
+        a: &Aperture,
+        contains: &dyn Fn(Vec2) -> bool,
+        area: f32,
+        points: &[Vec2],
+    ) -> (f64, usize) {
         const G: usize = 16;
         const SUB: usize = 48;
         let mut counts = vec![0.0; G * G];
@@ -332,13 +355,23 @@ mod tests {
     fn stratified_points(n: usize, seed: u64) -> Vec<Vec2> {
         let mut r = Rng(seed);
         (0..n * n)
-            .map(|k| Vec2::new(((k % n) as f32 + r.next()) / n as f32, ((k / n) as f32 + r.next()) / n as f32))
+            .map(|k| {
+                Vec2::new(
+                    ((k % n) as f32 + r.next()) / n as f32,
+                    ((k / n) as f32 + r.next()) / n as f32,
+                )
+            })
             .collect()
     }
 
     #[test]
     fn rounded_polygon_chi_squared_and_stratification() {
-        for (blades, rot, k) in [(6u32, 0.3f32, 0.0f32), (5, 0.0, 0.5), (3, 1.0, 0.8), (9, 0.2, 1.0)] {
+        for (blades, rot, k) in [
+            (6u32, 0.3f32, 0.0f32),
+            (5, 0.0, 0.5),
+            (3, 1.0, 0.8),
+            (9, 0.2, 1.0),
+        ] {
             let a = Aperture::Rounded {
                 blades,
                 rotation: rot,
@@ -348,14 +381,28 @@ mod tests {
             let inside = |p: Vec2| warp::rounded_polygon_contains(p, blades, rot, k, 0.0);
             // Every sample inside the shape.
             for u in random_points(20_000, 7) {
-                assert!(warp::rounded_polygon_contains(a.sample(u), blades, rot, k, 1e-4), "{blades} {k} {u}");
+                assert!(
+                    warp::rounded_polygon_contains(a.sample(u), blades, rot, k, 1e-4),
+                    "{blades} {k} {u}"
+                );
             }
-            let (x2, dof) = polygon_chi2(&a, &inside, area, &random_points(200_000, 11 + blades as u64));
+            let (x2, dof) = polygon_chi2(
+                &a,
+                &inside,
+                area,
+                &random_points(200_000, 11 + blades as u64),
+            );
             let limit = dof as f64 + 5.0 * (2.0 * dof as f64).sqrt();
-            assert!(x2 < limit, "blades {blades} roundness {k}: chi2 {x2:.1} > {limit:.1} (dof {dof})");
+            assert!(
+                x2 < limit,
+                "blades {blades} roundness {k}: chi2 {x2:.1} > {limit:.1} (dof {dof})"
+            );
             // Stratified input: far more even than independent samples.
             let (xs, dofs) = polygon_chi2(&a, &inside, area, &stratified_points(256, 3));
-            assert!(xs < 0.25 * dofs as f64, "stratification lost: chi2 {xs:.1} for dof {dofs}");
+            assert!(
+                xs < 0.25 * dofs as f64,
+                "stratification lost: chi2 {xs:.1} for dof {dofs}"
+            );
         }
         // Areas: polygon at k = 0, circle at k = 1.
         assert!((warp::rounded_polygon_area(6, 0.0) - warp::polygon_area(6)).abs() < 1e-5);
@@ -364,10 +411,16 @@ mod tests {
 
     #[test]
     fn straight_polygon_chi_squared_and_stratification() {
-        let a = Aperture::Polygon { blades: 6, rotation: 0.3 };
+        let a = Aperture::Polygon {
+            blades: 6,
+            rotation: 0.3,
+        };
         let inside = |p: Vec2| warp::rounded_polygon_contains(p, 6, 0.3, 0.0, 0.0);
         let (x2, dof) = polygon_chi2(&a, &inside, a.unit_area(), &random_points(200_000, 5));
-        assert!(x2 < dof as f64 + 5.0 * (2.0 * dof as f64).sqrt(), "chi2 {x2} dof {dof}");
+        assert!(
+            x2 < dof as f64 + 5.0 * (2.0 * dof as f64).sqrt(),
+            "chi2 {x2} dof {dof}"
+        );
         let (xs, dofs) = polygon_chi2(&a, &inside, a.unit_area(), &stratified_points(256, 9));
         assert!(xs < 0.25 * dofs as f64, "chi2 {xs} dof {dofs}");
     }
@@ -378,11 +431,19 @@ mod tests {
         let pixels = (0..w * h)
             .map(|k| {
                 let (x, y) = (k % w, k / w);
-                let v = if (x == 3 && y == 2) || x == 11 { 0.0 } else { 0.1 + 0.9 * (x as f32 / w as f32) * (1.0 - y as f32 / (2.0 * h as f32)) };
+                let v = if (x == 3 && y == 2) || x == 11 {
+                    0.0
+                } else {
+                    0.1 + 0.9 * (x as f32 / w as f32) * (1.0 - y as f32 / (2.0 * h as f32))
+                };
                 Vec3::new(v, v * 0.5, v * 0.25 + 0.01 * (v > 0.0) as u8 as f32)
             })
             .collect();
-        RgbImage { width: w, height: h, pixels }
+        RgbImage {
+            width: w,
+            height: h,
+            pixels,
+        }
     }
 
     /// Counts per image pixel of lens samples mapped back to the image.
@@ -415,7 +476,10 @@ mod tests {
             }
         }
         let (x2, dof) = chi2(&counts, &expected);
-        assert!(x2 < dof as f64 + 5.0 * (2.0 * dof as f64).sqrt(), "chi2 {x2} dof {dof}");
+        assert!(
+            x2 < dof as f64 + 5.0 * (2.0 * dof as f64).sqrt(),
+            "chi2 {x2} dof {dof}"
+        );
         let m = 256;
         let expected_s: Vec<f64> = lum.iter().map(|l| (m * m) as f64 * l / total).collect();
         let (xs, dofs) = chi2(&image_counts(&img, &stratified_points(m, 2)), &expected_s);
@@ -440,7 +504,11 @@ mod tests {
         }
         // Orientation: a single lit pixel at the top-left sits at lens
         // (−, +) relative to one at the bottom-right.
-        let mut two = RgbImage { width: 4, height: 4, pixels: vec![Vec3::ZERO; 16] };
+        let mut two = RgbImage {
+            width: 4,
+            height: 4,
+            pixels: vec![Vec3::ZERO; 16],
+        };
         two.pixels[0] = Vec3::ONE;
         two.pixels[15] = Vec3::ONE;
         let a = ImageAperture::new(&two).unwrap();
@@ -454,14 +522,27 @@ mod tests {
             height: n,
             pixels: (0..n * n)
                 .map(|k| {
-                    let p = Vec2::new((k % n) as f32 + 0.5, (k / n) as f32 + 0.5) / (n as f32 / 2.0) - Vec2::ONE;
+                    let p = Vec2::new((k % n) as f32 + 0.5, (k / n) as f32 + 0.5)
+                        / (n as f32 / 2.0)
+                        - Vec2::ONE;
                     Vec3::splat((p.length() <= 1.0) as u8 as f32)
                 })
                 .collect(),
         };
         let d = ImageAperture::new(&disk).unwrap();
-        assert!((d.open_area - std::f32::consts::PI).abs() < 0.01, "{}", d.open_area);
+        assert!(
+            (d.open_area - std::f32::consts::PI).abs() < 0.01,
+            "{}",
+            d.open_area
+        );
         assert!((d.exposure() - 1.0).abs() < 0.01);
-        assert!(ImageAperture::new(&RgbImage { width: 2, height: 1, pixels: vec![Vec3::ZERO; 2] }).is_err());
+        assert!(
+            ImageAperture::new(&RgbImage {
+                width: 2,
+                height: 1,
+                pixels: vec![Vec3::ZERO; 2]
+            })
+            .is_err()
+        );
     }
 }

@@ -6,21 +6,22 @@
 #![forbid(unsafe_code)]
 
 pub mod bvh;
-pub mod geometry;
-pub mod image_io;
-pub mod mesh;
-pub mod primitives;
-pub mod sampler;
 pub mod camera;
 pub mod distribution;
 pub mod film;
+pub mod geometry;
+pub mod image_io;
 pub mod integrator;
 pub mod lens;
 pub mod light;
 pub mod material;
+pub mod mesh;
+pub mod optics;
+pub mod primitives;
 pub mod render;
+pub mod sampler;
 pub mod scene;
+pub mod scene_build;
+pub mod scene_file;
 pub mod texture;
 pub mod warp;
-pub mod scene_file;
-pub mod scene_build;

@@ -132,7 +132,10 @@ impl Environment {
     #[inline]
     pub fn sample(&self, u: Vec2) -> (Vec3, f32) {
         match &self.map {
-            None => (crate::warp::square_to_uniform_sphere(u), crate::warp::UNIFORM_SPHERE_PDF),
+            None => (
+                crate::warp::square_to_uniform_sphere(u),
+                crate::warp::UNIFORM_SPHERE_PDF,
+            ),
             Some(m) => m.sample(u),
         }
     }
@@ -195,9 +198,16 @@ mod tests {
         }
         assert!((integral - 1.0).abs() < 0.01, "{integral}");
         for i in 0..50 {
-            let u = Vec2::new((i as f32 + 0.5) / 50.0, ((i * 13) % 50) as f32 / 50.0 + 0.005);
+            let u = Vec2::new(
+                (i as f32 + 0.5) / 50.0,
+                ((i * 13) % 50) as f32 / 50.0 + 0.005,
+            );
             let (d, pdf) = m.sample(u);
-            assert!((m.pdf(d) - pdf).abs() < 1e-3 * pdf.max(1.0), "{pdf} {}", m.pdf(d));
+            assert!(
+                (m.pdf(d) - pdf).abs() < 1e-3 * pdf.max(1.0),
+                "{pdf} {}",
+                m.pdf(d)
+            );
         }
     }
 }

@@ -13,7 +13,11 @@ use std::time::Instant;
 const DEMO_SCENE: &str = include_str!("../scenes/demo.toml");
 
 #[derive(Parser)]
-#[command(name = "dofray", version, about = "A physically based ray tracer built around depth of field")]
+#[command(
+    name = "dofray",
+    version,
+    about = "A physically based ray tracer built around depth of field"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -27,6 +31,18 @@ enum Command {
     Check {
         /// The scene file (TOML).
         scene: PathBuf,
+    },
+    /// Print the camera in world units and mm: focal length, f-number,
+    /// aperture, focus, hyperfocal distance, near/far limits, and each
+    /// shape's circle of confusion.
+    Info {
+        /// The scene file (TOML).
+        scene: PathBuf,
+        /// Acceptable circle of confusion, pixels.
+        #[arg(long, default_value_t = 1.0)]
+        coc_px: f64,
+        #[command(flatten)]
+        overrides: OverrideArgs,
     },
 }
 
@@ -78,6 +94,20 @@ struct OverrideArgs {
     /// Distance to the plane in focus along the view axis, world units.
     #[arg(long, allow_negative_numbers = true)]
     focus_distance: Option<f64>,
+    /// Thin-lens f-number (aperture radius = focal length / (2N)).
+    #[arg(long, allow_negative_numbers = true)]
+    f_number: Option<f64>,
+    /// Autofocus on the surface seen through pixel X,Y.
+    #[arg(long, value_name = "X,Y", value_parser = parse_pixel, allow_negative_numbers = true)]
+    focus_at: Option<[f64; 2]>,
+}
+
+fn parse_pixel(s: &str) -> Result<[f64; 2], String> {
+    let (x, y) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected X,Y (got '{s}')"))?;
+    let p = |v: &str| v.trim().parse::<f64>().map_err(|e| format!("'{v}': {e}"));
+    Ok([p(x)?, p(y)?])
 }
 
 impl OverrideArgs {
@@ -91,6 +121,8 @@ impl OverrideArgs {
             sampler: self.sampler.clone(),
             aperture_radius: self.aperture_radius,
             focus_distance: self.focus_distance,
+            f_number: self.f_number,
+            focus_at: self.focus_at,
         }
     }
 }
@@ -105,13 +137,47 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Render(args) => cmd_render(args),
         Command::Check { scene } => cmd_check(&scene),
+        Command::Info {
+            scene,
+            coc_px,
+            overrides,
+        } => cmd_info(&scene, coc_px, &overrides.to_overrides()),
+    }
+}
+
+fn cmd_info(path: &Path, coc_px: f64, overrides: &Overrides) -> ExitCode {
+    if !(coc_px.is_finite() && coc_px > 0.0) {
+        eprintln!("error: --coc-px must be a positive number (got {coc_px})");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    match scene_build::load_scene_file(path, overrides) {
+        Ok(l) => {
+            let shapes: Vec<(Option<String>, (f32, f32))> = l
+                .scene
+                .shapes
+                .iter()
+                .map(|s| s.name.clone())
+                .zip(l.shape_depths.iter().copied())
+                .collect();
+            print!(
+                "{}",
+                dofray::optics::camera_report(&l.scene.camera, coc_px, &shapes)
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
     }
 }
 
 fn load(scene: Option<&Path>, overrides: &Overrides) -> Result<LoadedScene, SceneError> {
     match scene {
         Some(p) => scene_build::load_scene_file(p, overrides),
-        None => scene_build::load_scene_str(DEMO_SCENE, Path::new("<demo>"), Path::new("."), overrides),
+        None => {
+            scene_build::load_scene_str(DEMO_SCENE, Path::new("<demo>"), Path::new("."), overrides)
+        }
     }
 }
 
@@ -138,7 +204,9 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
         }
     };
     let load_seconds = t_load.elapsed().as_secs_f64();
-    let LoadedScene { scene, settings, .. } = loaded;
+    let LoadedScene {
+        scene, settings, ..
+    } = loaded;
     if args.stats && !args.quiet {
         let s = scene.primitives.stats();
         println!(
@@ -159,8 +227,10 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     let bar = indicatif::ProgressBar::new(0);
     if show_progress {
         bar.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} tiles, ETA {eta}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            indicatif::ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} tiles, ETA {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
     } else {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());

@@ -32,11 +32,17 @@ pub enum Material {
 /// A BSDF at one surface point, with textures already evaluated.
 #[derive(Clone, Copy, Debug)]
 pub enum Bsdf {
-    Lambert { albedo: Vec3 },
-    Mirror { reflectance: Vec3 },
+    Lambert {
+        albedo: Vec3,
+    },
+    Mirror {
+        reflectance: Vec3,
+    },
     /// `eta` = ior of the inside over the outside (the outside is the side
     /// of +z in the local frame).
-    Glass { eta: f32 },
+    Glass {
+        eta: f32,
+    },
     /// Emitters and anything that does not scatter.
     Black,
 }
@@ -108,7 +114,11 @@ impl Bsdf {
             }),
             Bsdf::Glass { eta } => {
                 let cos_o = wo.z;
-                let (eta_rel, cos_abs) = if cos_o > 0.0 { (eta, cos_o) } else { (1.0 / eta, -cos_o) };
+                let (eta_rel, cos_abs) = if cos_o > 0.0 {
+                    (eta, cos_o)
+                } else {
+                    (1.0 / eta, -cos_o)
+                };
                 let f = fresnel_dielectric(cos_abs, eta_rel);
                 if u1 < f {
                     Some(BsdfSample {

@@ -95,7 +95,6 @@ pub struct PrimitiveStats {
     pub build_seconds: f64,
 }
 
-
 /// Primitive reference tags (top two bits of a `u32`); the low 30 bits are
 /// the index into the triangle, sphere or quad array.
 const TAG_SHIFT: u32 = 30;
@@ -219,7 +218,13 @@ impl PrimitivesBuilder {
 
     /// A sphere of `radius` (world units) at `center` (world).
     /// `object_to_world` only defines `Hit::p_object`.
-    pub fn add_sphere(&mut self, center: Vec3, radius: f32, object_to_world: &Transform, shape: u32) {
+    pub fn add_sphere(
+        &mut self,
+        center: Vec3,
+        radius: f32,
+        object_to_world: &Transform,
+        shape: u32,
+    ) {
         if !(radius > 0.0 && radius.is_finite() && center.is_finite()) {
             return;
         }
@@ -240,7 +245,14 @@ impl PrimitivesBuilder {
 
     /// The parallelogram `corner + a·u + b·v`, `a, b ∈ [0, 1]` (world).
     /// `object_to_world` only defines `Hit::p_object`.
-    pub fn add_quad(&mut self, corner: Vec3, u: Vec3, v: Vec3, object_to_world: &Transform, shape: u32) {
+    pub fn add_quad(
+        &mut self,
+        corner: Vec3,
+        u: Vec3,
+        v: Vec3,
+        object_to_world: &Transform,
+        shape: u32,
+    ) {
         let n = u.cross(v);
         if !(corner.is_finite() && n.is_finite() && n.length_squared() > 0.0) {
             return;
@@ -322,8 +334,7 @@ impl PrimitivesBuilder {
             total += area;
             cdf.push(total);
             let fv = first_vertex;
-            d.tris
-                .push([a as u32 + fv, b as u32 + fv, c as u32 + fv]);
+            d.tris.push([a as u32 + fv, b as u32 + fv, c as u32 + fv]);
         }
         assert!(d.tris.len() <= INDEX_MASK as usize, "too many triangles");
         if d.tris.len() as u32 == first_tri {
@@ -373,7 +384,12 @@ impl PrimitivesBuilder {
         }
         for (i, q) in d.quads.iter().enumerate() {
             let mut b = Aabb::EMPTY;
-            for p in [q.corner, q.corner + q.u, q.corner + q.v, q.corner + q.u + q.v] {
+            for p in [
+                q.corner,
+                q.corner + q.u,
+                q.corner + q.v,
+                q.corner + q.u + q.v,
+            ] {
                 b.grow(p);
             }
             push(TAG_QUAD, i, b);
@@ -393,7 +409,11 @@ impl PrimitivesBuilder {
                 .iter()
                 .map(|&a| {
                     acc += a;
-                    if total > 0.0 { (acc / total) as f32 } else { 0.0 }
+                    if total > 0.0 {
+                        (acc / total) as f32
+                    } else {
+                        0.0
+                    }
                 })
                 .collect();
             e.area = total as f32;
@@ -469,7 +489,13 @@ impl TriRay {
 /// Watertight ray–triangle test (Woop, Benthin, Wald 2013). Returns
 /// `(t, b1, b2)` for `0 < t < t_max`; both faces are hit.
 #[inline(always)]
-fn intersect_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> Option<(f32, f32, f32)> {
+fn intersect_triangle(
+    r: &TriRay,
+    p0: Vec3,
+    p1: Vec3,
+    p2: Vec3,
+    t_max: f32,
+) -> Option<(f32, f32, f32)> {
     let a = (p0 - r.o).to_array();
     let b = (p1 - r.o).to_array();
     let c = (p2 - r.o).to_array();
@@ -485,7 +511,9 @@ fn intersect_triangle(r: &TriRay, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> O
     let mut w = bx * ay - by * ax;
     if u == 0.0 || v == 0.0 || w == 0.0 {
         // Edge functions exactly zero: decide in double precision.
-        let (ax, ay, bx, by, cx, cy) = (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
+        let (ax, ay, bx, by, cx, cy) = (
+            ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
+        );
         u = (cx * by - cy * bx) as f32;
         v = (ax * cy - ay * cx) as f32;
         w = (bx * ay - by * ax) as f32;
@@ -635,12 +663,14 @@ impl Primitives {
                     r: r2,
                 })
             }
-            TAG_SPHERE => intersect_sphere(&self.d.spheres[i], ray.o, ray.d, t_max).map(|t| RawHit {
-                t,
-                prim: r,
-                s: 0.0,
-                r: 0.0,
-            }),
+            TAG_SPHERE => {
+                intersect_sphere(&self.d.spheres[i], ray.o, ray.d, t_max).map(|t| RawHit {
+                    t,
+                    prim: r,
+                    s: 0.0,
+                    r: 0.0,
+                })
+            }
             _ => intersect_quad(&self.d.quads[i], ray.o, ray.d, t_max).map(|(t, a, b)| RawHit {
                 t,
                 prim: r,
@@ -731,7 +761,9 @@ impl Primitives {
                 }
                 let uv = if m.uv_base != NONE {
                     let uu = &self.d.uvs;
-                    uu[local(ia, m.uv_base)] * b0 + uu[local(ib, m.uv_base)] * b1 + uu[local(ic, m.uv_base)] * b2
+                    uu[local(ia, m.uv_base)] * b0
+                        + uu[local(ib, m.uv_base)] * b1
+                        + uu[local(ic, m.uv_base)] * b2
                 } else {
                     Vec2::new(b1, b2)
                 };

@@ -74,8 +74,14 @@ pub struct Rendered {
 pub type Progress<'a> = &'a (dyn Fn(u64, u64) + Sync);
 
 /// Renders the scene. `progress` is called as tiles finish.
-pub fn render(scene: &Scene, settings: &Settings, progress: Option<Progress>) -> Result<Rendered, String> {
-    let threads = settings.threads.unwrap_or_else(|| rayon::current_num_threads().max(1));
+pub fn render(
+    scene: &Scene,
+    settings: &Settings,
+    progress: Option<Progress>,
+) -> Result<Rendered, String> {
+    let threads = settings
+        .threads
+        .unwrap_or_else(|| rayon::current_num_threads().max(1));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -128,7 +134,13 @@ pub fn render(scene: &Scene, settings: &Settings, progress: Option<Progress>) ->
 
 /// Renders the tile with top-left pixel `(x0, y0)`; returns its pixels
 /// (row-major within the tile) and the number of rays traced.
-fn render_tile(scene: &Scene, settings: &Settings, sampler: &Sampler, x0: u32, y0: u32) -> (Vec<Vec3>, u64) {
+fn render_tile(
+    scene: &Scene,
+    settings: &Settings,
+    sampler: &Sampler,
+    x0: u32,
+    y0: u32,
+) -> (Vec<Vec3>, u64) {
     let x1 = (x0 + TILE).min(settings.width);
     let y1 = (y0 + TILE).min(settings.height);
     let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
@@ -141,13 +153,13 @@ fn render_tile(scene: &Scene, settings: &Settings, sampler: &Sampler, x0: u32, y
                 let offset = settings.filter.sample(s.pixel_2d());
                 let film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + offset;
                 let lens = s.lens_2d();
-                let ray = scene.camera.generate_ray(film, lens);
+                let (ray, cam_weight) = scene.camera.generate_ray_weighted(film, lens);
                 let ps = integrator::trace(scene, ray, &mut s, settings.max_depth);
                 rays += ps.rays as u64;
                 // A non-finite sample (numerical accident) must not poison
                 // the pixel.
                 if ps.radiance.is_finite() {
-                    sum += ps.radiance;
+                    sum += ps.radiance * cam_weight;
                 }
             }
             out.push(sum / settings.spp as f32);

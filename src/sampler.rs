@@ -169,7 +169,11 @@ impl SampleStream<'_> {
                 let n = cols * rows;
                 // A different permutation of the strata per pixel and per
                 // dimension pair decorrelates pixel and lens.
-                let cell = permute(self.index % n, n, (self.pixel_hash ^ mix64(d as u64)) as u32);
+                let cell = permute(
+                    self.index % n,
+                    n,
+                    (self.pixel_hash ^ mix64(d as u64)) as u32,
+                );
                 let (cx, cy) = (cell % cols, cell / cols);
                 let (jx, jy) = if s.kind == SamplerKind::Uniform {
                     (0.5, 0.5)
@@ -285,7 +289,8 @@ mod tests {
                 let l = st.lens_2d();
                 for (v, count) in [(p, &mut pix), (l, &mut lens)] {
                     assert!((0.0..1.0).contains(&v.x) && (0.0..1.0).contains(&v.y));
-                    let c = (v.x * cols as f32) as usize + (v.y * rows as f32) as usize * cols as usize;
+                    let c =
+                        (v.x * cols as f32) as usize + (v.y * rows as f32) as usize * cols as usize;
                     count[c] += 1;
                 }
             }

@@ -2,15 +2,17 @@
 //! (every number checked, every name resolved, errors located in the file),
 //! then loading of heavy assets (meshes, images), then assembly.
 
-use crate::camera::{Camera, CameraFrame, Lens};
+use crate::camera::{
+    Camera, CameraFrame, FULL_FRAME_HEIGHT_MM, FULL_FRAME_WIDTH_MM, Lens, LensOptions, Sensor,
+};
 use crate::film::Filter;
 use crate::geometry::Transform;
 use crate::image_io::{self, RgbImage};
-use crate::lens::Aperture;
+use crate::lens::{Aperture, ImageAperture};
 use crate::light::{EnvMap, Environment, Light};
 use crate::material::Material;
 use crate::mesh::{self, Mesh};
-use crate::primitives::PrimitivesBuilder;
+use crate::primitives::{Primitives, PrimitivesBuilder};
 use crate::render::Settings;
 use crate::sampler::SamplerKind;
 use crate::scene::{Scene, ShapeInfo};
@@ -72,6 +74,11 @@ pub struct Overrides {
     pub aperture_radius: Option<f64>,
     /// World units along the view axis.
     pub focus_distance: Option<f64>,
+    /// f-number (replaces the file's aperture_radius / f_number).
+    pub f_number: Option<f64>,
+    /// Autofocus pixel `[x, y]` (replaces the file's focus_distance /
+    /// focus_at / focus_on).
+    pub focus_at: Option<[f64; 2]>,
 }
 
 /// A scene ready to render, with its settings.
@@ -79,6 +86,10 @@ pub struct LoadedScene {
     pub scene: Scene,
     pub settings: Settings,
     pub description: SceneDescription,
+    /// For each shape, its nearest and farthest view-axis depth (camera
+    /// space z, world units): exact for spheres, quads and meshes (over
+    /// their vertices).
+    pub shape_depths: Vec<(f32, f32)>,
 }
 
 /// Reads and builds a scene file. Relative asset paths are relative to the
@@ -118,11 +129,12 @@ pub fn load_scene_str(
     };
     let plan = cx.validate(&desc)?;
     let assets = cx.load_assets(&plan)?;
-    let (scene, settings) = cx.assemble(plan, assets)?;
+    let (scene, settings, shape_depths) = cx.assemble(plan, assets)?;
     Ok(LoadedScene {
         scene,
         settings,
         description: desc,
+        shape_depths,
     })
 }
 
@@ -144,10 +156,48 @@ fn apply_overrides(d: &mut SceneDescription, o: &Overrides) -> Vec<(String, &'st
     set!(o.sampler, d.render.sampler, "render.sampler", "--sampler");
     set!(o.width, d.film.width, "film.width", "--width");
     set!(o.height, d.film.height, "film.height", "--height");
-    if o.aperture_radius.is_some() || o.focus_distance.is_some() {
+    if o.aperture_radius.is_some()
+        || o.focus_distance.is_some()
+        || o.f_number.is_some()
+        || o.focus_at.is_some()
+    {
         let cam = d.camera.get_or_insert_with(Default::default);
-        set!(o.aperture_radius, cam.lens.aperture_radius, "camera.lens.aperture_radius", "--aperture-radius");
-        set!(o.focus_distance, cam.lens.focus_distance, "camera.lens.focus_distance", "--focus-distance");
+        // A flag replaces the file's equivalent keys.
+        if o.aperture_radius.is_some() {
+            cam.lens.f_number = None;
+        }
+        if o.f_number.is_some() {
+            cam.lens.aperture_radius = None;
+        }
+        if o.focus_distance.is_some() || o.focus_at.is_some() {
+            cam.lens.focus_distance = None;
+            cam.lens.focus_at = None;
+            cam.lens.focus_on = None;
+        }
+        set!(
+            o.f_number,
+            cam.lens.f_number,
+            "camera.lens.f_number",
+            "--f-number"
+        );
+        set!(
+            o.focus_at,
+            cam.lens.focus_at,
+            "camera.lens.focus_at",
+            "--focus-at"
+        );
+        set!(
+            o.aperture_radius,
+            cam.lens.aperture_radius,
+            "camera.lens.aperture_radius",
+            "--aperture-radius"
+        );
+        set!(
+            o.focus_distance,
+            cam.lens.focus_distance,
+            "camera.lens.focus_distance",
+            "--focus-distance"
+        );
     }
     out
 }
@@ -159,10 +209,33 @@ struct Ctx {
     overridden: Vec<(String, &'static str)>,
 }
 
+/// Autofocus requests, resolved once the primitives are built.
+enum FocusPlan {
+    /// `focus_at`: pixel `(x, y)` (its centre), and the key.
+    At(Vec2, KeyPath),
+    /// `focus_on`: a shape name, and the key.
+    On(String, KeyPath),
+}
+
+/// A custom aperture image to load.
+struct ApertureImagePlan {
+    file: PathBuf,
+    key: KeyPath,
+    keep_exposure: bool,
+}
+
+/// The validated camera and what it still needs from the assets and the
+/// primitives.
+struct CameraPlan {
+    camera: Camera,
+    focus: Option<FocusPlan>,
+    image: Option<ApertureImagePlan>,
+}
+
 /// What validation produces: runtime values, plus the assets to load.
 struct Plan {
     settings: Settings,
-    camera: Camera,
+    camera: CameraPlan,
     textures: Vec<TexturePlan>,
     materials: Vec<Material>,
     shapes: Vec<ShapePlan>,
@@ -171,7 +244,11 @@ struct Plan {
 
 enum TexturePlan {
     Ready(Texture),
-    Image { file: PathBuf, key: KeyPath, scale: Vec2 },
+    Image {
+        file: PathBuf,
+        key: KeyPath,
+        scale: Vec2,
+    },
 }
 
 enum ShapeKind {
@@ -190,7 +267,10 @@ struct ShapePlan {
 
 enum LightPlan {
     Ready(Light),
-    Environment { radiance: Vec3, map: Option<(PathBuf, KeyPath)> },
+    Environment {
+        radiance: Vec3,
+        map: Option<(PathBuf, KeyPath)>,
+    },
 }
 
 struct Assets {
@@ -276,7 +356,10 @@ impl Ctx {
             if k != "type" && !allowed.contains(&k.as_str()) {
                 return Err(self.err(
                     &path.key(&k),
-                    format!("is not a key of type '{kind}' (allowed: type, {})", allowed.join(", ")),
+                    format!(
+                        "is not a key of type '{kind}' (allowed: type, {})",
+                        allowed.join(", ")
+                    ),
                 ));
             }
         }
@@ -287,14 +370,21 @@ impl Ctx {
         options.iter().find(|o| **o == v).copied().ok_or_else(|| {
             self.err(
                 path,
-                format!("unknown value '{v}' (expected one of: {})", options.join(", ")),
+                format!(
+                    "unknown value '{v}' (expected one of: {})",
+                    options.join(", ")
+                ),
             )
         })
     }
 
     fn asset_path(&self, p: &str) -> PathBuf {
         let p = Path::new(p);
-        if p.is_absolute() { p.to_path_buf() } else { self.base_dir.join(p) }
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
     }
 
     fn validate(&self, d: &SceneDescription) -> R<Plan> {
@@ -309,25 +399,43 @@ impl Ctx {
             tex_ids.insert(name.clone(), textures.len() as u32);
             textures.push(self.texture(&path, t)?);
         }
-        let color_tex = |path: &KeyPath, c: &ColorOrTexture, textures: &mut Vec<TexturePlan>| -> R<u32> {
-            let v = match c {
-                ColorOrTexture::Texture(name) => {
-                    return tex_ids.get(name).copied().ok_or_else(|| {
-                        self.err(path, format!("unknown texture '{name}' (textures defined: {})", list(d.textures.keys())))
-                    });
-                }
-                ColorOrTexture::Grey(g) => self.color(path, &ColorValue::Grey(*g))?,
-                ColorOrTexture::Rgb(c) => self.color(path, &ColorValue::Rgb(*c))?,
+        let color_tex =
+            |path: &KeyPath, c: &ColorOrTexture, textures: &mut Vec<TexturePlan>| -> R<u32> {
+                let v = match c {
+                    ColorOrTexture::Texture(name) => {
+                        return tex_ids.get(name).copied().ok_or_else(|| {
+                            self.err(
+                                path,
+                                format!(
+                                    "unknown texture '{name}' (textures defined: {})",
+                                    list(d.textures.keys())
+                                ),
+                            )
+                        });
+                    }
+                    ColorOrTexture::Grey(g) => self.color(path, &ColorValue::Grey(*g))?,
+                    ColorOrTexture::Rgb(c) => self.color(path, &ColorValue::Rgb(*c))?,
+                };
+                textures.push(TexturePlan::Ready(Texture::Constant(v)));
+                Ok(textures.len() as u32 - 1)
             };
-            textures.push(TexturePlan::Ready(Texture::Constant(v)));
-            Ok(textures.len() as u32 - 1)
-        };
         let mut materials = Vec::new();
         let mut mat_ids = HashMap::new();
         for (name, m) in &d.materials {
             let path = root.key("materials").key(name);
             let kind = self.required(&path.key("type"), &m.kind, "a material")?;
-            let kind = self.choice(&path.key("type"), kind, &["diffuse", "mirror", "conductor", "dielectric", "glass", "emissive"])?;
+            let kind = self.choice(
+                &path.key("type"),
+                kind,
+                &[
+                    "diffuse",
+                    "mirror",
+                    "conductor",
+                    "dielectric",
+                    "glass",
+                    "emissive",
+                ],
+            )?;
             let mat = match kind {
                 "diffuse" => {
                     self.only_keys(&path, kind, &["albedo"])?;
@@ -347,13 +455,17 @@ impl Ctx {
                     self.only_keys(&path, kind, &["ior"])?;
                     let ior = self.positive(&path.key("ior"), m.ior.unwrap_or(1.5))?;
                     if ior == 1.0 || ior > 10.0 {
-                        return Err(self.err(&path.key("ior"), format!("must be in (0, 10] and not 1 (got {ior})")));
+                        return Err(self.err(
+                            &path.key("ior"),
+                            format!("must be in (0, 10] and not 1 (got {ior})"),
+                        ));
                     }
                     Material::Dielectric { ior }
                 }
                 _ => {
                     self.only_keys(&path, kind, &["radiance"])?;
-                    let r = self.required(&path.key("radiance"), &m.radiance, "an emissive material")?;
+                    let r =
+                        self.required(&path.key("radiance"), &m.radiance, "an emissive material")?;
                     Material::Emissive {
                         radiance: color_tex(&path.key("radiance"), r, &mut textures)?,
                     }
@@ -372,7 +484,11 @@ impl Ctx {
         for (i, l) in d.lights.iter().enumerate() {
             let path = root.key("lights").index(i);
             let kind = self.required(&path.key("type"), &l.kind, "a light")?;
-            let kind = self.choice(&path.key("type"), kind, &["point", "directional", "environment"])?;
+            let kind = self.choice(
+                &path.key("type"),
+                kind,
+                &["point", "directional", "environment"],
+            )?;
             let lp = match kind {
                 "point" => {
                     self.only_keys(&path, kind, &["position", "intensity"])?;
@@ -385,8 +501,13 @@ impl Ctx {
                 }
                 "directional" => {
                     self.only_keys(&path, kind, &["direction", "irradiance"])?;
-                    let dir = self.required(&path.key("direction"), &l.direction, "a directional light")?;
-                    let e = self.required(&path.key("irradiance"), &l.irradiance, "a directional light")?;
+                    let dir =
+                        self.required(&path.key("direction"), &l.direction, "a directional light")?;
+                    let e = self.required(
+                        &path.key("irradiance"),
+                        &l.irradiance,
+                        "a directional light",
+                    )?;
                     let dir = self.vec3(&path.key("direction"), *dir)?;
                     let Some(direction) = dir.try_normalize() else {
                         return Err(self.err(&path.key("direction"), "must not be the zero vector"));
@@ -399,7 +520,9 @@ impl Ctx {
                 _ => {
                     self.only_keys(&path, kind, &["radiance", "map"])?;
                     if env_seen {
-                        return Err(self.err(&path.key("type"), "only one environment light is allowed"));
+                        return Err(
+                            self.err(&path.key("type"), "only one environment light is allowed")
+                        );
                     }
                     env_seen = true;
                     let radiance = match &l.radiance {
@@ -408,7 +531,10 @@ impl Ctx {
                     };
                     LightPlan::Environment {
                         radiance,
-                        map: l.map.as_ref().map(|m| (self.asset_path(m), path.key("map"))),
+                        map: l
+                            .map
+                            .as_ref()
+                            .map(|m| (self.asset_path(m), path.key("map"))),
                     }
                 }
             };
@@ -433,7 +559,10 @@ impl Ctx {
             match v {
                 None => Ok(default),
                 Some(v) if (1..=MAX_IMAGE_SIDE).contains(&v) => Ok(v as u32),
-                Some(v) => Err(self.err(&film.key(key), format!("must be between 1 and {MAX_IMAGE_SIDE} pixels (got {v})"))),
+                Some(v) => Err(self.err(
+                    &film.key(key),
+                    format!("must be between 1 and {MAX_IMAGE_SIDE} pixels (got {v})"),
+                )),
             }
         };
         s.width = side("width", d.film.width, s.width)?;
@@ -441,7 +570,10 @@ impl Ctx {
         if s.width as i64 * s.height as i64 > MAX_IMAGE_PIXELS {
             return Err(self.err(
                 &film.key("width"),
-                format!("image of {}×{} pixels is larger than the limit of {MAX_IMAGE_PIXELS} pixels", s.width, s.height),
+                format!(
+                    "image of {}×{} pixels is larger than the limit of {MAX_IMAGE_PIXELS} pixels",
+                    s.width, s.height
+                ),
             ));
         }
         let filter = d.film.filter.as_deref().unwrap_or("box");
@@ -455,82 +587,223 @@ impl Ctx {
                 Filter::Box
             }
             _ => {
-                let sigma = self.positive(&film.key("filter_sigma"), d.film.filter_sigma.unwrap_or(0.5))?;
-                let radius = self.positive(&film.key("filter_radius"), d.film.filter_radius.unwrap_or(3.0 * sigma as f64))?;
+                let sigma = self.positive(
+                    &film.key("filter_sigma"),
+                    d.film.filter_sigma.unwrap_or(0.5),
+                )?;
+                let radius = self.positive(
+                    &film.key("filter_radius"),
+                    d.film.filter_radius.unwrap_or(3.0 * sigma as f64),
+                )?;
                 Filter::Gaussian { sigma, radius }
             }
         };
         if let Some(spp) = d.render.spp {
             if !(1..=MAX_SPP).contains(&spp) {
-                return Err(self.err(&render.key("spp"), format!("must be between 1 and {MAX_SPP} (got {spp})")));
+                return Err(self.err(
+                    &render.key("spp"),
+                    format!("must be between 1 and {MAX_SPP} (got {spp})"),
+                ));
             }
             s.spp = spp as u32;
         }
         if let Some(m) = d.render.max_depth {
             if !(-1..=1024).contains(&m) || m == 0 {
-                return Err(self.err(&render.key("max_depth"), format!("must be -1 (unlimited) or between 1 and 1024 (got {m})")));
+                return Err(self.err(
+                    &render.key("max_depth"),
+                    format!("must be -1 (unlimited) or between 1 and 1024 (got {m})"),
+                ));
             }
             s.max_depth = m as i32;
         }
         if let Some(seed) = d.render.seed {
             if seed < 0 {
-                return Err(self.err(&render.key("seed"), format!("must not be negative (got {seed})")));
+                return Err(self.err(
+                    &render.key("seed"),
+                    format!("must not be negative (got {seed})"),
+                ));
             }
             s.seed = seed as u64;
         }
         if let Some(t) = d.render.threads {
             if !(1..=1024).contains(&t) {
-                return Err(self.err(&render.key("threads"), format!("must be between 1 and 1024 (got {t})")));
+                return Err(self.err(
+                    &render.key("threads"),
+                    format!("must be between 1 and 1024 (got {t})"),
+                ));
             }
             s.threads = Some(t as usize);
         }
         if let Some(name) = &d.render.sampler {
             s.sampler = SamplerKind::from_name(name).ok_or_else(|| {
-                self.err(&render.key("sampler"), format!("unknown sampler '{name}' (expected one of: {})", SamplerKind::NAMES.join(", ")))
+                self.err(
+                    &render.key("sampler"),
+                    format!(
+                        "unknown sampler '{name}' (expected one of: {})",
+                        SamplerKind::NAMES.join(", ")
+                    ),
+                )
             })?;
         }
         Ok(s)
     }
 
-    fn camera(&self, d: &SceneDescription, s: &Settings) -> R<Camera> {
+    fn camera(&self, d: &SceneDescription, s: &Settings) -> R<CameraPlan> {
         let path = KeyPath::root().key("camera");
         let default = Default::default();
         let c = d.camera.as_ref().unwrap_or(&default);
         let position = self.vec3(&path.key("position"), c.position.unwrap_or([0.0, 0.0, 5.0]))?;
         let look_at = self.vec3(&path.key("look_at"), c.look_at.unwrap_or([0.0, 0.0, 0.0]))?;
         let up = self.vec3(&path.key("up"), c.up.unwrap_or([0.0, 1.0, 0.0]))?;
-        let fov = self.finite(&path.key("fov"), c.fov.unwrap_or(40.0))?;
-        if !(fov > 0.0 && fov < 180.0) {
-            return Err(self.err(&path.key("fov"), format!("must be strictly between 0 and 180 degrees (got {fov})")));
-        }
         let frame = CameraFrame::look_at(position, look_at, up).ok_or_else(|| {
-            self.err(&path.key("look_at"), "must differ from position, and the view direction must not be parallel to up")
+            self.err(
+                &path.key("look_at"),
+                "must differ from position, and the view direction must not be parallel to up",
+            )
         })?;
         let lp = path.key("lens");
         let l = &c.lens;
+        let sensor = self.sensor(&path, c, s)?;
+        let fov = sensor.fov_y().to_degrees();
+        if !(fov > 0.0 && fov < 180.0) {
+            return Err(self.err(
+                &path.key("fov"),
+                format!("must be strictly between 0 and 180 degrees (got {fov})"),
+            ));
+        }
         let model = match &l.model {
             Some(m) => self.choice(&lp.key("model"), m, &["pinhole", "thin"])?,
-            None if l.aperture_radius.is_some() => "thin",
+            None if l.aperture_radius.is_some() || l.f_number.is_some() => "thin",
             None => "pinhole",
         };
+        let mut options = LensOptions::default();
+        if let Some(sh) = l.shift_mm {
+            let k = lp.key("shift_mm");
+            let mm = Vec2::new(
+                self.finite(&k.index(0), sh[0])?,
+                self.finite(&k.index(1), sh[1])?,
+            );
+            // Image-plane units: the film height (mm) spans 2·tan(fov/2).
+            options.shift = mm * (2.0 * (0.5 * sensor.fov_y()).tan() / sensor.film_height_mm);
+        }
+        let mut focus = None;
+        let mut image = None;
         let lens = match model {
             "pinhole" => {
-                for k in ["aperture_radius", "focus_distance", "aperture"] {
-                    if self.locator.keys(&lp).iter().any(|x| x == k) || self.overridden.iter().any(|(o, _)| o.ends_with(k)) {
+                for k in [
+                    "aperture_radius",
+                    "f_number",
+                    "focus_distance",
+                    "focus_at",
+                    "focus_on",
+                    "aperture",
+                    "aspect",
+                    "cat_eye",
+                    "tilt_deg",
+                ] {
+                    if self.locator.keys(&lp).iter().any(|x| x == k)
+                        || self.overridden.iter().any(|(o, _)| o.ends_with(k))
+                    {
                         return Err(self.err(&lp.key(k), "only applies to model = \"thin\""));
                     }
                 }
                 Lens::Pinhole
             }
             _ => {
-                let r = self.required(&lp.key("aperture_radius"), &l.aperture_radius, "a thin lens")?;
-                let aperture_radius = self.non_negative(&lp.key("aperture_radius"), *r)?;
+                let aperture_radius = match (l.aperture_radius, l.f_number) {
+                    (Some(_), Some(_)) => {
+                        return Err(self.err(
+                            &lp.key("f_number"),
+                            "give either aperture_radius (world units) or f_number, not both",
+                        ));
+                    }
+                    (Some(r), None) => self.non_negative(&lp.key("aperture_radius"), r)?,
+                    (None, Some(n)) => {
+                        let n = self.positive(&lp.key("f_number"), n)?;
+                        sensor.aperture_radius_for(n)
+                    }
+                    (None, None) => {
+                        return Err(self.err(
+                            &lp.key("aperture_radius"),
+                            "missing (a thin lens needs aperture_radius or f_number)",
+                        ));
+                    }
+                };
+                let given = [
+                    l.focus_distance.is_some(),
+                    l.focus_at.is_some(),
+                    l.focus_on.is_some(),
+                ];
+                if given.iter().filter(|g| **g).count() > 1 {
+                    let k = if l.focus_on.is_some() {
+                        "focus_on"
+                    } else {
+                        "focus_at"
+                    };
+                    return Err(self.err(
+                        &lp.key(k),
+                        "give only one of focus_distance, focus_at and focus_on",
+                    ));
+                }
                 let focus_distance = match l.focus_distance {
                     Some(f) => self.positive(&lp.key("focus_distance"), f)?,
                     // Default: focus on the look_at point (its depth).
                     None => (look_at - position).length(),
                 };
-                let aperture = self.aperture(&lp.key("aperture"), l.aperture.as_ref())?;
+                if let Some(p) = l.focus_at {
+                    let k = lp.key("focus_at");
+                    let (x, y) = (
+                        self.finite(&k.index(0), p[0])?,
+                        self.finite(&k.index(1), p[1])?,
+                    );
+                    if !(x >= 0.0 && x < s.width as f32 && y >= 0.0 && y < s.height as f32) {
+                        return Err(self.err(
+                            &k,
+                            format!(
+                                "pixel [{x}, {y}] is outside the {}×{} image",
+                                s.width, s.height
+                            ),
+                        ));
+                    }
+                    focus = Some(FocusPlan::At(Vec2::new(x, y), k));
+                }
+                if let Some(name) = &l.focus_on {
+                    focus = Some(FocusPlan::On(name.clone(), lp.key("focus_on")));
+                }
+                if let Some(a) = l.aspect {
+                    options.aspect = self.positive(&lp.key("aspect"), a)?;
+                    if !(0.05..=20.0).contains(&options.aspect) {
+                        return Err(self.err(
+                            &lp.key("aspect"),
+                            format!("must be between 0.05 and 20 (got {a})"),
+                        ));
+                    }
+                }
+                if let Some(ce) = l.cat_eye {
+                    options.cat_eye = self.non_negative(&lp.key("cat_eye"), ce)?;
+                    if options.cat_eye > 2.0 {
+                        return Err(self.err(
+                            &lp.key("cat_eye"),
+                            format!("must be between 0 and 2 (got {ce})"),
+                        ));
+                    }
+                }
+                if let Some(t) = l.tilt_deg {
+                    let k = lp.key("tilt_deg");
+                    for i in 0..2 {
+                        let v = self.finite(&k.index(i), t[i])?;
+                        if v.abs() >= 45.0 {
+                            return Err(self.err(
+                                &k.index(i),
+                                format!("must be between -45 and 45 degrees (got {v})"),
+                            ));
+                        }
+                    }
+                    options.tilt =
+                        Vec2::new(t[0] as f32, t[1] as f32) * (std::f32::consts::PI / 180.0);
+                }
+                let (aperture, img) = self.aperture(&lp.key("aperture"), l.aperture.as_ref())?;
+                image = img;
                 Lens::Thin {
                     aperture_radius,
                     focus_distance,
@@ -538,32 +811,139 @@ impl Ctx {
                 }
             }
         };
-        Ok(Camera::new(frame, s.width, s.height, fov, lens))
+        let camera = Camera::new(frame, s.width, s.height, fov, lens).with_optics(sensor, options);
+        Ok(CameraPlan {
+            camera,
+            focus,
+            image,
+        })
     }
 
-    fn aperture(&self, path: &KeyPath, a: Option<&ApertureDesc>) -> R<Aperture> {
+    /// The sensor: `camera.fov` or `camera.lens.focal_length_mm` (not
+    /// both; default fov 40°), sensor size (default 36×24 mm) and
+    /// `units_per_meter` (default 1).
+    fn sensor(&self, path: &KeyPath, c: &scene_file::CameraDesc, s: &Settings) -> R<Sensor> {
+        let lp = path.key("lens");
+        let l = &c.lens;
+        let sw = self.positive(
+            &lp.key("sensor_width_mm"),
+            l.sensor_width_mm.unwrap_or(FULL_FRAME_WIDTH_MM as f64),
+        )?;
+        let sh = self.positive(
+            &lp.key("sensor_height_mm"),
+            l.sensor_height_mm.unwrap_or(FULL_FRAME_HEIGHT_MM as f64),
+        )?;
+        let upm = self.positive(&lp.key("units_per_meter"), l.units_per_meter.unwrap_or(1.0))?;
+        match (c.fov, l.focal_length_mm) {
+            (Some(_), Some(_)) => Err(self.err(
+                &lp.key("focal_length_mm"),
+                "give either camera.fov or camera.lens.focal_length_mm, not both (the fov follows from the focal length and the sensor)",
+            )),
+            (_, Some(f)) => {
+                let f = self.positive(&lp.key("focal_length_mm"), f)?;
+                Ok(Sensor {
+                    focal_length_mm: f,
+                    width_mm: sw,
+                    height_mm: sh,
+                    film_height_mm: Sensor::fit_height_mm(sw, sh, s.width, s.height),
+                    units_per_meter: upm,
+                })
+            }
+            (fov, None) => {
+                let fov = self.finite(&path.key("fov"), fov.unwrap_or(40.0))?;
+                if !(fov > 0.0 && fov < 180.0) {
+                    return Err(self.err(&path.key("fov"), format!("must be strictly between 0 and 180 degrees (got {fov})")));
+                }
+                Ok(Sensor::from_fov(fov.to_radians(), sw, sh, s.width, s.height, upm))
+            }
+        }
+    }
+
+    fn aperture(
+        &self,
+        path: &KeyPath,
+        a: Option<&ApertureDesc>,
+    ) -> R<(Aperture, Option<ApertureImagePlan>)> {
         Ok(match a {
-            None => Aperture::Circle,
+            None => (Aperture::Circle, None),
             Some(ApertureDesc::Named(n)) => match self.choice(path, n, &["circle", "square"])? {
-                "circle" => Aperture::Circle,
-                _ => Aperture::Square,
+                "circle" => (Aperture::Circle, None),
+                _ => (Aperture::Square, None),
             },
             Some(ApertureDesc::Polygon(p)) => {
-                if !(3..=16).contains(&p.blades) {
-                    return Err(self.err(&path.key("blades"), format!("must be between 3 and 16 (got {})", p.blades)));
+                let keys = self.locator.keys(path);
+                if let Some(img) = &p.image {
+                    for k in ["blades", "rotation_deg", "roundness"] {
+                        if keys.iter().any(|x| x == k) {
+                            return Err(self.err(&path.key(k), "cannot be combined with image"));
+                        }
+                    }
+                    let plan = ApertureImagePlan {
+                        file: self.asset_path(img),
+                        key: path.key("image"),
+                        keep_exposure: p.keep_exposure.unwrap_or(false),
+                    };
+                    // The image is loaded with the other assets.
+                    return Ok((Aperture::Circle, Some(plan)));
                 }
-                let rot = self.finite(&path.key("rotation_deg"), p.rotation_deg)?;
-                Aperture::Polygon {
-                    blades: p.blades as u32,
-                    rotation: rot.to_radians(),
+                if keys.iter().any(|x| x == "keep_exposure") {
+                    return Err(self.err(
+                        &path.key("keep_exposure"),
+                        "only applies to an image aperture",
+                    ));
                 }
+                let blades = *self.required(
+                    &path.key("blades"),
+                    &p.blades,
+                    "a polygonal aperture (or give image)",
+                )?;
+                if !(3..=16).contains(&blades) {
+                    return Err(self.err(
+                        &path.key("blades"),
+                        format!("must be between 3 and 16 (got {blades})"),
+                    ));
+                }
+                let rot = self
+                    .finite(&path.key("rotation_deg"), p.rotation_deg)?
+                    .to_radians();
+                let k = self.finite(&path.key("roundness"), p.roundness.unwrap_or(0.0))?;
+                if !(0.0..=1.0).contains(&k) {
+                    return Err(self.err(
+                        &path.key("roundness"),
+                        format!("must be between 0 and 1 (got {k})"),
+                    ));
+                }
+                let ap = if k == 0.0 {
+                    Aperture::Polygon {
+                        blades: blades as u32,
+                        rotation: rot,
+                    }
+                } else {
+                    Aperture::Rounded {
+                        blades: blades as u32,
+                        rotation: rot,
+                        roundness: k,
+                    }
+                };
+                (ap, None)
             }
         })
     }
 
     fn texture(&self, path: &KeyPath, t: &scene_file::TextureDesc) -> R<TexturePlan> {
         let kind = self.required(&path.key("type"), &t.kind, "a texture")?;
-        let kind = self.choice(&path.key("type"), kind, &["constant", "checker", "solid_checker", "image", "marble", "wood"])?;
+        let kind = self.choice(
+            &path.key("type"),
+            kind,
+            &[
+                "constant",
+                "checker",
+                "solid_checker",
+                "image",
+                "marble",
+                "wood",
+            ],
+        )?;
         let col = |k: &str, v: &Option<ColorValue>, def: f64| -> R<Vec3> {
             self.color(&path.key(k), v.as_ref().unwrap_or(&ColorValue::Grey(def)))
         };
@@ -602,7 +982,10 @@ impl Ctx {
                 self.only_keys(path, kind, &["file", "uv_scale"])?;
                 let f = self.required(&path.key("file"), &t.file, "an image texture")?;
                 let s = t.uv_scale.unwrap_or([1.0, 1.0]);
-                let scale = Vec2::new(self.positive(&path.key("uv_scale").index(0), s[0])?, self.positive(&path.key("uv_scale").index(1), s[1])?);
+                let scale = Vec2::new(
+                    self.positive(&path.key("uv_scale").index(0), s[0])?,
+                    self.positive(&path.key("uv_scale").index(1), s[1])?,
+                );
                 TexturePlan::Image {
                     file: self.asset_path(f),
                     key: path.key("file"),
@@ -611,13 +994,21 @@ impl Ctx {
             }
             _ => {
                 self.only_keys(path, kind, &["a", "b", "scale", "turbulence", "space"])?;
-                let pattern = if kind == "marble" { NoisePattern::Marble } else { NoisePattern::Wood };
+                let pattern = if kind == "marble" {
+                    NoisePattern::Marble
+                } else {
+                    NoisePattern::Wood
+                };
                 TexturePlan::Ready(Texture::Noise {
                     pattern,
                     a: col("a", &t.a, if kind == "marble" { 0.9 } else { 0.55 })?,
                     b: col("b", &t.b, if kind == "marble" { 0.2 } else { 0.3 })?,
                     scale: self.positive(&path.key("scale"), t.scale.unwrap_or(1.0))?,
-                    turbulence: self.non_negative(&path.key("turbulence"), t.turbulence.unwrap_or(if kind == "marble" { 5.0 } else { 1.0 }))?,
+                    turbulence: self.non_negative(
+                        &path.key("turbulence"),
+                        t.turbulence
+                            .unwrap_or(if kind == "marble" { 5.0 } else { 1.0 }),
+                    )?,
                     space: space(&t.space)?,
                 })
             }
@@ -639,7 +1030,13 @@ impl Ctx {
         }
         let m = self.required(&path.key("material"), &s.material, "a shape")?;
         let material = *mat_ids.get(m).ok_or_else(|| {
-            self.err(&path.key("material"), format!("unknown material '{m}' (materials defined: {})", list(d.materials.keys())))
+            self.err(
+                &path.key("material"),
+                format!(
+                    "unknown material '{m}' (materials defined: {})",
+                    list(d.materials.keys())
+                ),
+            )
         })?;
         let translate = self.vec3(&path.key("translate"), s.translate.unwrap_or([0.0; 3]))?;
         let rotate = self.vec3(&path.key("rotate"), s.rotate.unwrap_or([0.0; 3]))?;
@@ -670,11 +1067,23 @@ impl Ctx {
             }
             "quad" => {
                 self.only_keys(path, kind, &with(&["corner", "edge_u", "edge_v"]))?;
-                let c = self.vec3(&path.key("corner"), *self.required(&path.key("corner"), &s.corner, "a quad")?)?;
-                let u = self.vec3(&path.key("edge_u"), *self.required(&path.key("edge_u"), &s.edge_u, "a quad")?)?;
-                let v = self.vec3(&path.key("edge_v"), *self.required(&path.key("edge_v"), &s.edge_v, "a quad")?)?;
+                let c = self.vec3(
+                    &path.key("corner"),
+                    *self.required(&path.key("corner"), &s.corner, "a quad")?,
+                )?;
+                let u = self.vec3(
+                    &path.key("edge_u"),
+                    *self.required(&path.key("edge_u"), &s.edge_u, "a quad")?,
+                )?;
+                let v = self.vec3(
+                    &path.key("edge_v"),
+                    *self.required(&path.key("edge_v"), &s.edge_v, "a quad")?,
+                )?;
                 if u.cross(v).length() <= 1e-12 {
-                    return Err(self.err(&path.key("edge_v"), "edge_u and edge_v must not be parallel or zero"));
+                    return Err(self.err(
+                        &path.key("edge_v"),
+                        "edge_u and edge_v must not be parallel or zero",
+                    ));
                 }
                 ShapeKind::Quad {
                     corner: transform.point(c),
@@ -683,7 +1092,11 @@ impl Ctx {
                 }
             }
             _ => {
-                self.only_keys(path, kind, &with(&["file", "positions", "indices", "normals", "uvs"]))?;
+                self.only_keys(
+                    path,
+                    kind,
+                    &with(&["file", "positions", "indices", "normals", "uvs"]),
+                )?;
                 match (&s.file, &s.positions) {
                     (Some(f), None) => {
                         for k in ["indices", "normals", "uvs"] {
@@ -691,11 +1104,23 @@ impl Ctx {
                                 return Err(self.err(&path.key(k), "cannot be combined with file"));
                             }
                         }
-                        ShapeKind::MeshFile { file: self.asset_path(f) }
+                        ShapeKind::MeshFile {
+                            file: self.asset_path(f),
+                        }
                     }
                     (None, Some(_)) => ShapeKind::MeshInline(self.inline_mesh(path, s)?),
-                    (Some(_), Some(_)) => return Err(self.err(&path.key("positions"), "give either file or positions, not both")),
-                    (None, None) => return Err(self.err(&path.key("file"), "missing: a mesh needs file or positions + indices")),
+                    (Some(_), Some(_)) => {
+                        return Err(self.err(
+                            &path.key("positions"),
+                            "give either file or positions, not both",
+                        ));
+                    }
+                    (None, None) => {
+                        return Err(self.err(
+                            &path.key("file"),
+                            "missing: a mesh needs file or positions + indices",
+                        ));
+                    }
                 }
             }
         };
@@ -723,7 +1148,14 @@ impl Ctx {
             let mut tri = [0u32; 3];
             for k in 0..3 {
                 if t[k] < 0 || t[k] as usize >= positions.len() {
-                    return Err(self.err(&path.key("indices").index(i), format!("vertex index {} is out of range (mesh has {} positions)", t[k], positions.len())));
+                    return Err(self.err(
+                        &path.key("indices").index(i),
+                        format!(
+                            "vertex index {} is out of range (mesh has {} positions)",
+                            t[k],
+                            positions.len()
+                        ),
+                    ));
                 }
                 tri[k] = t[k] as u32;
             }
@@ -736,13 +1168,18 @@ impl Ctx {
             None => Vec::new(),
             Some(n) => {
                 if n.len() != positions.len() {
-                    return Err(self.err(&path.key("normals"), format!("has {} entries, positions has {}", n.len(), positions.len())));
+                    return Err(self.err(
+                        &path.key("normals"),
+                        format!("has {} entries, positions has {}", n.len(), positions.len()),
+                    ));
                 }
                 n.iter()
                     .enumerate()
                     .map(|(i, v)| {
                         let v = self.vec3(&path.key("normals").index(i), *v)?;
-                        v.try_normalize().ok_or_else(|| self.err(&path.key("normals").index(i), "must not be zero"))
+                        v.try_normalize().ok_or_else(|| {
+                            self.err(&path.key("normals").index(i), "must not be zero")
+                        })
                     })
                     .collect::<R<Vec<_>>>()?
             }
@@ -751,7 +1188,10 @@ impl Ctx {
             None => Vec::new(),
             Some(u) => {
                 if u.len() != positions.len() {
-                    return Err(self.err(&path.key("uvs"), format!("has {} entries, positions has {}", u.len(), positions.len())));
+                    return Err(self.err(
+                        &path.key("uvs"),
+                        format!("has {} entries, positions has {}", u.len(), positions.len()),
+                    ));
                 }
                 u.iter()
                     .enumerate()
@@ -780,8 +1220,14 @@ impl Ctx {
                 image_files.push((file.clone(), key.clone()));
             }
         }
+        if let Some(a) = &plan.camera.image {
+            image_files.push((a.file.clone(), a.key.clone()));
+        }
         for l in &plan.lights {
-            if let LightPlan::Environment { map: Some((f, k)), .. } = l {
+            if let LightPlan::Environment {
+                map: Some((f, k)), ..
+            } = l
+            {
                 image_files.push((f.clone(), k.clone()));
             }
         }
@@ -817,7 +1263,7 @@ impl Ctx {
         Ok(Assets { images, meshes })
     }
 
-    fn assemble(&self, plan: Plan, assets: Assets) -> R<(Scene, Settings)> {
+    fn assemble(&self, plan: Plan, assets: Assets) -> R<(Scene, Settings, Vec<(f32, f32)>)> {
         let textures = plan
             .textures
             .into_iter()
@@ -840,25 +1286,135 @@ impl Ctx {
                 }),
             })
             .collect();
+        let CameraPlan {
+            mut camera,
+            focus,
+            image,
+        } = plan.camera;
+        if let Some(a) = image {
+            let img =
+                ImageAperture::new(&assets.images[&a.file]).map_err(|e| self.err(&a.key, e))?;
+            if !a.keep_exposure {
+                camera.options.exposure = img.exposure();
+            }
+            if let Lens::Thin { aperture, .. } = &mut camera.lens {
+                *aperture = Aperture::Image(Arc::new(img));
+            }
+        }
+        let shape_depths: Vec<(f32, f32)> = plan
+            .shapes
+            .iter()
+            .map(|s| shape_depth_range(&camera, s, &assets))
+            .collect();
         let mut builder = PrimitivesBuilder::new();
         let mut shapes = Vec::with_capacity(plan.shapes.len());
         for (i, s) in plan.shapes.into_iter().enumerate() {
             let id = i as u32;
             match &s.kind {
-                ShapeKind::Sphere { center, radius } => builder.add_sphere(*center, *radius, &s.transform, id),
-                ShapeKind::Quad { corner, u, v } => builder.add_quad(*corner, *u, *v, &s.transform, id),
-                ShapeKind::MeshFile { file } => builder.add_mesh(&assets.meshes[file], &s.transform, id),
+                ShapeKind::Sphere { center, radius } => {
+                    builder.add_sphere(*center, *radius, &s.transform, id)
+                }
+                ShapeKind::Quad { corner, u, v } => {
+                    builder.add_quad(*corner, *u, *v, &s.transform, id)
+                }
+                ShapeKind::MeshFile { file } => {
+                    builder.add_mesh(&assets.meshes[file], &s.transform, id)
+                }
                 ShapeKind::MeshInline(m) => builder.add_mesh(m, &s.transform, id),
             }
             shapes.push(s.info);
         }
         let primitives = builder.build();
-        let scene = Scene::new(plan.camera, primitives, shapes, plan.materials, textures, lights);
-        Ok((scene, plan.settings))
+        if let Some(f) = focus {
+            self.autofocus(&mut camera, &f, &primitives, &shapes, &shape_depths)?;
+        }
+        let scene = Scene::new(camera, primitives, shapes, plan.materials, textures, lights);
+        Ok((scene, plan.settings, shape_depths))
+    }
+
+    /// Resolves `focus_at` / `focus_on` against the built primitives.
+    fn autofocus(
+        &self,
+        camera: &mut Camera,
+        focus: &FocusPlan,
+        primitives: &Primitives,
+        shapes: &[ShapeInfo],
+        depths: &[(f32, f32)],
+    ) -> R<()> {
+        match focus {
+            FocusPlan::At(px, key) => {
+                let ray = camera.chief_ray(*px + Vec2::splat(0.5));
+                let hit = primitives.intersect(&ray, f32::INFINITY).ok_or_else(|| {
+                    self.err(key, format!("pixel [{}, {}] sees nothing: the ray from the lens centre through it hits no surface", px.x, px.y))
+                })?;
+                camera.focus_through(hit.p).map_err(|e| self.err(key, e))?;
+            }
+            FocusPlan::On(name, key) => {
+                let ids: Vec<usize> = shapes
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| s.name.as_deref() == Some(name.as_str()))
+                    .map(|(i, _)| i)
+                    .collect();
+                if ids.is_empty() {
+                    let names: Vec<String> = shapes.iter().filter_map(|s| s.name.clone()).collect();
+                    return Err(self.err(
+                        key,
+                        format!(
+                            "no shape is named '{name}' (named shapes: {})",
+                            list(names.iter())
+                        ),
+                    ));
+                }
+                let near = ids
+                    .iter()
+                    .map(|&i| depths[i].0)
+                    .fold(f32::INFINITY, f32::min);
+                if !(near > 0.0) {
+                    return Err(self.err(key, format!("shape '{name}' reaches behind the lens (nearest depth {near}); cannot focus on it")));
+                }
+                if let Lens::Thin { focus_distance, .. } = &mut camera.lens {
+                    *focus_distance = near;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Nearest and farthest view-axis depth of a shape (exact for spheres;
+/// over the corners / vertices for quads and meshes, which is exact for
+/// flat faces).
+fn shape_depth_range(camera: &Camera, s: &ShapePlan, assets: &Assets) -> (f32, f32) {
+    let over = |pts: &mut dyn Iterator<Item = Vec3>| {
+        pts.fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| {
+            let z = camera.depth(p);
+            (a.min(z), b.max(z))
+        })
+    };
+    match &s.kind {
+        ShapeKind::Sphere { center, radius } => {
+            let z = camera.depth(*center);
+            (z - radius, z + radius)
+        }
+        ShapeKind::Quad { corner, u, v } => {
+            over(&mut [*corner, *corner + *u, *corner + *v, *corner + *u + *v].into_iter())
+        }
+        ShapeKind::MeshFile { file } => over(
+            &mut assets.meshes[file]
+                .positions
+                .iter()
+                .map(|p| s.transform.point(*p)),
+        ),
+        ShapeKind::MeshInline(m) => over(&mut m.positions.iter().map(|p| s.transform.point(*p))),
     }
 }
 
 fn list<'a>(names: impl Iterator<Item = &'a String>) -> String {
     let v: Vec<&str> = names.map(|s| s.as_str()).collect();
-    if v.is_empty() { "none".into() } else { v.join(", ") }
+    if v.is_empty() {
+        "none".into()
+    } else {
+        v.join(", ")
+    }
 }

@@ -40,7 +40,11 @@ pub enum NoisePattern {
 pub enum Texture {
     Constant(Vec3),
     /// Checks on the uv square: cell `(⌊s·u⌋ + ⌊s·v⌋)` even → `even`.
-    Checker { even: Vec3, odd: Vec3, scale: f32 },
+    Checker {
+        even: Vec3,
+        odd: Vec3,
+        scale: f32,
+    },
     /// 3D checks: cell `(⌊s·x⌋ + ⌊s·y⌋ + ⌊s·z⌋)` even → `even`.
     SolidChecker {
         even: Vec3,
@@ -50,7 +54,10 @@ pub enum Texture {
     },
     /// An image over uv ∈ [0,1)² (repeating), u to the right, v up
     /// (v = 0 is the bottom row), bilinear.
-    Image { image: Arc<RgbImage>, scale: Vec2 },
+    Image {
+        image: Arc<RgbImage>,
+        scale: Vec2,
+    },
     /// Perlin-noise solid texture blending `a` (t = 0) to `b` (t = 1).
     Noise {
         pattern: NoisePattern,
@@ -95,7 +102,9 @@ impl Texture {
             } => {
                 let p = pick(tc, *space) * *scale;
                 let t = match pattern {
-                    NoisePattern::Marble => 0.5 * (1.0 + (p.x + *turbulence * turbulence_sum(p, 6)).sin()),
+                    NoisePattern::Marble => {
+                        0.5 * (1.0 + (p.x + *turbulence * turbulence_sum(p, 6)).sin())
+                    }
                     NoisePattern::Wood => {
                         let r = (p.x * p.x + p.z * p.z).sqrt() + *turbulence * turbulence_sum(p, 4);
                         r - r.floor()
@@ -187,7 +196,11 @@ pub fn perlin(p: Vec3) -> f32 {
         lerp(
             v,
             lerp(u, grad(perm(aa), x, y, z), grad(perm(ba), x - 1.0, y, z)),
-            lerp(u, grad(perm(ab), x, y - 1.0, z), grad(perm(bb), x - 1.0, y - 1.0, z)),
+            lerp(
+                u,
+                grad(perm(ab), x, y - 1.0, z),
+                grad(perm(bb), x - 1.0, y - 1.0, z),
+            ),
         ),
         lerp(
             v,

@@ -172,7 +172,11 @@ pub fn square_to_rounded_polygon(u: Vec2, n: u32, rotation: f32, roundness: f32)
     let c = psi.cos();
     let rb = (a / (c * c) + k).sqrt();
     let r = rb * (u.y as f64).max(0.0).sqrt();
-    let angle = std::f64::consts::FRAC_PI_2 + rotation as f64 + std::f64::consts::TAU * wedge as f64 / nf + alpha + psi;
+    let angle = std::f64::consts::FRAC_PI_2
+        + rotation as f64
+        + std::f64::consts::TAU * wedge as f64 / nf
+        + alpha
+        + psi;
     Vec2::new((r * angle.cos()) as f32, (r * angle.sin()) as f32)
 }
 
@@ -245,7 +249,9 @@ mod tests {
     fn cosine_hemisphere_mean_cos() {
         // E[cos θ] under p = cos/π is 2/3.
         let n = 100;
-        let mean: f32 = grid(n).map(|u| square_to_cosine_hemisphere(u).z).sum::<f32>()
+        let mean: f32 = grid(n)
+            .map(|u| square_to_cosine_hemisphere(u).z)
+            .sum::<f32>()
             / (n * n) as f32;
         assert!((mean - 2.0 / 3.0).abs() < 2e-3, "{mean}");
     }

@@ -38,7 +38,8 @@ pub enum ScaleValue {
     PerAxis([f64; 3]),
 }
 
-/// `aperture = "circle" | "square" | { blades = N, rotation_deg = R }`.
+/// `aperture = "circle" | "square" | { blades = N, rotation_deg = R,
+/// roundness = K } | { image = "file.png", keep_exposure = B }`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(untagged)]
 pub enum ApertureDesc {
@@ -49,9 +50,19 @@ pub enum ApertureDesc {
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PolygonDesc {
-    pub blades: i64,
+    /// Polygon: number of blades, 3 to 16.
+    pub blades: Option<i64>,
+    /// Polygon: rotation, degrees counter-clockwise (0: a corner at +y).
     #[serde(default)]
     pub rotation_deg: f64,
+    /// Polygon: 0 straight blades (default) … 1 circle.
+    pub roundness: Option<f64>,
+    /// Custom aperture image (PNG, grey or colour), relative to the scene
+    /// file.
+    pub image: Option<String>,
+    /// Image: scale to the exposure of the circular aperture of the same
+    /// radius (default false: the mask's own light).
+    pub keep_exposure: Option<bool>,
 }
 
 /// The whole file.
@@ -123,6 +134,29 @@ pub struct LensDesc {
     /// World units along the view axis.
     pub focus_distance: Option<f64>,
     pub aperture: Option<ApertureDesc>,
+    /// Focal length, mm (gives the fov; not with `camera.fov`).
+    pub focal_length_mm: Option<f64>,
+    /// f-number N: aperture radius = focal length/(2N) (not with
+    /// `aperture_radius`).
+    pub f_number: Option<f64>,
+    /// Sensor width, mm (default 36).
+    pub sensor_width_mm: Option<f64>,
+    /// Sensor height, mm (default 24).
+    pub sensor_height_mm: Option<f64>,
+    /// World units per metre (default 1).
+    pub units_per_meter: Option<f64>,
+    /// Anamorphic aperture aspect: lens x scaled by this (default 1).
+    pub aspect: Option<f64>,
+    /// Cat's-eye (optical vignetting) strength, 0 = off.
+    pub cat_eye: Option<f64>,
+    /// Autofocus on the surface seen through pixel `[x, y]`.
+    pub focus_at: Option<[f64; 2]>,
+    /// Autofocus on the nearest point (view-axis depth) of a named shape.
+    pub focus_on: Option<String>,
+    /// Lens tilt `[about horizontal axis, about vertical axis]`, degrees.
+    pub tilt_deg: Option<[f64; 2]>,
+    /// Lens shift `[right, up]`, mm on the sensor.
+    pub shift_mm: Option<[f64; 2]>,
 }
 
 /// `[textures.NAME]`: the keys allowed depend on `type`.
