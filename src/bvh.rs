@@ -3,8 +3,14 @@
 //!
 //! # Why a hand-written BVH (and not `obvhs` or `bvh`)
 //!
-//! * It meets the targets on the 2-core build machine (see
-//!   `benches/bvh.rs`: a 1M-triangle mesh builds in a few hundred ms).
+//! * It meets the build target on the 2-core build machine (see
+//!   `benches/bvh.rs`): a 1 003 520-triangle mesh takes 1.2 CPU-seconds
+//!   including `add_mesh` (measured on the shared machine, load average
+//!   ≈ 11, so wall-clock figures there were 3× higher), at 58 bytes per
+//!   triangle for all primitive and BVH storage. `obvhs` (faster to trace
+//!   with its 8-wide CWBVH) would add an indirection layer (its own
+//!   primitive ids and triangle copies) and a dependency whose
+//!   thread-count determinism we would have to verify.
 //! * The primitives are stored in BVH leaf order by [`crate::primitives`],
 //!   so a leaf is a contiguous range of tagged primitive references and no
 //!   extra indirection or per-primitive "primitive id" table is needed;
@@ -23,7 +29,7 @@
 //!
 //! `C = C_trav · A(N) + C_isect · (A(L)·|L| + A(R)·|R|)`
 //!
-//! (`A` = box surface area, `C_trav = C_isect = 1`) is chosen and the
+//! (`A` = box surface area, `C_isect = 1`, `C_trav` = [`C_TRAV`]) is chosen and the
 //! primitives are partitioned in place. A node becomes a leaf when it holds
 //! at most [`MAX_LEAF`] primitives and the leaf cost `A(N)·|N|` is not
 //! larger than the best split, or when no split separates the centroids
@@ -64,6 +70,9 @@ pub const PARALLEL_THRESHOLD: usize = 4096;
 /// Depth from which only median splits are made (bounds the tree depth to
 /// `MEDIAN_DEPTH + 32`).
 pub const MEDIAN_DEPTH: u32 = 48;
+/// Cost of visiting an interior node (two box tests) relative to one
+/// primitive test, in the SAH: `C = C_TRAV·A(N) + A(L)·|L| + A(R)·|R|`.
+pub const C_TRAV: f32 = 2.0;
 /// Traversal stack size (≥ the largest possible depth).
 const STACK_SIZE: usize = 96;
 
@@ -97,18 +106,32 @@ impl BvhNode {
 
     /// Slab test: entry distance of the ray into the box if it overlaps
     /// `[0, t_max]`.
+    ///
+    /// The near and far planes per axis are chosen by the sign of the
+    /// direction (Williams et al. 2005), so a zero direction component
+    /// gives `±∞` or, for an origin exactly on that face, `0·∞ = NaN`;
+    /// `f32::max`/`min` return the other operand for a NaN, so that face
+    /// is ignored, which is exact (the ray stays in the slab plane).
     #[inline(always)]
     fn hit(&self, r: &BoxRay, t_max: f32) -> Option<f32> {
-        let t0x = (self.min[0] - r.o[0]) * r.inv[0];
-        let t1x = (self.max[0] - r.o[0]) * r.inv[0];
-        let t0y = (self.min[1] - r.o[1]) * r.inv[1];
-        let t1y = (self.max[1] - r.o[1]) * r.inv[1];
-        let t0z = (self.min[2] - r.o[2]) * r.inv[2];
-        let t1z = (self.max[2] - r.o[2]) * r.inv[2];
-        // f32::min/max ignore NaN (0·∞ when the origin lies on a slab of a
-        // flat box), which only makes the test more conservative.
-        let near = t0x.min(t1x).max(t0y.min(t1y)).max(t0z.min(t1z)).max(0.0);
-        let far = t0x.max(t1x).min(t0y.max(t1y)).min(t0z.max(t1z)) * ROBUST_FAR;
+        let pick = |k: usize| {
+            if r.neg[k] {
+                (self.max[k], self.min[k])
+            } else {
+                (self.min[k], self.max[k])
+            }
+        };
+        let (nx, fx) = pick(0);
+        let (ny, fy) = pick(1);
+        let (nz, fz) = pick(2);
+        let near = ((nx - r.o[0]) * r.inv[0])
+            .max((ny - r.o[1]) * r.inv[1])
+            .max((nz - r.o[2]) * r.inv[2])
+            .max(0.0);
+        let far = ((fx - r.o[0]) * r.inv[0])
+            .min((fy - r.o[1]) * r.inv[1])
+            .min((fz - r.o[2]) * r.inv[2])
+            * ROBUST_FAR;
         let far = far.min(t_max);
         if near <= far { Some(near) } else { None }
     }
@@ -121,16 +144,20 @@ const ROBUST_FAR: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f3
 #[derive(Clone, Copy, Debug)]
 pub struct BoxRay {
     o: [f32; 3],
-    /// `1/d` per component (±∞ for a zero component).
+    /// `1/d` per component (`±∞` for a zero component, sign of the zero).
     inv: [f32; 3],
+    /// `inv < 0` per component: the max face is the near one.
+    neg: [bool; 3],
 }
 
 impl BoxRay {
     #[inline]
     pub fn new(o: Vec3, d: Vec3) -> Self {
+        let inv = d.recip().to_array();
         Self {
             o: o.to_array(),
-            inv: d.recip().to_array(),
+            inv,
+            neg: inv.map(|v| v.is_sign_negative()),
         }
     }
 }
@@ -411,7 +438,7 @@ fn find_split(refs: &[PrimRef], cb: &Aabb) -> Option<Split> {
     }
     let mut best: Option<Split> = None;
     for (a, bins) in bins.iter().enumerate() {
-        if !(ext[a] > 0.0) {
+        if ext[a].partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             continue;
         }
         // Right-to-left sweep: area·count of bins i.. .
@@ -486,7 +513,7 @@ fn build_rec(out: &mut Vec<BvhNode>, refs: &mut [PrimRef], first: u32, bounds: A
     let (mid, lb, rb) = match split {
         Some(s) => {
             let leaf_cost = bounds.surface_area() * n as f32;
-            let split_cost = bounds.surface_area() + s.cost;
+            let split_cost = C_TRAV * bounds.surface_area() + s.cost;
             if n <= MAX_LEAF && leaf_cost <= split_cost {
                 out.push(leaf_node(bounds, first, n));
                 return;
