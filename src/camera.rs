@@ -666,4 +666,176 @@ mod tests {
             assert_eq!(cam.coc_pixels(z) < 0.0, z < f);
         }
     }
+
+    fn photographic(options: LensOptions, focus: f32) -> Camera {
+        let sensor = Sensor {
+            focal_length_mm: 50.0,
+            width_mm: 36.0,
+            height_mm: 24.0,
+            film_height_mm: 24.0,
+            units_per_meter: 1.0,
+        };
+        Camera::new(
+            frame(),
+            300,
+            200,
+            sensor.fov_y().to_degrees(),
+            Lens::Thin {
+                aperture_radius: sensor.aperture_radius_for(1.4),
+                focus_distance: focus,
+                aperture: Aperture::Circle,
+            },
+        )
+        .with_optics(sensor, options)
+    }
+
+    /// Film position and the spread of the lens rays at a world point: all
+    /// rays through the point's film position must meet it.
+    fn max_miss(cam: &Camera, p: Vec3) -> f32 {
+        let film = cam.world_to_film(p).unwrap();
+        let mut worst = 0.0f32;
+        for i in 0..25 {
+            let u = Vec2::new((i % 5) as f32 / 5.0 + 0.1, (i / 5) as f32 / 5.0 + 0.1);
+            let r = cam.generate_ray(film, u);
+            // Distance from p to the ray.
+            let v = p - r.o;
+            worst = worst.max((v - r.d * v.dot(r.d)).length());
+        }
+        worst
+    }
+
+    #[test]
+    fn tilted_plane_of_focus_is_sharp_and_passes_the_hinge_line() {
+        let tilt = Vec2::new(8f32.to_radians(), -5f32.to_radians());
+        let opts = LensOptions {
+            tilt,
+            ..Default::default()
+        };
+        let s = 2.0;
+        let cam = photographic(opts, s);
+        // The plane g·X = 1 with g = (n.x/f, n.y/f, 1/s), camera space.
+        let f = cam.sensor.focal_length();
+        let n = Vec2::new(tilt.x.cos() * tilt.y.sin(), -tilt.x.sin());
+        let g = Vec3::new(n.x / f, n.y / f, 1.0 / s);
+        assert!((cam.hinge_distance().unwrap() - f / n.length()).abs() < 1e-5);
+        // Points of that plane seen across the frame are sharp; points off
+        // it are not.
+        for (fx, fy) in [(20.0, 20.0), (150.0, 100.0), (280.0, 180.0), (40.0, 170.0)] {
+            let q = cam.film_to_plane(Vec2::new(fx, fy));
+            let x = q / g.dot(q);
+            let p = cam.frame.to_world_point(x);
+            assert!(
+                max_miss(&cam, p) < 1e-5 * x.z,
+                "miss {} at {x}",
+                max_miss(&cam, p)
+            );
+            let off = cam.frame.to_world_point(x * 1.2);
+            assert!(max_miss(&cam, off) > 1e-3);
+        }
+        // The hinge line (z = 0, n·X = f) lies in the plane.
+        let hinge = Vec3::new(0.0, f / n.y, 0.0) + Vec3::new(-n.y, n.x, 0.0) * 0.3;
+        assert!((g.dot(hinge) - 1.0).abs() < 1e-4);
+        // focus_through puts a chosen point on the tilted plane.
+        let mut c2 = cam.clone();
+        let target = cam.frame.to_world_point(Vec3::new(0.3, -0.2, 3.0));
+        c2.focus_through(target).unwrap();
+        assert!(max_miss(&c2, target) < 1e-5);
+    }
+
+    #[test]
+    fn shift_moves_the_image_window_not_the_perspective() {
+        let plain = photographic(LensOptions::default(), 3.0);
+        let shift = plain.shift_mm_to_plane(Vec2::new(0.0, 6.0));
+        // 6 mm on a 24 mm-high film = a quarter of the image height.
+        assert!((shift.y / (2.0 * plain.tan_half_fov_y()) - 0.25).abs() < 1e-6);
+        let shifted = photographic(
+            LensOptions {
+                shift,
+                ..Default::default()
+            },
+            3.0,
+        );
+        let p = plain.frame.to_world_point(Vec3::new(0.1, 0.2, 3.0));
+        let a = plain.world_to_film(p).unwrap();
+        let b = shifted.world_to_film(p).unwrap();
+        // The image moves down on the film by a quarter of its height (the
+        // lens rises), every point by the same amount: no keystoning.
+        assert!((b - a - Vec2::new(0.0, 50.0)).length() < 1e-3, "{a} {b}");
+        let p2 = plain.frame.to_world_point(Vec3::new(-0.4, -0.1, 6.0));
+        assert!(
+            (shifted.world_to_film(p2).unwrap()
+                - plain.world_to_film(p2).unwrap()
+                - Vec2::new(0.0, 50.0))
+            .length()
+                < 1e-3
+        );
+        // And rays still focus on the focus plane.
+        assert!(max_miss(&shifted, p) < 1e-5);
+    }
+
+    #[test]
+    fn cat_eye_blocks_lens_points_toward_the_edges_only() {
+        let cam = photographic(
+            LensOptions {
+                cat_eye: 0.8,
+                ..Default::default()
+            },
+            3.0,
+        );
+        let open = |film: Vec2| {
+            let n = 64;
+            (0..n * n)
+                .filter(|i| {
+                    let u = Vec2::new(
+                        ((i % n) as f32 + 0.5) / n as f32,
+                        ((i / n) as f32 + 0.5) / n as f32,
+                    );
+                    cam.generate_ray_weighted(film, u).1 != Vec3::ZERO
+                })
+                .count() as f32
+                / (n * n) as f32
+        };
+        assert_eq!(open(Vec2::new(150.0, 100.0)), 1.0);
+        // In the corner the second stop is displaced by 0.8 radii: the open
+        // fraction is the lens-shaped overlap of two unit disks at distance
+        // d = 0.8, 2(acos(d/2) − (d/2)√(1−d²/4))/π.
+        let d: f32 = 0.8;
+        let expected =
+            2.0 * ((d / 2.0).acos() - d / 2.0 * (1.0 - d * d / 4.0).sqrt()) / std::f32::consts::PI;
+        let corner = open(Vec2::new(0.0, 0.0));
+        assert!((corner - expected).abs() < 0.01, "{corner} vs {expected}");
+    }
+
+    #[test]
+    fn anamorphic_aspect_scales_lens_x() {
+        let cam = photographic(
+            LensOptions {
+                aspect: 0.5,
+                ..Default::default()
+            },
+            3.0,
+        );
+        let Lens::Thin {
+            aperture_radius, ..
+        } = cam.lens
+        else {
+            panic!()
+        };
+        let (mut mx, mut my) = (0.0f32, 0.0f32);
+        for i in 0..400 {
+            let u = Vec2::new(
+                (i % 20) as f32 / 20.0 + 0.025,
+                (i / 20) as f32 / 20.0 + 0.025,
+            );
+            let l = cam
+                .frame
+                .to_camera_point(cam.generate_ray(Vec2::new(10.0, 10.0), u).o);
+            mx = mx.max(l.x.abs());
+            my = my.max(l.y.abs());
+        }
+        assert!(
+            (mx / my - 0.5).abs() < 0.02 && my <= aperture_radius * 1.0001,
+            "{mx} {my}"
+        );
+    }
 }

@@ -88,7 +88,12 @@ impl Scene {
         let importance: Vec<f32> = scene
             .lights
             .iter()
-            .map(|l| refs.iter().map(|&x| scene.light_importance(l, x)).sum::<f32>() / refs.len() as f32)
+            .map(|l| {
+                refs.iter()
+                    .map(|&x| scene.light_importance(l, x))
+                    .sum::<f32>()
+                    / refs.len() as f32
+            })
             .collect();
         scene.light_select = Distribution1D::new(&selection_weights(&importance));
         scene
@@ -109,7 +114,10 @@ impl Scene {
             for i in 0..8 {
                 let film = Vec2::new((i as f32 + 0.5) / 8.0 * w, (j as f32 + 0.5) / 8.0 * h);
                 let q = self.camera.film_to_plane(film);
-                let ray = crate::geometry::Ray::new(self.camera.frame.position, self.camera.frame.to_world_dir(q));
+                let ray = crate::geometry::Ray::new(
+                    self.camera.frame.position,
+                    self.camera.frame.to_world_dir(q),
+                );
                 if let Some(hit) = self.primitives.intersect(&ray, f32::INFINITY) {
                     pts.push(hit.p);
                 }
@@ -126,9 +134,10 @@ impl Scene {
     /// lights in proportion to their contribution to what the camera sees.
     fn light_importance(&self, l: &Light, x: Vec3) -> f32 {
         let e = match l {
-            Light::Point { position, intensity } => {
-                luminance(*intensity) / (*position - x).length_squared().max(1e-6)
-            }
+            Light::Point {
+                position,
+                intensity,
+            } => luminance(*intensity) / (*position - x).length_squared().max(1e-6),
             Light::Directional { irradiance, .. } => luminance(*irradiance),
             Light::Area { shape, radiance } => {
                 // Mean radiance over a few surface samples, times the solid
@@ -175,7 +184,11 @@ pub fn selection_weights(importance: &[f32]) -> Vec<f32> {
     importance
         .iter()
         .map(|&p| {
-            let share = if total > 0.0 { p / total } else { 1.0 / n as f32 };
+            let share = if total > 0.0 {
+                p / total
+            } else {
+                1.0 / n as f32
+            };
             0.9 * share + 0.1 / n as f32
         })
         .collect()

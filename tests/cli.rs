@@ -56,7 +56,9 @@ fn renders_the_demo() {
     let d = temp_dir("demo");
     let out = d.join("demo.png");
     let r = bin()
-        .args(["render", "--demo", "--width", "48", "--height", "27", "--spp", "2", "-o"])
+        .args([
+            "render", "--demo", "--width", "48", "--height", "27", "--spp", "2", "-o",
+        ])
         .arg(&out)
         .output()
         .unwrap();
@@ -73,8 +75,19 @@ fn renders_a_scene_file_to_every_format_and_check_summarizes_it() {
     std::fs::write(&scene, SMALL).unwrap();
     for ext in ["png", "exr", "pfm"] {
         let out = d.join(format!("out.{ext}"));
-        let r = bin().arg("render").arg(&scene).arg("-o").arg(&out).arg("--quiet").output().unwrap();
-        assert!(r.status.success(), "{ext}: {}", String::from_utf8_lossy(&r.stderr));
+        let r = bin()
+            .arg("render")
+            .arg(&scene)
+            .arg("-o")
+            .arg(&out)
+            .arg("--quiet")
+            .output()
+            .unwrap();
+        assert!(
+            r.status.success(),
+            "{ext}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
         assert!(r.stdout.is_empty(), "--quiet prints nothing");
         let img = dofray::image_io::load_image(&out).unwrap();
         assert_eq!((img.width, img.height), (32, 24));
@@ -82,7 +95,10 @@ fn renders_a_scene_file_to_every_format_and_check_summarizes_it() {
     let r = bin().arg("check").arg(&scene).output().unwrap();
     assert!(r.status.success());
     let s = String::from_utf8_lossy(&r.stdout);
-    assert!(s.contains("OK") && s.contains("32x24") && s.contains("1 shapes"), "{s}");
+    assert!(
+        s.contains("OK") && s.contains("32x24") && s.contains("1 shapes"),
+        "{s}"
+    );
 }
 
 #[test]
@@ -94,7 +110,18 @@ fn flags_override_the_file() {
     let r = bin()
         .arg("render")
         .arg(&scene)
-        .args(["--width", "20", "--height", "10", "--spp", "1", "--seed", "3", "--threads", "1"])
+        .args([
+            "--width",
+            "20",
+            "--height",
+            "10",
+            "--spp",
+            "1",
+            "--seed",
+            "3",
+            "--threads",
+            "1",
+        ])
         .args(["--aperture-radius", "0.2", "--focus-distance", "2.5", "-o"])
         .arg(&out)
         .output()
@@ -102,7 +129,13 @@ fn flags_override_the_file() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(png_size(&out), (20, 10));
     // A bad flag value is reported as coming from the command line.
-    let r = bin().arg("render").arg(&scene).args(["--spp", "0", "-o"]).arg(&out).output().unwrap();
+    let r = bin()
+        .arg("render")
+        .arg(&scene)
+        .args(["--spp", "0", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
     assert_eq!(r.status.code(), Some(2));
     let e = String::from_utf8_lossy(&r.stderr);
     assert!(e.contains("render.spp") && e.contains("--spp"), "{e}");
@@ -116,7 +149,13 @@ fn same_seed_same_image_whatever_the_threads() {
     let mut outs = Vec::new();
     for t in ["1", "2"] {
         let out = d.join(format!("t{t}.pfm"));
-        let r = bin().arg("render").arg(&scene).args(["--threads", t, "--quiet", "-o"]).arg(&out).output().unwrap();
+        let r = bin()
+            .arg("render")
+            .arg(&scene)
+            .args(["--threads", t, "--quiet", "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
         assert!(r.status.success());
         outs.push(std::fs::read(&out).unwrap());
     }
@@ -126,28 +165,128 @@ fn same_seed_same_image_whatever_the_threads() {
 /// Each bad scene: (name, file text, fragments the message must contain).
 const BAD: &[(&str, &str, &[&str])] = &[
     ("syntax", "[film\nwidth = 3\n", &["bad.toml:1:", "invalid"]),
-    ("unknown key", "[film]\nwidht = 3\n", &["bad.toml:2:1", "unknown field `widht`"]),
-    ("unknown top table", "[flim]\nwidth = 3\n", &["bad.toml:1:", "unknown field `flim`"]),
-    ("key of other type", "[materials.m]\ntype = 'diffuse'\nior = 1.5\n", &["bad.toml:3:1", "materials.m.ior", "diffuse"]),
-    ("unknown material", "[[shapes]]\ntype = 'sphere'\nradius = 1\nmaterial = 'nope'\n", &["bad.toml:4:", "shapes[0].material", "unknown material 'nope'"]),
-    ("unknown texture", "[materials.m]\ntype = 'diffuse'\nalbedo = 'wood'\n", &["bad.toml:3:", "materials.m.albedo", "unknown texture 'wood'"]),
-    ("negative radius", "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'sphere'\nradius = -1\nmaterial = 'm'\n", &["bad.toml:5:", "shapes[0].radius", "greater than 0"]),
-    ("nan", "[camera]\nfov = nan\n", &["bad.toml:2:", "camera.fov", "finite"]),
-    ("infinite", "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'sphere'\nradius = inf\nmaterial = 'm'\n", &["bad.toml:5:", "shapes[0].radius", "finite"]),
-    ("negative aperture", "[camera.lens]\nmodel = 'thin'\naperture_radius = -0.1\n", &["bad.toml:3:", "camera.lens.aperture_radius", "negative"]),
-    ("zero focus", "[camera.lens]\naperture_radius = 0.1\nfocus_distance = 0\n", &["bad.toml:3:", "camera.lens.focus_distance", "greater than 0"]),
-    ("fov 180", "[camera]\nfov = 180\n", &["bad.toml:2:", "camera.fov", "between 0 and 180"]),
-    ("fov 0", "[camera]\nfov = 0\n", &["bad.toml:2:", "camera.fov"]),
-    ("spp 0", "[render]\nspp = 0\n", &["bad.toml:2:", "render.spp"]),
-    ("width 0", "[film]\nwidth = 0\n", &["bad.toml:2:", "film.width"]),
-    ("absurd size", "[film]\nwidth = 30000\nheight = 30000\n", &["bad.toml:2:", "film.width", "larger than the limit"]),
-    ("wrong type", "[film]\nwidth = 'big'\n", &["bad.toml:2:", "invalid type"]),
-    ("missing mesh", "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'mesh'\nfile = 'missing.obj'\nmaterial = 'm'\n", &["bad.toml:5:", "shapes[0].file", "missing.obj"]),
-    ("corrupt mesh", "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'mesh'\nfile = 'corrupt.ply'\nmaterial = 'm'\n", &["bad.toml:5:", "shapes[0].file", "corrupt.ply"]),
-    ("missing image", "[textures.t]\ntype = 'image'\nfile = 'nope.png'\n", &["bad.toml:3:", "textures.t.file", "nope.png"]),
-    ("corrupt image", "[textures.t]\ntype = 'image'\nfile = 'corrupt.png'\n", &["bad.toml:3:", "textures.t.file", "corrupt.png"]),
-    ("look_at = position", "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, 0]\n", &["bad.toml:3:", "camera.look_at"]),
-    ("index out of range", "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'mesh'\npositions = [[0,0,0],[1,0,0],[0,1,0]]\nindices = [[0,1,3]]\nmaterial = 'm'\n", &["bad.toml:6:", "shapes[0].indices[0]", "out of range"]),
+    (
+        "unknown key",
+        "[film]\nwidht = 3\n",
+        &["bad.toml:2:1", "unknown field `widht`"],
+    ),
+    (
+        "unknown top table",
+        "[flim]\nwidth = 3\n",
+        &["bad.toml:1:", "unknown field `flim`"],
+    ),
+    (
+        "key of other type",
+        "[materials.m]\ntype = 'diffuse'\nior = 1.5\n",
+        &["bad.toml:3:1", "materials.m.ior", "diffuse"],
+    ),
+    (
+        "unknown material",
+        "[[shapes]]\ntype = 'sphere'\nradius = 1\nmaterial = 'nope'\n",
+        &[
+            "bad.toml:4:",
+            "shapes[0].material",
+            "unknown material 'nope'",
+        ],
+    ),
+    (
+        "unknown texture",
+        "[materials.m]\ntype = 'diffuse'\nalbedo = 'wood'\n",
+        &[
+            "bad.toml:3:",
+            "materials.m.albedo",
+            "unknown texture 'wood'",
+        ],
+    ),
+    (
+        "negative radius",
+        "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'sphere'\nradius = -1\nmaterial = 'm'\n",
+        &["bad.toml:5:", "shapes[0].radius", "greater than 0"],
+    ),
+    (
+        "nan",
+        "[camera]\nfov = nan\n",
+        &["bad.toml:2:", "camera.fov", "finite"],
+    ),
+    (
+        "infinite",
+        "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'sphere'\nradius = inf\nmaterial = 'm'\n",
+        &["bad.toml:5:", "shapes[0].radius", "finite"],
+    ),
+    (
+        "negative aperture",
+        "[camera.lens]\nmodel = 'thin'\naperture_radius = -0.1\n",
+        &["bad.toml:3:", "camera.lens.aperture_radius", "negative"],
+    ),
+    (
+        "zero focus",
+        "[camera.lens]\naperture_radius = 0.1\nfocus_distance = 0\n",
+        &[
+            "bad.toml:3:",
+            "camera.lens.focus_distance",
+            "greater than 0",
+        ],
+    ),
+    (
+        "fov 180",
+        "[camera]\nfov = 180\n",
+        &["bad.toml:2:", "camera.fov", "between 0 and 180"],
+    ),
+    (
+        "fov 0",
+        "[camera]\nfov = 0\n",
+        &["bad.toml:2:", "camera.fov"],
+    ),
+    (
+        "spp 0",
+        "[render]\nspp = 0\n",
+        &["bad.toml:2:", "render.spp"],
+    ),
+    (
+        "width 0",
+        "[film]\nwidth = 0\n",
+        &["bad.toml:2:", "film.width"],
+    ),
+    (
+        "absurd size",
+        "[film]\nwidth = 30000\nheight = 30000\n",
+        &["bad.toml:2:", "film.width", "larger than the limit"],
+    ),
+    (
+        "wrong type",
+        "[film]\nwidth = 'big'\n",
+        &["bad.toml:2:", "invalid type"],
+    ),
+    (
+        "missing mesh",
+        "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'mesh'\nfile = 'missing.obj'\nmaterial = 'm'\n",
+        &["bad.toml:5:", "shapes[0].file", "missing.obj"],
+    ),
+    (
+        "corrupt mesh",
+        "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'mesh'\nfile = 'corrupt.ply'\nmaterial = 'm'\n",
+        &["bad.toml:5:", "shapes[0].file", "corrupt.ply"],
+    ),
+    (
+        "missing image",
+        "[textures.t]\ntype = 'image'\nfile = 'nope.png'\n",
+        &["bad.toml:3:", "textures.t.file", "nope.png"],
+    ),
+    (
+        "corrupt image",
+        "[textures.t]\ntype = 'image'\nfile = 'corrupt.png'\n",
+        &["bad.toml:3:", "textures.t.file", "corrupt.png"],
+    ),
+    (
+        "look_at = position",
+        "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, 0]\n",
+        &["bad.toml:3:", "camera.look_at"],
+    ),
+    (
+        "index out of range",
+        "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'mesh'\npositions = [[0,0,0],[1,0,0],[0,1,0]]\nindices = [[0,1,3]]\nmaterial = 'm'\n",
+        &["bad.toml:6:", "shapes[0].indices[0]", "out of range"],
+    ),
 ];
 
 #[test]
@@ -168,13 +307,24 @@ fn bad_scenes_fail_cleanly_and_leave_output_untouched() {
             }
             let r = c.output().unwrap();
             let err = String::from_utf8_lossy(&r.stderr);
-            assert_eq!(r.status.code(), Some(2), "{name} ({cmd}): exit code; stderr: {err}");
+            assert_eq!(
+                r.status.code(),
+                Some(2),
+                "{name} ({cmd}): exit code; stderr: {err}"
+            );
             assert!(!err.contains("panicked"), "{name}: panic: {err}");
             for f in *fragments {
-                assert!(err.contains(f), "{name} ({cmd}): message lacks '{f}':\n{err}");
+                assert!(
+                    err.contains(f),
+                    "{name} ({cmd}): message lacks '{f}':\n{err}"
+                );
             }
         }
-        assert_eq!(std::fs::read(&out).unwrap(), b"precious", "{name}: output touched");
+        assert_eq!(
+            std::fs::read(&out).unwrap(),
+            b"precious",
+            "{name}: output touched"
+        );
     }
 }
 
@@ -183,12 +333,28 @@ fn bad_output_paths_are_refused_before_rendering() {
     let d = temp_dir("badout");
     let scene = d.join("s.toml");
     std::fs::write(&scene, SMALL).unwrap();
-    let r = bin().arg("render").arg(&scene).arg("-o").arg(d.join("x.jpg")).output().unwrap();
+    let r = bin()
+        .arg("render")
+        .arg(&scene)
+        .arg("-o")
+        .arg(d.join("x.jpg"))
+        .output()
+        .unwrap();
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("x.jpg"));
-    let r = bin().arg("render").arg(&scene).arg("-o").arg(d.join("no/such/dir/x.png")).output().unwrap();
+    let r = bin()
+        .arg("render")
+        .arg(&scene)
+        .arg("-o")
+        .arg(d.join("no/such/dir/x.png"))
+        .output()
+        .unwrap();
     assert_eq!(r.status.code(), Some(2));
-    let r = bin().arg("render").arg(d.join("missing.toml")).output().unwrap();
+    let r = bin()
+        .arg("render")
+        .arg(d.join("missing.toml"))
+        .output()
+        .unwrap();
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("missing.toml"));
 }

@@ -6,8 +6,13 @@ use std::f32::consts::PI;
 use std::path::Path;
 
 fn load(text: &str) -> LoadedScene {
-    load_scene_str(text, Path::new("<test>"), Path::new("."), &Overrides::default())
-        .unwrap_or_else(|e| panic!("{e}"))
+    load_scene_str(
+        text,
+        Path::new("<test>"),
+        Path::new("."),
+        &Overrides::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn render_text(text: &str) -> Rendered {
@@ -61,7 +66,10 @@ intensity = {intensity}
     // pixel centre sees (the radiance varies slowly: ±0.5 px changes it
     // by far less than the tolerance).
     for (px, py) in [(16u32, 16u32), (4, 16), (16, 28), (2, 2), (30, 7)] {
-        let ray = l.scene.camera.generate_ray(glam::Vec2::new(px as f32 + 0.5, py as f32 + 0.5), glam::Vec2::splat(0.5));
+        let ray = l.scene.camera.generate_ray(
+            glam::Vec2::new(px as f32 + 0.5, py as f32 + 0.5),
+            glam::Vec2::splat(0.5),
+        );
         let t = -ray.o.y / ray.d.y;
         let p = ray.at(t);
         let to_light = glam::Vec3::new(0.0, h, 0.0) - p;
@@ -129,7 +137,10 @@ radiance = 1.0
     let mean = sum / n as f64;
     // The mean over hundreds of pixels has a standard error well under
     // 0.1 %: a 0.5 % tolerance detects any bias of that size.
-    assert!((mean - 0.8).abs() < 0.004, "mean {mean}, expected ρ·L = 0.8");
+    assert!(
+        (mean - 0.8).abs() < 0.004,
+        "mean {mean}, expected ρ·L = 0.8"
+    );
     // Per-pixel noise at 64 spp (RMS about the answer) stays small.
     let rms = (sq / n as f64).sqrt();
     assert!(rms < 0.04, "per-pixel RMS deviation {rms}");
@@ -207,7 +218,11 @@ material = "glow"
     let (mut lo, mut hi) = (0.0f64, coc / 2.0 + d / 2.0);
     for _ in 0..100 {
         let mid = 0.5 * (lo + hi);
-        if disk_overlap(coc / 2.0, d / 2.0, mid) > half { lo = mid } else { hi = mid }
+        if disk_overlap(coc / 2.0, d / 2.0, mid) > half {
+            lo = mid
+        } else {
+            hi = mid
+        }
     }
     let expected = lo + hi;
     // Plateau: mean of the central pixels (radiance × visible lens fraction).
@@ -274,7 +289,9 @@ radiance = 0.2
         )
     };
     let pin = render_text(&base("[camera.lens]\nmodel = \"pinhole\""));
-    let zero = render_text(&base("[camera.lens]\nmodel = \"thin\"\naperture_radius = 0.0\nfocus_distance = 3.0"));
+    let zero = render_text(&base(
+        "[camera.lens]\nmodel = \"thin\"\naperture_radius = 0.0\nfocus_distance = 3.0",
+    ));
     assert_eq!(pin.pixels, zero.pixels);
 }
 
