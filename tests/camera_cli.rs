@@ -1,0 +1,547 @@
+//! Camera and lens, end to end: bokeh shapes measured on renders, the
+//! photographic keys, autofocus, tilt, and `dofray info`.
+
+use dofray::image_io::{self, OutputImage, RgbImage};
+use dofray::lens::ImageAperture;
+use dofray::render::{self, Rendered};
+use dofray::scene_build::{self, LoadedScene, Overrides};
+use glam::{Vec2, Vec3};
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dofray"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dofray-camera-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn load(text: &str, base: &Path) -> LoadedScene {
+    scene_build::load_scene_str(text, Path::new("<test>"), base, &Overrides::default())
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn render_scene(l: &LoadedScene) -> Rendered {
+    render::render(&l.scene, &l.settings, None).unwrap()
+}
+
+/// A tiny emissive sphere far behind the plane of focus, on the view axis,
+/// over black: its image is the aperture's shape.
+///
+/// Film 64×64, fov 30°, aperture radius 0.2, focus at 1, the light at depth
+/// 10: the blob's circumradius is `A(1/s − 1/z)/ppp` = 21.5 px.
+fn bokeh_scene(lens_extra: &str, sphere_px: f64) -> (String, f64) {
+    let (w, fov, a, s, z) = (64.0, 30f64, 0.2, 1.0, 10.0);
+    let ppp = 2.0 * (fov.to_radians() / 2.0).tan() / w;
+    let radius = sphere_px * z * ppp;
+    let text = format!(
+        r#"
+[film]
+width = 64
+height = 64
+[render]
+spp = 1024
+max_depth = 1
+sampler = "stratified"
+[camera]
+position = [0, 0, 0]
+look_at = [0, 0, -1]
+fov = {fov}
+[camera.lens]
+aperture_radius = {a}
+focus_distance = {s}
+{lens_extra}
+[materials.light]
+type = "emissive"
+radiance = 1.0
+[[shapes]]
+name = "point"
+type = "sphere"
+center = [0, 0, -{z}]
+radius = {radius}
+material = "light"
+"#
+    );
+    (text, a * (1.0 / s - 1.0 / z) / ppp)
+}
+
+/// The render's luminance, 3×3 box-smoothed.
+fn smoothed(r: &Rendered) -> Vec<f64> {
+    let (w, h) = (r.width as i64, r.height as i64);
+    let lum: Vec<f64> = r
+        .pixels
+        .iter()
+        .map(|c| (c.x + c.y + c.z) as f64 / 3.0)
+        .collect();
+    let mut out = vec![0.0; lum.len()];
+    for y in 0..h {
+        for x in 0..w {
+            let mut s = 0.0;
+            let mut n = 0.0;
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let (xx, yy) = (x + dx, y + dy);
+                    if xx >= 0 && yy >= 0 && xx < w && yy < h {
+                        s += lum[(yy * w + xx) as usize];
+                        n += 1.0;
+                    }
+                }
+            }
+            out[(y * w + x) as usize] = s / n;
+        }
+    }
+    out
+}
+
+/// Shape figures of the blob: the region above half the plateau (the
+/// plateau is the mean near the centroid).
+struct Blob {
+    /// Centroid, film pixels (y down).
+    centroid: Vec2,
+    /// Area of the half-plateau region, px².
+    area: f64,
+    /// Phase of the 6-fold angular harmonic (y up, radians / 6): the angle
+    /// of a hexagon's corner, modulo 60°.
+    corner6: f64,
+    /// RMS extents along x and y (second moments), px.
+    sx: f64,
+    sy: f64,
+}
+
+fn measure(r: &Rendered) -> Blob {
+    let v = smoothed(r);
+    let w = r.width as usize;
+    let total: f64 = v.iter().sum();
+    let (mut cx, mut cy) = (0.0, 0.0);
+    for (i, &x) in v.iter().enumerate() {
+        cx += x * ((i % w) as f64 + 0.5);
+        cy += x * ((i / w) as f64 + 0.5);
+    }
+    let (cx, cy) = (cx / total, cy / total);
+    let pos = |i: usize| ((i % w) as f64 + 0.5 - cx, cy - ((i / w) as f64 + 0.5));
+    let near: Vec<f64> = v
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| {
+            let (dx, dy) = pos(*i);
+            dx * dx + dy * dy < 25.0
+        })
+        .map(|(_, &x)| x)
+        .collect();
+    let plateau = near.iter().sum::<f64>() / near.len() as f64;
+    let (mut area, mut re, mut im, mut sxx, mut syy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (i, &x) in v.iter().enumerate() {
+        if x > 0.5 * plateau {
+            let (dx, dy) = pos(i);
+            area += 1.0;
+            let r2 = dx * dx + dy * dy;
+            let phi = dy.atan2(dx);
+            re += r2 * (6.0 * phi).cos();
+            im += r2 * (6.0 * phi).sin();
+            sxx += dx * dx;
+            syy += dy * dy;
+        }
+    }
+    Blob {
+        centroid: Vec2::new(cx as f32, cy as f32),
+        area,
+        corner6: im.atan2(re) / 6.0,
+        sx: (sxx / area).sqrt(),
+        sy: (syy / area).sqrt(),
+    }
+}
+
+#[test]
+fn hexagon_bokeh_corners_are_where_they_should_be() {
+    for rot in [10.0f64, 25.0] {
+        let (text, r_pred) = bokeh_scene(
+            &format!("aperture = {{ blades = 6, rotation_deg = {rot} }}"),
+            2.0,
+        );
+        let b = measure(&render_scene(&load(&text, Path::new("."))));
+        assert!(
+            (b.centroid - Vec2::splat(32.0)).length() < 0.3,
+            "centroid {}",
+            b.centroid
+        );
+        // Size from the area (robust to the slight blur): area = 2.598·R².
+        let hex_area = 3.0 * 3f64.sqrt() / 2.0;
+        let r_meas = (b.area / hex_area).sqrt();
+        // Corner angle: 90° + rotation (counter-clockwise, y up), modulo 60°.
+        let want = (90.0 + rot).to_radians();
+        let step = PI / 3.0;
+        let got = b.corner6 + step * ((want - b.corner6) / step).round();
+        let err = ((r_meas * got.cos() - r_pred * want.cos()).powi(2)
+            + (r_meas * got.sin() - r_pred * want.sin()).powi(2))
+        .sqrt()
+            / r_pred;
+        eprintln!(
+            "hexagon rot {rot}°: R predicted {r_pred:.2} px, measured {r_meas:.2} px; corner at {:.2}° (want {:.2}°); corner error {:.2} %",
+            got.to_degrees(),
+            want.to_degrees(),
+            100.0 * err
+        );
+        assert!(err < 0.03, "corner error {:.2} %", 100.0 * err);
+    }
+}
+
+#[test]
+fn anamorphic_aspect_stretches_the_blob() {
+    let (text, r_pred) = bokeh_scene("aspect = 0.5", 2.0);
+    let b = measure(&render_scene(&load(&text, Path::new("."))));
+    let ratio = b.sx / b.sy;
+    // A uniform ellipse with semi-axes (a, b) has RMS extents (a/2, b/2).
+    eprintln!(
+        "aspect 0.5: measured width/height {ratio:.4}; semi-axes {:.2} x {:.2} px (predicted {:.2} x {:.2})",
+        2.0 * b.sx,
+        2.0 * b.sy,
+        0.5 * r_pred,
+        r_pred
+    );
+    assert!((ratio - 0.5).abs() < 0.015, "{ratio}");
+    assert!((2.0 * b.sy / r_pred - 1.0).abs() < 0.03);
+}
+
+/// A 6×6 asymmetric mask (an "F" with a grey stroke) for the image
+/// aperture.
+fn mask() -> RgbImage {
+    let rows = ["######", "#.....", "####..", "#.....", "#.....", "#....."];
+    let mut pixels = Vec::new();
+    for (j, r) in rows.iter().enumerate() {
+        for c in r.chars() {
+            pixels.push(if c == '#' {
+                Vec3::splat(if j == 2 { 0.5 } else { 1.0 })
+            } else {
+                Vec3::ZERO
+            });
+        }
+    }
+    RgbImage {
+        width: 6,
+        height: 6,
+        pixels,
+    }
+}
+
+#[test]
+fn image_bokeh_matches_the_image_as_seen() {
+    let dir = temp_dir("image");
+    let img = mask();
+    image_io::write_output(
+        &dir.join("mask.png"),
+        &OutputImage {
+            rgb: img.clone(),
+            layers: Vec::new(),
+            metadata: Vec::new(),
+        },
+    )
+    .unwrap();
+    let (text, r1) = bokeh_scene(
+        "aperture = { image = \"mask.png\", keep_exposure = true }",
+        1.0,
+    );
+    let loaded = load(&text, &dir);
+    let r = render_scene(&loaded);
+    // Predicted: film offset (dx, −dy)/r1 is the unit lens point; back to
+    // the image pixel through the aperture's centroid and scale.
+    let ap = ImageAperture::new(&image_io::load_image(&dir.join("mask.png")).unwrap()).unwrap();
+    let cells = |flip: bool| {
+        let mut m = vec![0.0f64; 36];
+        for (i, c) in r.pixels.iter().enumerate() {
+            let (dx, dy) = ((i % 64) as f64 + 0.5 - 32.0, (i / 64) as f64 + 0.5 - 32.0);
+            let (mut lx, mut ly) = (dx / r1, -dy / r1);
+            if flip {
+                (lx, ly) = (-lx, -ly);
+            }
+            let px = lx / ap.scale as f64 + ap.centroid.x as f64;
+            let py = ap.centroid.y as f64 - ly / ap.scale as f64;
+            if (0.0..6.0).contains(&px) && (0.0..6.0).contains(&py) {
+                m[py as usize * 6 + px as usize] += c.x as f64;
+            }
+        }
+        let s: f64 = m.iter().sum();
+        m.iter().map(|x| x / s).collect::<Vec<f64>>()
+    };
+    let lum: Vec<f64> = img.pixels.iter().map(|c| c.x as f64).collect();
+    let ls: f64 = lum.iter().sum();
+    let l1 = |m: &[f64]| {
+        m.iter()
+            .zip(&lum)
+            .map(|(a, b)| (a - b / ls).abs())
+            .sum::<f64>()
+    };
+    let (upright, flipped) = (l1(&cells(false)), l1(&cells(true)));
+    eprintln!(
+        "image bokeh: L1 distance to the image as seen {upright:.4}, to the image rotated 180° {flipped:.4}"
+    );
+    assert!(upright < 0.15, "{upright}");
+    assert!(flipped > 4.0 * upright);
+    // keep_exposure: the mean over a blob pixel equals that of a circle of
+    // the same radius (open area π): total flux is the same as the circle's.
+    let (circle, _) = bokeh_scene("", 1.0);
+    let rc = render_scene(&load(&circle, &dir));
+    let flux = |r: &Rendered| r.pixels.iter().map(|c| c.x as f64).sum::<f64>();
+    let ratio = flux(&r) / flux(&rc);
+    eprintln!("keep_exposure flux ratio image/circle {ratio:.4}");
+    assert!((ratio - 1.0).abs() < 0.03, "{ratio}");
+    // Without it the flux scales by open_area/π.
+    let (plain, _) = bokeh_scene("aperture = { image = \"mask.png\" }", 1.0);
+    let rp = render_scene(&load(&plain, &dir));
+    let want = ap.exposure() as f64;
+    assert!(
+        (flux(&rp) / flux(&rc) - want).abs() < 0.03 * want,
+        "{} vs {want}",
+        flux(&rp) / flux(&rc)
+    );
+}
+
+/// A checker-textured emissive sphere at depth 5 over black, 96×64.
+fn sphere_scene(lens: &str) -> String {
+    format!(
+        r#"
+[film]
+width = 96
+height = 64
+[render]
+spp = 32
+max_depth = 1
+[camera]
+position = [0, 0, 0]
+look_at = [0, 0, -1]
+[camera.lens]
+focal_length_mm = 50
+{lens}
+[textures.checks]
+type = "checker"
+even = 1.0
+odd = 0.05
+scale = 16
+[materials.glow]
+type = "emissive"
+radiance = "checks"
+[[shapes]]
+name = "ball"
+type = "sphere"
+center = [0.3, 0, -5]
+radius = 0.6
+material = "glow"
+"#
+    )
+}
+
+fn mean_abs_diff(a: &Rendered, b: &Rendered) -> f64 {
+    a.pixels
+        .iter()
+        .zip(&b.pixels)
+        .map(|(x, y)| ((*x - *y).abs().element_sum() / 3.0) as f64)
+        .sum::<f64>()
+        / a.pixels.len() as f64
+}
+
+#[test]
+fn autofocus_at_a_pixel_gives_the_sphere_depth_and_a_sharp_sphere() {
+    // Pixel (57, 32) looks at the sphere near its centre (x = 0.3).
+    let l = load(
+        &sphere_scene("f_number = 1.4\nfocus_at = [57, 32]"),
+        Path::new("."),
+    );
+    let cam = &l.scene.camera;
+    let ray = cam.chief_ray(Vec2::new(57.5, 32.5));
+    // Analytic hit of the chief ray with the sphere.
+    let c = Vec3::new(0.3, 0.0, -5.0);
+    let b = ray.d.dot(c - ray.o);
+    let t = b - (b * b - ((c - ray.o).length_squared() - 0.36)).sqrt();
+    let depth = cam.depth(ray.at(t));
+    let dofray::camera::Lens::Thin { focus_distance, .. } = cam.lens else {
+        panic!()
+    };
+    eprintln!("autofocus: focus distance {focus_distance:.5}, analytic depth {depth:.5}");
+    assert!((focus_distance - depth).abs() < 1e-4);
+    // Sharp: close to the pinhole render; focused elsewhere it is not.
+    let sharp = render_scene(&l);
+    let pin = render_scene(&load(&sphere_scene(""), Path::new(".")));
+    let off = render_scene(&load(
+        &sphere_scene("f_number = 1.4\nfocus_distance = 2.0"),
+        Path::new("."),
+    ));
+    let (d_in, d_off) = (mean_abs_diff(&sharp, &pin), mean_abs_diff(&off, &pin));
+    eprintln!("autofocus: mean |focused − pinhole| {d_in:.5}, |defocused − pinhole| {d_off:.5}");
+    assert!(d_in < 0.25 * d_off, "{d_in} vs {d_off}");
+    // focus_on: the nearest point of the sphere along the view axis.
+    let on = load(
+        &sphere_scene("f_number = 1.4\nfocus_on = \"ball\""),
+        Path::new("."),
+    );
+    let dofray::camera::Lens::Thin { focus_distance, .. } = on.scene.camera.lens else {
+        panic!()
+    };
+    assert!((focus_distance - 4.4).abs() < 1e-4, "{focus_distance}");
+}
+
+/// An emissive checker ground plane receding from a camera 0.2 above it,
+/// pitched down by `pitch` degrees, 50 mm f/1.4.
+fn ground_scene(lens: &str, pitch: f64) -> String {
+    let h = 0.2;
+    let d = h / pitch.to_radians().tan();
+    format!(
+        r#"
+[film]
+width = 96
+height = 64
+[render]
+spp = 32
+max_depth = 1
+[camera]
+position = [0, {h}, 0]
+look_at = [0, 0, -{d}]
+[camera.lens]
+focal_length_mm = 50
+{lens}
+[textures.checks]
+type = "solid_checker"
+even = 1.0
+odd = 0.05
+scale = 20
+[materials.glow]
+type = "emissive"
+radiance = "checks"
+[[shapes]]
+name = "ground"
+type = "quad"
+corner = [-5, 0, 1]
+edge_u = [10, 0, 0]
+edge_v = [0, 0, -40]
+material = "glow"
+"#
+    )
+}
+
+/// Mean absolute difference per band of rows (top = far, bottom = near).
+fn band_diffs(a: &Rendered, b: &Rendered, bands: usize) -> Vec<f64> {
+    let rows = a.height as usize / bands;
+    (0..bands)
+        .map(|k| {
+            let px = &a.pixels[k * rows * a.width as usize..(k + 1) * rows * a.width as usize];
+            let py = &b.pixels[k * rows * a.width as usize..(k + 1) * rows * a.width as usize];
+            px.iter()
+                .zip(py)
+                .map(|(x, y)| ((*x - *y).abs().element_sum() / 3.0) as f64)
+                .sum::<f64>()
+                / px.len() as f64
+        })
+        .collect()
+}
+
+#[test]
+fn tilted_focus_plane_makes_a_receding_ground_sharp() {
+    let pitch = 20.0f64;
+    // Hinge rule: the plane of focus is the ground when the hinge line
+    // (J = f/sin θ from the lens) lies on it: J = h/cos(pitch).
+    let (f, h) = (0.05, 0.2);
+    let tilt = (f * pitch.to_radians().cos() / h).asin().to_degrees();
+    let s = h / pitch.to_radians().sin();
+    let pin = render_scene(&load(&ground_scene("", pitch), Path::new(".")));
+    let plain = render_scene(&load(
+        &ground_scene(&format!("f_number = 1.4\nfocus_distance = {s}"), pitch),
+        Path::new("."),
+    ));
+    let tilted = render_scene(&load(
+        &ground_scene(
+            &format!("f_number = 1.4\nfocus_distance = {s}\ntilt_deg = [{tilt}, 0]"),
+            pitch,
+        ),
+        Path::new("."),
+    ));
+    let dp = band_diffs(&plain, &pin, 4);
+    let dt = band_diffs(&tilted, &pin, 4);
+    eprintln!("tilt {tilt:.3}°: per band |render − pinhole| untilted {dp:.4?}, tilted {dt:.4?}");
+    // Untilted: only the band around the axis is sharp; tilted: all are.
+    for k in 0..4 {
+        assert!(dt[k] < 0.02, "band {k}: {}", dt[k]);
+    }
+    assert!(dp[0] > 4.0 * dt[0] && dp[3] > 4.0 * dt[3]);
+}
+
+#[test]
+fn info_prints_photographic_figures_and_focus_errors_are_clear() {
+    let dir = temp_dir("info");
+    let scene = dir.join("s.toml");
+    std::fs::write(&scene, sphere_scene("f_number = 2\nfocus_on = \"ball\"")).unwrap();
+    let out = bin()
+        .args(["info"])
+        .arg(&scene)
+        .args(["--coc-px", "2"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for s in [
+        "f/2.000",
+        "50.00 mm",
+        "12.50 mm",
+        "hyperfocal",
+        "near limit",
+        "far limit",
+        "ball",
+        "4400.00 mm",
+    ] {
+        assert!(text.contains(s), "missing '{s}' in\n{text}");
+    }
+    // --focus-at overrides the file; a pixel that sees nothing is an error.
+    let out = bin()
+        .args(["info"])
+        .arg(&scene)
+        .args(["--focus-at", "2,2"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("focus_at") && err.contains("sees nothing"),
+        "{err}"
+    );
+    // Both world and photographic aperture: an error naming the key.
+    std::fs::write(&scene, sphere_scene("f_number = 2\naperture_radius = 0.1")).unwrap();
+    let out = bin().args(["check"]).arg(&scene).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("camera.lens.f_number") && err.contains("not both"),
+        "{err}"
+    );
+    // fov and focal length together: an error.
+    std::fs::write(
+        &scene,
+        sphere_scene("f_number = 2").replace("[camera.lens]", "fov = 30\n[camera.lens]"),
+    )
+    .unwrap();
+    let out = bin().args(["check"]).arg(&scene).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("focal_length_mm"));
+    // Unknown shape name.
+    std::fs::write(&scene, sphere_scene("f_number = 2\nfocus_on = \"nope\"")).unwrap();
+    let out = bin().args(["check"]).arg(&scene).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no shape is named 'nope'"));
+    // The render flag works end to end.
+    std::fs::write(&scene, sphere_scene("f_number = 2")).unwrap();
+    let png = dir.join("out.png");
+    let out = bin()
+        .args(["render"])
+        .arg(&scene)
+        .args(["--focus-at", "57,32", "--spp", "2", "-q", "-o"])
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success() && png.exists(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
