@@ -247,8 +247,9 @@ impl Camera {
         let tan_half_y = (fov_y * 0.5).tan();
         let lens = match lens {
             Lens::Thin {
-                aperture_radius, ..
-            } if aperture_radius == 0.0 => Lens::Pinhole,
+                aperture_radius: 0.0,
+                ..
+            } => Lens::Pinhole,
             l => l,
         };
         let plane_per_pixel = 2.0 * tan_half_y / height as f32;
@@ -318,7 +319,7 @@ impl Camera {
         }
         // Plane of focus: g·X = 1 with g = (tilt_g, 1/s).
         let inv_s = (1.0 - self.tilt_g.dot(x.truncate())) / x.z;
-        if !(inv_s > 0.0) || !(1.0 / inv_s).is_finite() {
+        if inv_s.is_nan() || inv_s <= 0.0 || !(1.0 / inv_s).is_finite() {
             return Err(format!(
                 "with this tilt no plane of focus through {p} crosses the view axis in front of the lens"
             ));

@@ -280,6 +280,9 @@ struct Assets {
 
 type R<T> = Result<T, SceneError>;
 
+/// The scene, its settings and each shape's view-axis depth range.
+type Assembled = (Scene, Settings, Vec<(f32, f32)>);
+
 impl Ctx {
     fn err(&self, path: &KeyPath, message: impl Into<String>) -> SceneError {
         let key = path.to_string();
@@ -790,8 +793,8 @@ impl Ctx {
                 }
                 if let Some(t) = l.tilt_deg {
                     let k = lp.key("tilt_deg");
-                    for i in 0..2 {
-                        let v = self.finite(&k.index(i), t[i])?;
+                    for (i, &ti) in t.iter().enumerate() {
+                        let v = self.finite(&k.index(i), ti)?;
                         if v.abs() >= 45.0 {
                             return Err(self.err(
                                 &k.index(i),
@@ -1263,7 +1266,7 @@ impl Ctx {
         Ok(Assets { images, meshes })
     }
 
-    fn assemble(&self, plan: Plan, assets: Assets) -> R<(Scene, Settings, Vec<(f32, f32)>)> {
+    fn assemble(&self, plan: Plan, assets: Assets) -> R<Assembled> {
         let textures = plan
             .textures
             .into_iter()
@@ -1370,7 +1373,7 @@ impl Ctx {
                     .iter()
                     .map(|&i| depths[i].0)
                     .fold(f32::INFINITY, f32::min);
-                if !(near > 0.0) {
+                if near.is_nan() || near <= 0.0 {
                     return Err(self.err(key, format!("shape '{name}' reaches behind the lens (nearest depth {near}); cannot focus on it")));
                 }
                 if let Lens::Thin { focus_distance, .. } = &mut camera.lens {
