@@ -187,24 +187,25 @@ pub fn trace(scene: &Scene, ray: Ray, s: &mut SampleStream, max_depth: i32) -> P
         let wo_local = frame.to_local(wo);
 
         // Next-event estimation.
-        if !bsdf.is_specular() && !scene.lights.is_empty() {
-            if let Some(ls) = sample_light(scene, hit.p, ng, u_select, u_light) {
-                let wi_local = frame.to_local(ls.wi);
-                // Reject light from below the geometric surface (leaks
-                // through shading normals).
-                if ls.wi.dot(ng) > 0.0 {
-                    let (f, bsdf_pdf) = bsdf.eval(wo_local, wi_local);
-                    if f != Vec3::ZERO && {
-                        rays += 1;
-                        !scene.primitives.occluded(&ls.shadow, ls.shadow_t)
-                    } {
-                        let w = if ls.delta {
-                            1.0
-                        } else {
-                            power_heuristic(ls.pdf, bsdf_pdf)
-                        };
-                        radiance += beta * f * wi_local.z.abs() * ls.li * (w / ls.pdf);
-                    }
+        if !bsdf.is_specular()
+            && !scene.lights.is_empty()
+            && let Some(ls) = sample_light(scene, hit.p, ng, u_select, u_light)
+        {
+            let wi_local = frame.to_local(ls.wi);
+            // Reject light from below the geometric surface (leaks
+            // through shading normals).
+            if ls.wi.dot(ng) > 0.0 {
+                let (f, bsdf_pdf) = bsdf.eval(wo_local, wi_local);
+                if f != Vec3::ZERO && {
+                    rays += 1;
+                    !scene.primitives.occluded(&ls.shadow, ls.shadow_t)
+                } {
+                    let w = if ls.delta {
+                        1.0
+                    } else {
+                        power_heuristic(ls.pdf, bsdf_pdf)
+                    };
+                    radiance += beta * f * wi_local.z.abs() * ls.li * (w / ls.pdf);
                 }
             }
         }

@@ -52,7 +52,7 @@ impl SamplerKind {
 pub fn grid_dims(n: u32) -> (u32, u32) {
     let n = n.max(1);
     let mut rows = (n as f64).sqrt() as u32;
-    while rows > 1 && n % rows != 0 {
+    while rows > 1 && !n.is_multiple_of(rows) {
         rows -= 1;
     }
     (n / rows.max(1), rows.max(1))
