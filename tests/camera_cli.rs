@@ -545,3 +545,91 @@ fn info_prints_photographic_figures_and_focus_errors_are_clear() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn cat_eye_squeezes_bokeh_toward_the_corners() {
+    // Light imaged at film offset (+20, +20) px (right, up) from the centre:
+    // ρ = 28.28/45.25 of the half-diagonal; cat_eye 1.6 displaces the second
+    // stop by d = 1.6·ρ = 1.0 aperture radii toward the centre.
+    let (w, fov, z) = (64.0f64, 30f64, 10.0);
+    let ppp = 2.0 * (fov.to_radians() / 2.0).tan() / w;
+    let (x, y) = (20.0 * ppp * z, 20.0 * ppp * z);
+    let scene = |extra: &str| {
+        format!(
+            r#"
+[film]
+width = 64
+height = 64
+[render]
+spp = 1024
+max_depth = 1
+[camera]
+position = [0, 0, 0]
+look_at = [0, 0, -1]
+fov = 30
+[camera.lens]
+aperture_radius = 0.08
+focus_distance = 1
+{extra}
+[materials.light]
+type = "emissive"
+radiance = 1.0
+[[shapes]]
+type = "sphere"
+center = [{x}, {y}, -{z}]
+radius = {r}
+material = "light"
+"#,
+            r = 0.7 * z * ppp
+        )
+    };
+    // RMS extents along the radial (1,1)/√2 and tangential (1,−1)/√2
+    // directions (y up) of the half-plateau region.
+    let extents = |r: &Rendered| {
+        let v = smoothed(r);
+        let peak = v.iter().cloned().fold(0.0, f64::max);
+        let (mut n, mut cr, mut ct, mut srr, mut stt) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (i, &val) in v.iter().enumerate() {
+            if val > 0.5 * peak {
+                let (dx, dy) = ((i % 64) as f64 + 0.5, -((i / 64) as f64 + 0.5));
+                let (a, b) = ((dx + dy) / 2f64.sqrt(), (dx - dy) / 2f64.sqrt());
+                n += 1.0;
+                cr += a;
+                ct += b;
+                srr += a * a;
+                stt += b * b;
+            }
+        }
+        let (cr, ct) = (cr / n, ct / n);
+        ((srr / n - cr * cr).sqrt(), (stt / n - ct * ct).sqrt())
+    };
+    let (r0, t0) = extents(&render_scene(&load(&scene(""), Path::new("."))));
+    let (r1, t1) = extents(&render_scene(&load(
+        &scene("cat_eye = 1.6"),
+        Path::new("."),
+    )));
+    // The intersection of two unit disks at distance 1: RMS extents along
+    // and across the line of centres, by a fine grid.
+    let (mut n, mut sa, mut sb) = (0.0, 0.0, 0.0);
+    let g = 400;
+    for i in 0..g {
+        for j in 0..g {
+            let (a, b) = (
+                -1.0 + 2.0 * (i as f64 + 0.5) / g as f64,
+                -1.0 + 2.0 * (j as f64 + 0.5) / g as f64,
+            );
+            if a * a + b * b <= 1.0 && (a + 1.0) * (a + 1.0) + b * b <= 1.0 {
+                n += 1.0;
+                sa += (a + 0.5) * (a + 0.5);
+                sb += b * b;
+            }
+        }
+    }
+    let want = (sa / n).sqrt() / (sb / n).sqrt();
+    let (ratio0, ratio1) = (r0 / t0, r1 / t1);
+    eprintln!(
+        "cat's eye: radial/tangential RMS extent {ratio1:.3} (predicted {want:.3}), without cat_eye {ratio0:.3}"
+    );
+    assert!((ratio0 - 1.0).abs() < 0.05, "{ratio0}");
+    assert!((ratio1 - want).abs() < 0.06, "{ratio1} vs {want}");
+}
