@@ -403,6 +403,31 @@ impl Ctx {
                     self.only_keys(&path, kind, &["radiance"])?;
                     let r =
                         self.required(&path.key("radiance"), &m.radiance, "an emissive material")?;
+                    // Light sampling evaluates the emission at a world-space
+                    // point with no surface parameterization, so only
+                    // textures that depend on the world position alone are
+                    // consistent between light sampling and BSDF sampling.
+                    if let ColorOrTexture::Texture(name) = r {
+                        let world_only = match d.textures.get(name) {
+                            Some(t) => match t.kind.as_deref() {
+                                Some("constant") => true,
+                                Some("solid_checker" | "marble" | "wood") => {
+                                    t.space.as_deref().unwrap_or("world") == "world"
+                                }
+                                _ => false,
+                            },
+                            None => true, // reported as unknown below
+                        };
+                        if !world_only {
+                            return Err(self.err(
+                                &path.key("radiance"),
+                                format!(
+                                    "texture '{name}' cannot drive an emitter: emissive radiance takes a colour, \
+                                     a constant texture, or a solid texture in world space"
+                                ),
+                            ));
+                        }
+                    }
                     Material::Emissive {
                         radiance: color_tex(&path.key("radiance"), r, &mut textures)?,
                     }
