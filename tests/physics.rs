@@ -325,3 +325,109 @@ fn dofray_demo_small() -> String {
         .replace("height = 360", "height = 24")
         .replace("spp = 64", "spp = 4")
 }
+
+/// A Lambertian plane under a directional light of irradiance E at angle θ
+/// from the normal: L = ρ·E·cos θ/π everywhere.
+#[test]
+fn directional_light_on_lambertian_plane() {
+    let scene = r#"
+[film]
+width = 16
+height = 16
+[render]
+spp = 1
+max_depth = 2
+[camera]
+position = [0, 5, 0]
+look_at = [0, 0, 0]
+up = [0, 0, -1]
+fov = 30
+[materials.white]
+type = "diffuse"
+albedo = 0.6
+[[shapes]]
+type = "quad"
+corner = [-10, 0, 10]
+edge_u = [20, 0, 0]
+edge_v = [0, 0, -20]
+material = "white"
+[[lights]]
+type = "directional"
+direction = [1, -1, 0]
+irradiance = 2.0
+"#;
+    let img = render_text(scene);
+    let expected = 0.6 * 2.0 * (PI / 4.0).cos() / PI;
+    for p in &img.pixels {
+        assert!(
+            (lum(*p) - expected).abs() < 1e-4 * expected.max(1.0),
+            "{} vs {expected}",
+            lum(*p)
+        );
+    }
+}
+
+/// White furnace through an environment *map*: a constant-valued
+/// equirectangular image must behave like the constant environment
+/// (importance sampling of the map and MIS weights included).
+#[test]
+fn white_furnace_with_an_environment_map() {
+    let dir = std::env::temp_dir().join(format!("dofray-envmap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let map = dofray::image_io::OutputImage {
+        rgb: dofray::image_io::RgbImage {
+            width: 32,
+            height: 16,
+            pixels: vec![glam::Vec3::ONE; 32 * 16],
+        },
+        layers: Vec::new(),
+        metadata: Vec::new(),
+    };
+    dofray::image_io::write_output(&dir.join("sky.pfm"), &map).unwrap();
+    let scene = r#"
+[film]
+width = 32
+height = 32
+[render]
+spp = 64
+max_depth = -1
+[camera]
+position = [0, 0, 4]
+look_at = [0, 0, 0]
+fov = 30
+[materials.grey]
+type = "diffuse"
+albedo = 0.5
+[[shapes]]
+type = "sphere"
+radius = 1
+material = "grey"
+[[lights]]
+type = "environment"
+radiance = 2.0
+map = "sky.pfm"
+"#;
+    let l = load_scene_str(scene, Path::new("<test>"), &dir, &Overrides::default()).unwrap();
+    let img = render::render(&l.scene, &l.settings, None).unwrap();
+    // Pixel centre rays inside the sphere's silhouette, away from its rim.
+    let mut sum = 0.0f64;
+    let mut n = 0;
+    for y in 0..32u32 {
+        for x in 0..32u32 {
+            let d = ((x as f32 + 0.5 - 16.0).powi(2) + (y as f32 + 0.5 - 16.0).powi(2)).sqrt();
+            if d < 10.0 {
+                sum += lum(img.pixels[(y * 32 + x) as usize]) as f64;
+                n += 1;
+            }
+        }
+    }
+    let mean = sum / n as f64;
+    assert!(
+        (mean - 1.0).abs() < 0.01,
+        "mean {mean}, expected ρ·L = 1 ({n} pixels)"
+    );
+    assert!(
+        (lum(img.pixels[0]) - 2.0).abs() < 1e-5,
+        "background sees L = 2"
+    );
+}
