@@ -78,6 +78,22 @@ struct OverrideArgs {
     /// Distance to the plane in focus along the view axis, world units.
     #[arg(long, allow_negative_numbers = true)]
     focus_distance: Option<f64>,
+    /// Lens model: pinhole, thin, image-plane (the classic image-plane
+    /// depth of field, docs/seed-model.md).
+    #[arg(long)]
+    lens_model: Option<String>,
+    /// Image-plane model: side of the square sampling grid, pixels (the
+    /// write-up's "aperture size").
+    #[arg(long, allow_negative_numbers = true)]
+    aperture_pixels: Option<f64>,
+    /// Image-plane model: distance from the eye to the image plane, world
+    /// units (default 1).
+    #[arg(long, allow_negative_numbers = true)]
+    image_plane_distance: Option<f64>,
+    /// Image-plane model: jitter the grid points (true, default) or use the
+    /// cell centres (false: uniform sampling, banded).
+    #[arg(long, value_name = "true|false")]
+    jitter: Option<bool>,
 }
 
 impl OverrideArgs {
@@ -91,6 +107,10 @@ impl OverrideArgs {
             sampler: self.sampler.clone(),
             aperture_radius: self.aperture_radius,
             focus_distance: self.focus_distance,
+            lens_model: self.lens_model.clone(),
+            aperture_pixels: self.aperture_pixels,
+            image_plane_distance: self.image_plane_distance,
+            jitter: self.jitter,
         }
     }
 }

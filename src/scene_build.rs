@@ -72,6 +72,14 @@ pub struct Overrides {
     pub aperture_radius: Option<f64>,
     /// World units along the view axis.
     pub focus_distance: Option<f64>,
+    /// `--lens-model`: `pinhole`, `thin`, `image-plane`.
+    pub lens_model: Option<String>,
+    /// `--aperture-pixels`: image-plane grid side, pixels.
+    pub aperture_pixels: Option<f64>,
+    /// `--image-plane-distance`: world units.
+    pub image_plane_distance: Option<f64>,
+    /// `--jitter`: image-plane grid jittered or uniform.
+    pub jitter: Option<bool>,
 }
 
 /// A scene ready to render, with its settings.
@@ -148,6 +156,13 @@ fn apply_overrides(d: &mut SceneDescription, o: &Overrides) -> Vec<(String, &'st
         let cam = d.camera.get_or_insert_with(Default::default);
         set!(o.aperture_radius, cam.lens.aperture_radius, "camera.lens.aperture_radius", "--aperture-radius");
         set!(o.focus_distance, cam.lens.focus_distance, "camera.lens.focus_distance", "--focus-distance");
+    }
+    if o.lens_model.is_some() || o.aperture_pixels.is_some() || o.image_plane_distance.is_some() || o.jitter.is_some() {
+        let cam = d.camera.get_or_insert_with(Default::default);
+        set!(o.lens_model, cam.lens.model, "camera.lens.model", "--lens-model");
+        set!(o.aperture_pixels, cam.lens.aperture_pixels, "camera.lens.aperture_pixels", "--aperture-pixels");
+        set!(o.image_plane_distance, cam.lens.image_plane_distance, "camera.lens.image_plane_distance", "--image-plane-distance");
+        set!(o.jitter, cam.lens.jitter, "camera.lens.jitter", "--jitter");
     }
     out
 }
@@ -298,8 +313,9 @@ impl Ctx {
     }
 
     fn validate(&self, d: &SceneDescription) -> R<Plan> {
-        let settings = self.settings(d)?;
+        let mut settings = self.settings(d)?;
         let camera = self.camera(d, &settings)?;
+        self.image_plane_sampler(d, &camera, &mut settings)?;
         // Textures: named ones first, then anonymous constants.
         let root = KeyPath::root();
         let mut textures = Vec::new();
@@ -509,11 +525,16 @@ impl Ctx {
         let lp = path.key("lens");
         let l = &c.lens;
         let model = match &l.model {
-            Some(m) => self.choice(&lp.key("model"), m, &["pinhole", "thin"])?,
+            Some(m) => self.choice(&lp.key("model"), m, &["pinhole", "thin", "image-plane"])?,
             None if l.aperture_radius.is_some() => "thin",
+            None if l.aperture_pixels.is_some() => "image-plane",
             None => "pinhole",
         };
+        if model != "image-plane" {
+            self.reject_image_plane_keys(&lp, model)?;
+        }
         let lens = match model {
+            "image-plane" => self.image_plane_lens(&lp, l, (look_at - position).length())?,
             "pinhole" => {
                 for k in ["aperture_radius", "focus_distance", "aperture"] {
                     if self.locator.keys(&lp).iter().any(|x| x == k) || self.overridden.iter().any(|(o, _)| o.ends_with(k)) {
@@ -539,6 +560,86 @@ impl Ctx {
             }
         };
         Ok(Camera::new(frame, s.width, s.height, fov, lens))
+    }
+
+    /// Whether `[camera.lens] key` is given in the file or on the command
+    /// line.
+    fn lens_key_given(&self, lp: &KeyPath, key: &str) -> bool {
+        let full = lp.key(key).to_string();
+        self.locator.keys(lp).iter().any(|x| x == key) || self.overridden.iter().any(|(o, _)| *o == full)
+    }
+
+    /// The image-plane keys belong to `model = "image-plane"` only.
+    fn reject_image_plane_keys(&self, lp: &KeyPath, model: &str) -> R<()> {
+        for k in ["image_plane_distance", "aperture_pixels", "jitter"] {
+            if self.lens_key_given(lp, k) {
+                return Err(self.err(&lp.key(k), format!("only applies to model = \"image-plane\" (the lens model is \"{model}\")")));
+            }
+        }
+        Ok(())
+    }
+
+    /// `model = "image-plane"` (docs/seed-model.md): `image_plane_distance`
+    /// d > 0 (default 1), `focus_distance` f > d (default: the depth of
+    /// `look_at`), `aperture_pixels` m ≥ 0 (required), `jitter` (default
+    /// true).
+    fn image_plane_lens(&self, lp: &KeyPath, l: &scene_file::LensDesc, look_at_distance: f32) -> R<Lens> {
+        for k in ["aperture_radius", "aperture"] {
+            if self.lens_key_given(lp, k) {
+                return Err(self.err(
+                    &lp.key(k),
+                    "does not apply to model = \"image-plane\" (its aperture is the square grid of aperture_pixels pixels on the image plane)",
+                ));
+            }
+        }
+        let d = self.positive(&lp.key("image_plane_distance"), l.image_plane_distance.unwrap_or(1.0))?;
+        let f = match l.focus_distance {
+            Some(f) => self.positive(&lp.key("focus_distance"), f)?,
+            None => look_at_distance,
+        };
+        if f <= d {
+            return Err(self.err(
+                &lp.key("focus_distance"),
+                format!("the focal plane must lie beyond the image plane: focus_distance (f = {f}) must be greater than image_plane_distance (d = {d})"),
+            ));
+        }
+        let m = self.required(&lp.key("aperture_pixels"), &l.aperture_pixels, "model = \"image-plane\"")?;
+        let m = self.finite(&lp.key("aperture_pixels"), *m)?;
+        if m < 0.0 {
+            return Err(self.err(&lp.key("aperture_pixels"), format!("the grid side must not be negative (got {m} pixels)")));
+        }
+        Ok(Lens::image_plane(d, f, m, l.jitter.unwrap_or(true)))
+    }
+
+    /// The image-plane model takes its n grid points from the sampler's
+    /// lens dimensions: `jitter = true` is the stratified pattern (one
+    /// jittered point per cell of the k×l grid), `jitter = false` the
+    /// uniform one (cell centres). A `[render] sampler` (or `--sampler`)
+    /// that disagrees is an error, never silently replaced.
+    fn image_plane_sampler(&self, d: &SceneDescription, camera: &Camera, s: &mut Settings) -> R<()> {
+        let Lens::ImagePlane { jitter, .. } = camera.lens else {
+            return Ok(());
+        };
+        let wanted = if jitter { SamplerKind::Stratified } else { SamplerKind::Uniform };
+        if d.render.sampler.is_some() && s.sampler != wanted {
+            let lp = KeyPath::root().key("camera").key("lens");
+            let jitter_src = if self.lens_key_given(&lp, "jitter") { "" } else { " (the default)" };
+            let fix = match s.sampler {
+                SamplerKind::Stratified => "set jitter = true",
+                SamplerKind::Uniform => "set jitter = false",
+                _ => "use \"stratified\" (jitter = true) or \"uniform\" (jitter = false), the only patterns of the image-plane model",
+            };
+            return Err(self.err(
+                &KeyPath::root().key("render").key("sampler"),
+                format!(
+                    "sampler \"{}\" conflicts with the image-plane lens: jitter = {jitter}{jitter_src} needs sampler \"{}\"; remove the sampler setting (the lens chooses it) or {fix}",
+                    s.sampler.name(),
+                    wanted.name(),
+                ),
+            ));
+        }
+        s.sampler = wanted;
+        Ok(())
     }
 
     fn aperture(&self, path: &KeyPath, a: Option<&ApertureDesc>) -> R<Aperture> {

@@ -115,14 +115,23 @@ pub struct CameraDesc {
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct LensDesc {
-    /// `"pinhole"` or `"thin"` (default `"thin"` if an aperture is given,
-    /// else `"pinhole"`).
+    /// `"pinhole"`, `"thin"` or `"image-plane"` (default `"thin"` if an
+    /// aperture radius is given, `"image-plane"` if `aperture_pixels` is
+    /// given, else `"pinhole"`).
     pub model: Option<String>,
     /// World units.
     pub aperture_radius: Option<f64>,
     /// World units along the view axis.
     pub focus_distance: Option<f64>,
     pub aperture: Option<ApertureDesc>,
+    /// Image-plane model: distance `d` from the eye to the image plane,
+    /// world units (default 1).
+    pub image_plane_distance: Option<f64>,
+    /// Image-plane model: side `m` of the square sampling grid, pixels of
+    /// the film (the write-up's "aperture size").
+    pub aperture_pixels: Option<f64>,
+    /// Image-plane model: jittered (`true`, default) or uniform grid.
+    pub jitter: Option<bool>,
 }
 
 /// `[textures.NAME]`: the keys allowed depend on `type`.
