@@ -201,3 +201,79 @@ fn blur_of_a_small_emissive_sphere_matches_the_formula() {
         assert!(ex.abs() < 0.03 && ey.abs() < 0.03, "measured {wx:.2} × {wy:.2} px, formula c = {formula:.2} px");
     }
 }
+
+/// The image-plane model and its equivalent square thin lens
+/// (`Camera::equivalent_thin_lens`) trace the same rays (from the image
+/// plane and from the eye plane), so with the same samples they render the
+/// same image, up to float rounding.
+#[test]
+fn renders_like_the_equivalent_thin_lens() {
+    let scene = |lens: &str| {
+        format!(
+            r#"
+[film]
+width = 64
+height = 48
+[render]
+spp = 4
+max_depth = 3
+seed = 5
+sampler = "stratified"
+[camera]
+position = [0, 1, 1.5]
+look_at = [0, 0.4, -6]
+fov = 50
+[camera.lens]
+{lens}
+[textures.c]
+type = "solid_checker"
+[materials.floor]
+type = "diffuse"
+albedo = "c"
+[materials.red]
+type = "diffuse"
+albedo = [0.7, 0.2, 0.1]
+[[shapes]]
+type = "quad"
+corner = [-20, 0, 10]
+edge_u = [40, 0, 0]
+edge_v = [0, 0, -40]
+material = "floor"
+[[shapes]]
+type = "sphere"
+center = [-0.4, 0.4, -0.5]
+radius = 0.4
+material = "red"
+[[shapes]]
+type = "sphere"
+center = [0.8, 0.6, -4]
+radius = 0.6
+material = "red"
+[[lights]]
+type = "point"
+position = [3, 6, 3]
+intensity = 100
+"#
+        )
+    };
+    let ip = load(&scene("model = \"image-plane\"\nfocus_distance = 2\naperture_pixels = 12"));
+    let Some(Lens::Thin { aperture_radius, .. }) = ip.scene.camera.equivalent_thin_lens() else { panic!() };
+    let thin = load(&scene(&format!(
+        "model = \"thin\"\naperture = \"square\"\naperture_radius = {aperture_radius}\nfocus_distance = 2"
+    )));
+    let (a, b) = (render_loaded(&ip), render_loaded(&thin));
+    let mut worst = 0.0f64;
+    let mut total = 0.0f64;
+    let mut differing = 0;
+    for (p, q) in a.pixels.iter().zip(&b.pixels) {
+        let e = (lum(*p) - lum(*q)).abs();
+        worst = worst.max(e);
+        total += e;
+        if e > 1e-3 {
+            differing += 1;
+        }
+    }
+    let mean = total / a.pixels.len() as f64;
+    eprintln!("image-plane vs equivalent thin lens: mean |Δ| {mean:.2e}, max {worst:.2e}, {differing} pixels differ by > 1e-3");
+    assert!(mean < 1e-3 && differing <= a.pixels.len() / 100, "mean {mean}, max {worst}, {differing} differing pixels");
+}
