@@ -154,8 +154,9 @@ impl Camera {
         let plane_per_pixel = 2.0 * tan_half_y / height as f32;
         let lens = match lens {
             Lens::Thin {
-                aperture_radius, ..
-            } if aperture_radius == 0.0 => Lens::Pinhole,
+                aperture_radius: 0.0,
+                ..
+            } => Lens::Pinhole,
             Lens::ImagePlane {
                 image_plane_distance,
                 focus_distance,
@@ -241,7 +242,10 @@ impl Camera {
                 let focus_point = q * *focus_distance;
                 Ray {
                     o: self.frame.to_world_point(lens_point),
-                    d: self.frame.to_world_dir(focus_point - lens_point).normalize(),
+                    d: self
+                        .frame
+                        .to_world_dir(focus_point - lens_point)
+                        .normalize(),
                 }
             }
             Lens::ImagePlane { .. } => self.image_plane_ray(film, u),
@@ -360,10 +364,16 @@ impl Camera {
     /// header and PNG text chunks.
     pub fn metadata(&self) -> Vec<(String, String)> {
         let mut m = vec![
-            ("dofray:camera_position".into(), fmt_vec(self.frame.position)),
+            (
+                "dofray:camera_position".into(),
+                fmt_vec(self.frame.position),
+            ),
             ("dofray:camera_forward".into(), fmt_vec(self.frame.forward)),
             ("dofray:camera_up".into(), fmt_vec(self.frame.up)),
-            ("dofray:fov_y_deg".into(), format!("{}", self.fov_y.to_degrees())),
+            (
+                "dofray:fov_y_deg".into(),
+                format!("{}", self.fov_y.to_degrees()),
+            ),
         ];
         match &self.lens {
             Lens::Pinhole => m.push(("dofray:lens_model".into(), "pinhole".into())),
@@ -373,7 +383,10 @@ impl Camera {
                 aperture,
             } => {
                 m.push(("dofray:lens_model".into(), "thin".into()));
-                m.push(("dofray:aperture_radius".into(), format!("{aperture_radius}")));
+                m.push((
+                    "dofray:aperture_radius".into(),
+                    format!("{aperture_radius}"),
+                ));
                 m.push(("dofray:focus_distance".into(), format!("{focus_distance}")));
                 m.push(("dofray:aperture_shape".into(), aperture.describe()));
             }
@@ -389,12 +402,18 @@ impl Camera {
                 m.push(("dofray:lens_model".into(), "image-plane".into()));
                 m.push(("dofray:image_plane_distance".into(), format!("{d}")));
                 m.push(("dofray:focus_distance".into(), format!("{f}")));
-                m.push(("dofray:aperture_pixels".into(), format!("{aperture_pixels}")));
+                m.push((
+                    "dofray:aperture_pixels".into(),
+                    format!("{aperture_pixels}"),
+                ));
                 m.push(("dofray:jitter".into(), format!("{jitter}")));
                 m.push(("dofray:grid_side".into(), format!("{grid_side}")));
                 m.push((
                     "dofray:equivalent_thin_lens".into(),
-                    format!("square aperture of side {} focused at {f}", grid_side * f / (f - d)),
+                    format!(
+                        "square aperture of side {} focused at {f}",
+                        grid_side * f / (f - d)
+                    ),
                 ));
             }
         }
@@ -429,7 +448,11 @@ impl Camera {
                 aperture_radius,
                 focus_distance,
                 ..
-            } => 2.0 * aperture_radius * (z - focus_distance) / z / self.pixel_footprint(*focus_distance),
+            } => {
+                2.0 * aperture_radius * (z - focus_distance)
+                    / z
+                    / self.pixel_footprint(*focus_distance)
+            }
         }
     }
 }
@@ -492,7 +515,11 @@ mod tests {
             },
         ] {
             let cam = thin(ap);
-            for film in [Vec2::new(10.3, 20.7), Vec2::new(160.0, 100.0), Vec2::new(319.0, 199.0)] {
+            for film in [
+                Vec2::new(10.3, 20.7),
+                Vec2::new(160.0, 100.0),
+                Vec2::new(319.0, 199.0),
+            ] {
                 // The point on the focus plane seen through the lens centre.
                 let q = cam.film_to_plane(film) * 5.0;
                 let target = cam.frame.to_world_point(q);

@@ -13,7 +13,11 @@ use std::time::Instant;
 const DEMO_SCENE: &str = include_str!("../scenes/demo.toml");
 
 #[derive(Parser)]
-#[command(name = "dofray", version, about = "A physically based ray tracer built around depth of field")]
+#[command(
+    name = "dofray",
+    version,
+    about = "A physically based ray tracer built around depth of field"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -22,7 +26,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene file (or the built-in demo) to PNG, EXR or PFM.
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// Validate a scene file and print a summary.
     Check {
         /// The scene file (TOML).
@@ -123,7 +127,7 @@ const EXIT_FAILURE: u8 = 1;
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Render(args) => cmd_render(args),
+        Command::Render(args) => cmd_render(*args),
         Command::Check { scene } => cmd_check(&scene),
     }
 }
@@ -131,7 +135,9 @@ fn main() -> ExitCode {
 fn load(scene: Option<&Path>, overrides: &Overrides) -> Result<LoadedScene, SceneError> {
     match scene {
         Some(p) => scene_build::load_scene_file(p, overrides),
-        None => scene_build::load_scene_str(DEMO_SCENE, Path::new("<demo>"), Path::new("."), overrides),
+        None => {
+            scene_build::load_scene_str(DEMO_SCENE, Path::new("<demo>"), Path::new("."), overrides)
+        }
     }
 }
 
@@ -158,7 +164,9 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
         }
     };
     let load_seconds = t_load.elapsed().as_secs_f64();
-    let LoadedScene { scene, settings, .. } = loaded;
+    let LoadedScene {
+        scene, settings, ..
+    } = loaded;
     if args.stats && !args.quiet {
         let s = scene.primitives.stats();
         println!(
@@ -179,8 +187,10 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     let bar = indicatif::ProgressBar::new(0);
     if show_progress {
         bar.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} tiles, ETA {eta}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            indicatif::ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} tiles, ETA {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
     } else {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());

@@ -8,8 +8,13 @@ use dofray::scene_build::{LoadedScene, Overrides, load_scene_str};
 use std::path::Path;
 
 fn load(text: &str) -> LoadedScene {
-    load_scene_str(text, Path::new("<test>"), Path::new("."), &Overrides::default())
-        .unwrap_or_else(|e| panic!("{e}"))
+    load_scene_str(
+        text,
+        Path::new("<test>"),
+        Path::new("."),
+        &Overrides::default(),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn render_loaded(l: &LoadedScene) -> Rendered {
@@ -24,7 +29,16 @@ fn lum(v: glam::Vec3) -> f64 {
 /// seen by the image-plane model, in the dark (`max_depth = 1`: emitters
 /// only, so every sample is 0 or the sphere's radiance).
 #[allow(clippy::too_many_arguments)]
-fn glow_scene(w: u32, h: u32, spp: u32, f: f32, m: f32, jitter: &str, z: f32, radius: f32) -> String {
+fn glow_scene(
+    w: u32,
+    h: u32,
+    spp: u32,
+    f: f32,
+    m: f32,
+    jitter: &str,
+    z: f32,
+    radius: f32,
+) -> String {
     format!(
         r#"
 [film]
@@ -107,11 +121,19 @@ fn uniform_sampling_bands_jittered_sampling_does_not() {
         let default = load(&glow_scene(w, h, n, f, m, "", z, 0.15));
         assert_eq!(uniform.settings.sampler, SamplerKind::Uniform);
         assert_eq!(jittered.settings.sampler, SamplerKind::Stratified);
-        assert_eq!(default.settings.sampler, SamplerKind::Stratified, "jitter defaults to true");
+        assert_eq!(
+            default.settings.sampler,
+            SamplerKind::Stratified,
+            "jitter defaults to true"
+        );
         let c = uniform.scene.camera.image_plane_blur_pixels(z).unwrap() as f64;
 
         let copies = blobs(&render_loaded(&uniform));
-        assert_eq!(copies.len(), n as usize, "n = {n}: uniform sampling should give n sharp copies");
+        assert_eq!(
+            copies.len(),
+            n as usize,
+            "n = {n}: uniform sampling should give n sharp copies"
+        );
         // The copies sit on the k×l grid of cell centres: their span is
         // c·(k−1)/k across and c·(l−1)/l down.
         let (k, l) = grid_dims(n);
@@ -121,12 +143,21 @@ fn uniform_sampling_bands_jittered_sampling_does_not() {
         };
         let (sx, sy) = (span(|p| p.0), span(|p| p.1));
         let (ex, ey) = (c * (k - 1) as f64 / k as f64, c * (l - 1) as f64 / l as f64);
-        assert!((sx - ex).abs() < 1.5 && (sy - ey).abs() < 1.5, "n = {n}: copies span {sx:.1}×{sy:.1} px, expected {ex:.1}×{ey:.1}");
+        assert!(
+            (sx - ex).abs() < 1.5 && (sy - ey).abs() < 1.5,
+            "n = {n}: copies span {sx:.1}×{sy:.1} px, expected {ex:.1}×{ey:.1}"
+        );
 
         let mut counts = Vec::new();
-        for (name, img) in [("jittered", render_loaded(&jittered)), ("default", render_loaded(&default))] {
+        for (name, img) in [
+            ("jittered", render_loaded(&jittered)),
+            ("default", render_loaded(&default)),
+        ] {
             let groups = blobs(&img).len();
-            assert!(groups > 3 * n as usize, "n = {n}: {name} sampling gave {groups} groups, expected noise (≫ {n})");
+            assert!(
+                groups > 3 * n as usize,
+                "n = {n}: {name} sampling gave {groups} groups, expected noise (≫ {n})"
+            );
             counts.push(groups);
         }
         eprintln!(
@@ -167,21 +198,29 @@ fn half_max_width(profile: &[f64], plateau: f64) -> f64 {
 fn blur_of_a_small_emissive_sphere_matches_the_formula() {
     let (w, h) = (160u32, 120u32);
     // (f, m, z, radius): behind and in front of the focal plane.
-    for (f, m, z, radius) in [(2.0f32, 32.0f32, 8.0f32, 0.15f32), (2.0, 32.0, 1.5, 0.02), (5.0, 64.0, 2.5, 0.04)] {
+    for (f, m, z, radius) in [
+        (2.0f32, 32.0f32, 8.0f32, 0.15f32),
+        (2.0, 32.0, 1.5, 0.02),
+        (5.0, 64.0, 2.5, 0.04),
+    ] {
         let l = load(&glow_scene(w, h, 256, f, m, "", z, radius));
-        let Lens::ImagePlane { .. } = l.scene.camera.lens else { panic!("not the image-plane model") };
+        let Lens::ImagePlane { .. } = l.scene.camera.lens else {
+            panic!("not the image-plane model")
+        };
         let formula = l.scene.camera.image_plane_blur_pixels(z).unwrap().abs() as f64;
-        let sphere_px = 2.0 * (radius / z).asin().tan() as f64 / l.scene.camera.pixel_footprint(1.0) as f64;
-        assert!(sphere_px < 0.6 * formula && formula > 10.0, "{sphere_px} vs {formula}");
+        let sphere_px =
+            2.0 * (radius / z).asin().tan() as f64 / l.scene.camera.pixel_footprint(1.0) as f64;
+        assert!(
+            sphere_px < 0.6 * formula && formula > 10.0,
+            "{sphere_px} vs {formula}"
+        );
         let img = render_loaded(&l);
         let mut cols = vec![0.0f64; w as usize];
         let mut rows = vec![0.0f64; h as usize];
-        for y in 0..h as usize {
-            for x in 0..w as usize {
-                let v = lum(img.pixels[y * w as usize + x]);
-                cols[x] += v;
-                rows[y] += v;
-            }
+        for (i, &p) in img.pixels.iter().enumerate() {
+            let v = lum(p);
+            cols[i % w as usize] += v;
+            rows[i / w as usize] += v;
         }
         // The flat top: mean over the central (c − sphere − 2) pixels.
         let plateau = |p: &[f64]| {
@@ -198,7 +237,10 @@ fn blur_of_a_small_emissive_sphere_matches_the_formula() {
             100.0 * ex,
             100.0 * ey
         );
-        assert!(ex.abs() < 0.03 && ey.abs() < 0.03, "measured {wx:.2} × {wy:.2} px, formula c = {formula:.2} px");
+        assert!(
+            ex.abs() < 0.03 && ey.abs() < 0.03,
+            "measured {wx:.2} × {wy:.2} px, formula c = {formula:.2} px"
+        );
     }
 }
 
@@ -256,8 +298,15 @@ intensity = 100
 "#
         )
     };
-    let ip = load(&scene("model = \"image-plane\"\nfocus_distance = 2\naperture_pixels = 12"));
-    let Some(Lens::Thin { aperture_radius, .. }) = ip.scene.camera.equivalent_thin_lens() else { panic!() };
+    let ip = load(&scene(
+        "model = \"image-plane\"\nfocus_distance = 2\naperture_pixels = 12",
+    ));
+    let Some(Lens::Thin {
+        aperture_radius, ..
+    }) = ip.scene.camera.equivalent_thin_lens()
+    else {
+        panic!()
+    };
     let thin = load(&scene(&format!(
         "model = \"thin\"\naperture = \"square\"\naperture_radius = {aperture_radius}\nfocus_distance = 2"
     )));
@@ -274,6 +323,11 @@ intensity = 100
         }
     }
     let mean = total / a.pixels.len() as f64;
-    eprintln!("image-plane vs equivalent thin lens: mean |Δ| {mean:.2e}, max {worst:.2e}, {differing} pixels differ by > 1e-3");
-    assert!(mean < 1e-3 && differing <= a.pixels.len() / 100, "mean {mean}, max {worst}, {differing} differing pixels");
+    eprintln!(
+        "image-plane vs equivalent thin lens: mean |Δ| {mean:.2e}, max {worst:.2e}, {differing} pixels differ by > 1e-3"
+    );
+    assert!(
+        mean < 1e-3 && differing <= a.pixels.len() / 100,
+        "mean {mean}, max {worst}, {differing} differing pixels"
+    );
 }
