@@ -26,7 +26,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene file (or the built-in demo) to PNG, EXR or PFM.
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// Validate a scene file and print a summary.
     Check {
         /// The scene file (TOML).
@@ -82,6 +82,22 @@ struct OverrideArgs {
     /// Distance to the plane in focus along the view axis, world units.
     #[arg(long, allow_negative_numbers = true)]
     focus_distance: Option<f64>,
+    /// Lens model: pinhole, thin, image-plane (the classic image-plane
+    /// depth of field, docs/seed-model.md).
+    #[arg(long)]
+    lens_model: Option<String>,
+    /// Image-plane model: side of the square sampling grid, pixels (the
+    /// write-up's "aperture size").
+    #[arg(long, allow_negative_numbers = true)]
+    aperture_pixels: Option<f64>,
+    /// Image-plane model: distance from the eye to the image plane, world
+    /// units (default 1).
+    #[arg(long, allow_negative_numbers = true)]
+    image_plane_distance: Option<f64>,
+    /// Image-plane model: jitter the grid points (true, default) or use the
+    /// cell centres (false: uniform sampling, banded).
+    #[arg(long, value_name = "true|false")]
+    jitter: Option<bool>,
 }
 
 impl OverrideArgs {
@@ -95,6 +111,10 @@ impl OverrideArgs {
             sampler: self.sampler.clone(),
             aperture_radius: self.aperture_radius,
             focus_distance: self.focus_distance,
+            lens_model: self.lens_model.clone(),
+            aperture_pixels: self.aperture_pixels,
+            image_plane_distance: self.image_plane_distance,
+            jitter: self.jitter,
         }
     }
 }
@@ -107,7 +127,7 @@ const EXIT_FAILURE: u8 = 1;
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Render(args) => cmd_render(args),
+        Command::Render(args) => cmd_render(*args),
         Command::Check { scene } => cmd_check(&scene),
     }
 }
