@@ -147,7 +147,8 @@ pub struct Camera {
 
 impl Camera {
     /// A camera; a thin lens with `aperture_radius == 0` becomes a pinhole
-    /// (bit-identical rays).
+    /// (bit-identical rays). For [`Lens::ImagePlane`] it computes the grid
+    /// side `m·d·2·tan(fov_y/2)/height` (world units).
     pub fn new(frame: CameraFrame, width: u32, height: u32, fov_y_deg: f32, lens: Lens) -> Self {
         let fov_y = fov_y_deg.to_radians();
         let tan_half_y = (fov_y * 0.5).tan();
