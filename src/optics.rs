@@ -63,11 +63,16 @@ pub struct DofFigures {
 /// Depth-of-field figures for an acceptable circle of confusion of
 /// `coc_px` pixels; `None` for a pinhole.
 pub fn dof_figures(camera: &Camera, coc_px: f64) -> Option<DofFigures> {
+    // The image-plane model is reported as its equivalent thin lens.
+    let lens = match &camera.lens {
+        Lens::ImagePlane { .. } => camera.equivalent_thin_lens()?,
+        l => l.clone(),
+    };
     let Lens::Thin {
         aperture_radius,
         focus_distance,
         ..
-    } = &camera.lens
+    } = &lens
     else {
         return None;
     };
@@ -192,8 +197,11 @@ pub fn camera_report(
 
 fn aperture_name(camera: &Camera) -> String {
     match &camera.lens {
-        Lens::Thin { aperture, .. } => aperture.describe(),
-        Lens::Pinhole => "none".into(),
+        Lens::Thin { aperture, .. } => format!("thin, aperture {}", aperture.describe()),
+        Lens::ImagePlane { .. } => {
+            "image-plane (figures of its equivalent square thin lens)".into()
+        }
+        Lens::Pinhole => "pinhole".into(),
     }
 }
 

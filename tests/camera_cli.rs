@@ -317,10 +317,10 @@ look_at = [0, 0, -1]
 focal_length_mm = 50
 {lens}
 [textures.checks]
-type = "checker"
+type = "solid_checker"
 even = 1.0
 odd = 0.05
-scale = 16
+scale = 8
 [materials.glow]
 type = "emissive"
 radiance = "checks"
