@@ -30,7 +30,11 @@ fn main() {
     for y in 0..h {
         pixels.extend_from_slice(&r.pixels[y * w..(y + 1) * w]);
         // Linear grey n/max, written sRGB-encoded by the PNG writer.
-        pixels.extend(r.spp[y * w..(y + 1) * w].iter().map(|&n| Vec3::splat(n as f32 / max)));
+        pixels.extend(
+            r.spp[y * w..(y + 1) * w]
+                .iter()
+                .map(|&n| Vec3::splat(n as f32 / max)),
+        );
     }
     let image = OutputImage {
         rgb: RgbImage {
@@ -42,5 +46,9 @@ fn main() {
         metadata: vec![("dofray:mean_spp".into(), format!("{:.2}", r.mean_spp()))],
     };
     write_output(out, &image).unwrap();
-    println!("wrote {} (mean {:.1} spp, max {max})", out.display(), r.mean_spp());
+    println!(
+        "wrote {} (mean {:.1} spp, max {max})",
+        out.display(),
+        r.mean_spp()
+    );
 }

@@ -17,6 +17,7 @@ pub mod lens;
 pub mod light;
 pub mod material;
 pub mod mesh;
+pub mod optics;
 pub mod primitives;
 pub mod render;
 pub mod sampler;

@@ -27,11 +27,23 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene file (or the built-in demo) to PNG, EXR or PFM.
-    Render(RenderArgs),
+    Render(Box<RenderArgs>),
     /// Validate a scene file and print a summary.
     Check {
         /// The scene file (TOML).
         scene: PathBuf,
+    },
+    /// Print the camera in world units and mm: focal length, f-number,
+    /// aperture, focus, hyperfocal distance, near/far limits, and each
+    /// shape's circle of confusion.
+    Info {
+        /// The scene file (TOML).
+        scene: PathBuf,
+        /// Acceptable circle of confusion, pixels.
+        #[arg(long, default_value_t = 1.0)]
+        coc_px: f64,
+        #[command(flatten)]
+        overrides: OverrideArgs,
     },
 }
 
@@ -88,6 +100,36 @@ struct OverrideArgs {
     /// non-EXR output gets them in NAME.aovs.exr next to it.
     #[arg(long, value_name = "LIST")]
     aov: Option<String>,
+    /// Lens model: pinhole, thin, image-plane (the classic image-plane
+    /// depth of field, docs/seed-model.md).
+    #[arg(long)]
+    lens_model: Option<String>,
+    /// Image-plane model: side of the square sampling grid, pixels (the
+    /// write-up's "aperture size").
+    #[arg(long, allow_negative_numbers = true)]
+    aperture_pixels: Option<f64>,
+    /// Image-plane model: distance from the eye to the image plane, world
+    /// units (default 1).
+    #[arg(long, allow_negative_numbers = true)]
+    image_plane_distance: Option<f64>,
+    /// Image-plane model: jitter the grid points (true, default) or use the
+    /// cell centres (false: uniform sampling, banded).
+    #[arg(long, value_name = "true|false")]
+    jitter: Option<bool>,
+    /// Thin-lens f-number (aperture radius = focal length / (2N)).
+    #[arg(long, allow_negative_numbers = true)]
+    f_number: Option<f64>,
+    /// Autofocus on the surface seen through pixel X,Y.
+    #[arg(long, value_name = "X,Y", value_parser = parse_pixel, allow_negative_numbers = true)]
+    focus_at: Option<[f64; 2]>,
+}
+
+fn parse_pixel(s: &str) -> Result<[f64; 2], String> {
+    let (x, y) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected X,Y (got '{s}')"))?;
+    let p = |v: &str| v.trim().parse::<f64>().map_err(|e| format!("'{v}': {e}"));
+    Ok([p(x)?, p(y)?])
 }
 
 impl OverrideArgs {
@@ -107,6 +149,12 @@ impl OverrideArgs {
                     .filter(|s| !s.is_empty())
                     .collect()
             }),
+            f_number: self.f_number,
+            focus_at: self.focus_at,
+            lens_model: self.lens_model.clone(),
+            aperture_pixels: self.aperture_pixels,
+            image_plane_distance: self.image_plane_distance,
+            jitter: self.jitter,
         }
     }
 }
@@ -119,8 +167,40 @@ const EXIT_FAILURE: u8 = 1;
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Render(args) => cmd_render(args),
+        Command::Render(args) => cmd_render(*args),
         Command::Check { scene } => cmd_check(&scene),
+        Command::Info {
+            scene,
+            coc_px,
+            overrides,
+        } => cmd_info(&scene, coc_px, &overrides.to_overrides()),
+    }
+}
+
+fn cmd_info(path: &Path, coc_px: f64, overrides: &Overrides) -> ExitCode {
+    if !(coc_px.is_finite() && coc_px > 0.0) {
+        eprintln!("error: --coc-px must be a positive number (got {coc_px})");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    match scene_build::load_scene_file(path, overrides) {
+        Ok(l) => {
+            let shapes: Vec<(Option<String>, (f32, f32))> = l
+                .scene
+                .shapes
+                .iter()
+                .map(|s| s.name.clone())
+                .zip(l.shape_depths.iter().copied())
+                .collect();
+            print!(
+                "{}",
+                dofray::optics::camera_report(&l.scene.camera, coc_px, &shapes)
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
     }
 }
 

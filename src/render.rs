@@ -467,13 +467,13 @@ fn render_tile(
                     let offset = settings.filter.sample(s.pixel_2d());
                     let film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + offset;
                     let lens = s.lens_2d();
-                    let ray = camera.generate_ray(film, lens);
+                    let (ray, cam_weight) = camera.generate_ray_weighted(film, lens);
                     let ps = integrator::trace(scene, ray, &mut s, settings.max_depth);
                     rays += ps.rays as u64;
                     // A non-finite sample (numerical accident) must not
                     // poison the pixel.
                     let c = if ps.radiance.is_finite() {
-                        ps.radiance
+                        ps.radiance * cam_weight
                     } else {
                         Vec3::ZERO
                     };
