@@ -135,6 +135,10 @@ fn exr_with_every_aov_and_lens_metadata() {
     assert_eq!(meta(&img, "dofray:aperture_radius"), "0.1");
     assert_eq!(meta(&img, "dofray:focus_distance"), "4");
     assert!(meta(&img, "dofray:aperture_shape").contains('6'));
+    // Photographic parameters: focal length, f-number, sensor.
+    for key in ["dofray:focal_length_mm", "dofray:f_number", "dofray:sensor_mm"] {
+        assert!(!meta(&img, key).is_empty(), "{key}");
+    }
     assert_eq!(
         meta(&img, "dofray:aovs"),
         "depth,distance,coc,focus,normal,albedo,spp"
@@ -170,6 +174,8 @@ fn scene_aovs_and_png_sidecar() {
     assert!(has("dofray:aperture_radius\0"));
     assert!(has("dofray:focus_distance\0"));
     assert!(has("dofray:lens_model\0thin"));
+    assert!(has("dofray:f_number\0"));
+    assert!(has("dofray:focal_length_mm\0"));
     let side = image_io::read_exr_layers(&d.join("shot.aovs.exr")).unwrap();
     let names: Vec<&str> = side.layers.iter().map(|l| l.name.as_str()).collect();
     assert_eq!(names, ["coc", "depth"]);
