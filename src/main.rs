@@ -61,6 +61,11 @@ struct RenderArgs {
     output: Option<PathBuf>,
     #[command(flatten)]
     overrides: OverrideArgs,
+    /// AOV layers, comma-separated: depth, distance, coc, focus, normal,
+    /// albedo, spp (replaces the scene's [film] aovs; "" for none). A
+    /// non-EXR output gets them in NAME.aovs.exr next to it.
+    #[arg(long, value_name = "LIST")]
+    aov: Option<String>,
     /// Print nothing but errors.
     #[arg(short, long)]
     quiet: bool,
@@ -95,11 +100,6 @@ struct OverrideArgs {
     /// Distance to the plane in focus along the view axis, world units.
     #[arg(long, allow_negative_numbers = true)]
     focus_distance: Option<f64>,
-    /// AOV layers, comma-separated: depth, distance, coc, focus, normal,
-    /// albedo, spp (replaces the scene's [film] aovs; "" for none). A
-    /// non-EXR output gets them in NAME.aovs.exr next to it.
-    #[arg(long, value_name = "LIST")]
-    aov: Option<String>,
     /// Lens model: pinhole, thin, image-plane (the classic image-plane
     /// depth of field, docs/seed-model.md).
     #[arg(long)]
@@ -143,18 +143,14 @@ impl OverrideArgs {
             sampler: self.sampler.clone(),
             aperture_radius: self.aperture_radius,
             focus_distance: self.focus_distance,
-            aovs: self.aov.as_ref().map(|l| {
-                l.split(',')
-                    .map(|s| s.trim().to_string())
-                    .filter(|s| !s.is_empty())
-                    .collect()
-            }),
             f_number: self.f_number,
             focus_at: self.focus_at,
             lens_model: self.lens_model.clone(),
             aperture_pixels: self.aperture_pixels,
             image_plane_distance: self.image_plane_distance,
             jitter: self.jitter,
+            // Set by `render --aov`.
+            aovs: None,
         }
     }
 }
@@ -228,7 +224,14 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
         return ExitCode::from(EXIT_BAD_INPUT);
     }
     let t_load = Instant::now();
-    let loaded = match load(args.scene.as_deref(), &args.overrides.to_overrides()) {
+    let mut overrides = args.overrides.to_overrides();
+    overrides.aovs = args.aov.as_ref().map(|l| {
+        l.split(',')
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect()
+    });
+    let loaded = match load(args.scene.as_deref(), &overrides) {
         Ok(l) => l,
         Err(e) => {
             eprintln!("error: {e}");

@@ -136,7 +136,11 @@ fn exr_with_every_aov_and_lens_metadata() {
     assert_eq!(meta(&img, "dofray:focus_distance"), "4");
     assert!(meta(&img, "dofray:aperture_shape").contains('6'));
     // Photographic parameters: focal length, f-number, sensor.
-    for key in ["dofray:focal_length_mm", "dofray:f_number", "dofray:sensor_mm"] {
+    for key in [
+        "dofray:focal_length_mm",
+        "dofray:f_number",
+        "dofray:sensor_mm",
+    ] {
         assert!(!meta(&img, key).is_empty(), "{key}");
     }
     assert_eq!(
