@@ -35,15 +35,18 @@ enum Command {
     /// Print the camera in world units and mm: focal length, f-number,
     /// aperture, focus, hyperfocal distance, near/far limits, and each
     /// shape's circle of confusion.
-    Info {
-        /// The scene file (TOML).
-        scene: PathBuf,
-        /// Acceptable circle of confusion, pixels.
-        #[arg(long, default_value_t = 1.0)]
-        coc_px: f64,
-        #[command(flatten)]
-        overrides: OverrideArgs,
-    },
+    Info(Box<InfoArgs>),
+}
+
+#[derive(Args)]
+struct InfoArgs {
+    /// The scene file (TOML).
+    scene: PathBuf,
+    /// Acceptable circle of confusion, pixels.
+    #[arg(long, default_value_t = 1.0)]
+    coc_px: f64,
+    #[command(flatten)]
+    overrides: OverrideArgs,
 }
 
 #[derive(Args)]
@@ -157,11 +160,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Render(args) => cmd_render(*args),
         Command::Check { scene } => cmd_check(&scene),
-        Command::Info {
-            scene,
-            coc_px,
-            overrides,
-        } => cmd_info(&scene, coc_px, &overrides.to_overrides()),
+        Command::Info(a) => cmd_info(&a.scene, a.coc_px, &a.overrides.to_overrides()),
     }
 }
 

@@ -459,12 +459,13 @@ fn tilted_focus_plane_makes_a_receding_ground_sharp() {
     ));
     let dp = band_diffs(&plain, &pin, 4);
     let dt = band_diffs(&tilted, &pin, 4);
-    eprintln!("tilt {tilt:.3}°: per band |render − pinhole| untilted {dp:.4?}, tilted {dt:.4?}");
+    eprintln!("tilt {tilt:.3}°: per band |render − pinhole| untilted {dp:.5?}, tilted {dt:.5?}");
     // Untilted: only the band around the axis is sharp; tilted: all are.
-    for k in 0..4 {
-        assert!(dt[k] < 0.02, "band {k}: {}", dt[k]);
+    for (k, d) in dt.iter().enumerate() {
+        assert!(*d < 0.01, "band {k}: {d}");
     }
-    assert!(dp[0] > 4.0 * dt[0] && dp[3] > 4.0 * dt[3]);
+    assert!(dp[0] > 0.05 && dp[3] > 0.05, "{dp:?}");
+    assert!(dp[0] > 10.0 * dt[0] && dp[3] > 10.0 * dt[3]);
 }
 
 #[test]
