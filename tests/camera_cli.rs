@@ -634,3 +634,69 @@ material = "light"
     assert!((ratio0 - 1.0).abs() < 0.05, "{ratio0}");
     assert!((ratio1 - want).abs() < 0.06, "{ratio1} vs {want}");
 }
+
+#[test]
+fn lens_keys_are_validated_with_their_key_and_position() {
+    let err = |lens: &str| {
+        let text = sphere_scene(lens);
+        match scene_build::load_scene_str(
+            &text,
+            Path::new("s.toml"),
+            Path::new("."),
+            &Overrides::default(),
+        ) {
+            Ok(_) => panic!("accepted: {lens}"),
+            Err(e) => e.to_string(),
+        }
+    };
+    for (lens, key, words) in [
+        (
+            "f_number = 2\nfocus_distance = 3\nfocus_at = [1, 1]",
+            "focus_at",
+            "only one of",
+        ),
+        ("f_number = 2\nfocus_at = [96, 10]", "focus_at", "outside"),
+        ("f_number = 0", "f_number", "greater than 0"),
+        ("f_number = 2\naspect = 0", "aspect", "greater than 0"),
+        ("f_number = 2\ncat_eye = -1", "cat_eye", "negative"),
+        ("f_number = 2\ntilt_deg = [50, 0]", "tilt_deg[0]", "45"),
+        (
+            "f_number = 2\naperture = { blades = 6, roundness = 1.5 }",
+            "roundness",
+            "between 0 and 1",
+        ),
+        (
+            "f_number = 2\naperture = { rotation_deg = 3 }",
+            "blades",
+            "missing",
+        ),
+        (
+            "f_number = 2\naperture = { blades = 6, keep_exposure = true }",
+            "keep_exposure",
+            "image",
+        ),
+        (
+            "f_number = 2\naperture = { image = \"x.png\", blades = 6 }",
+            "blades",
+            "image",
+        ),
+        (
+            "f_number = 2\naperture = { image = \"does-not-exist.png\" }",
+            "aperture.image",
+            "cannot read",
+        ),
+        ("model = \"pinhole\"\ncat_eye = 0.5", "cat_eye", "thin"),
+        ("sensor_width_mm = -3", "sensor_width_mm", "greater than 0"),
+    ] {
+        let e = err(lens);
+        assert!(
+            e.contains(&format!("camera.lens.{key}")) || e.contains(key),
+            "{lens}: {e}"
+        );
+        assert!(e.contains(words), "{lens}: {e}");
+        assert!(e.starts_with("s.toml:"), "{e}");
+    }
+    // Errors point at the line and column of the key.
+    let e = err("f_number = 2\ncat_eye = -1");
+    assert!(e.starts_with("s.toml:14:1:"), "{e}");
+}
