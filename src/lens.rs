@@ -399,6 +399,9 @@ mod tests {
             );
             // Stratified input: far more even than independent samples.
             let (xs, dofs) = polygon_chi2(&a, &inside, area, &stratified_points(256, 3));
+            eprintln!(
+                "rounded polygon n={blades} k={k}: chi2 {x2:.1} (dof {dof}) random, {xs:.1} (dof {dofs}) stratified"
+            );
             assert!(
                 xs < 0.25 * dofs as f64,
                 "stratification lost: chi2 {xs:.1} for dof {dofs}"
@@ -422,6 +425,7 @@ mod tests {
             "chi2 {x2} dof {dof}"
         );
         let (xs, dofs) = polygon_chi2(&a, &inside, a.unit_area(), &stratified_points(256, 9));
+        eprintln!("polygon n=6: chi2 {x2:.1} (dof {dof}) random, {xs:.1} (dof {dofs}) stratified");
         assert!(xs < 0.25 * dofs as f64, "chi2 {xs} dof {dofs}");
     }
 
@@ -483,6 +487,7 @@ mod tests {
         let m = 256;
         let expected_s: Vec<f64> = lum.iter().map(|l| (m * m) as f64 * l / total).collect();
         let (xs, dofs) = chi2(&image_counts(&img, &stratified_points(m, 2)), &expected_s);
+        eprintln!("image: chi2 {x2:.1} (dof {dof}) random, {xs:.1} (dof {dofs}) stratified");
         assert!(xs < 0.25 * dofs as f64, "chi2 {xs} dof {dofs}");
     }
 

@@ -126,15 +126,26 @@ pub fn polygon_area(n: u32) -> f32 {
 /// edge (`r = cos α / cos ψ`) at `k = 0`, the unit circle at `k = 1`, and the
 /// corners stay on the unit circle for every `k`.
 ///
-/// Area-uniform without rejection: `u.x` picks one of the `n` equal wedges
-/// and, rescaled, the angle by inverting the wedge's area CDF
-/// `F(ψ) = ½[(1−k)cos²α·tan ψ + kψ]` (Newton with a bisection bracket; the
-/// map is monotone in `u.x`); `u.y` is the radial coordinate,
-/// `r = r_b(ψ)·√u.y`. Both are monotone, so stratification is kept.
-/// Density `1/area`, area from [`rounded_polygon_area`].
+/// Area-uniform without rejection: `u` is first mapped onto the unit disk
+/// by the concentric map ([`square_to_concentric_disk`], which keeps 2D
+/// stratification far better than a polar map), giving a radius `ρ` (`ρ²`
+/// uniform) and an angle `φ` (uniform). The angle, measured from corner 0,
+/// picks one of the `n` equal wedges and, rescaled, the wedge angle ψ by
+/// inverting the wedge's area CDF `F(ψ) = ½[(1−k)cos²α·tan ψ + kψ]`
+/// (Newton with a bisection bracket; monotone); the point is at radius
+/// `ρ·r_b(ψ)`. Density `1/area`, area from [`rounded_polygon_area`].
 pub fn square_to_rounded_polygon(u: Vec2, n: u32, rotation: f32, roundness: f32) -> Vec2 {
     let nf = n as f64;
-    let s = u.x as f64 * nf;
+    let d = square_to_concentric_disk(u);
+    let rho2 = d.length_squared().min(1.0) as f64;
+    if rho2 == 0.0 {
+        return Vec2::ZERO;
+    }
+    // Angle from corner 0, as a fraction of the full turn.
+    let corner0 = std::f64::consts::FRAC_PI_2 + rotation as f64;
+    let turn = ((d.y as f64).atan2(d.x as f64) - corner0).rem_euclid(std::f64::consts::TAU)
+        / std::f64::consts::TAU;
+    let s = turn * nf;
     let wedge = (s as u32).min(n - 1);
     let ux = (s - wedge as f64).clamp(0.0, 1.0);
     let alpha = std::f64::consts::PI / nf;
@@ -171,12 +182,8 @@ pub fn square_to_rounded_polygon(u: Vec2, n: u32, rotation: f32, roundness: f32)
     }
     let c = psi.cos();
     let rb = (a / (c * c) + k).sqrt();
-    let r = rb * (u.y as f64).max(0.0).sqrt();
-    let angle = std::f64::consts::FRAC_PI_2
-        + rotation as f64
-        + std::f64::consts::TAU * wedge as f64 / nf
-        + alpha
-        + psi;
+    let r = rb * rho2.sqrt();
+    let angle = corner0 + std::f64::consts::TAU * wedge as f64 / nf + alpha + psi;
     Vec2::new((r * angle.cos()) as f32, (r * angle.sin()) as f32)
 }
 
