@@ -140,11 +140,7 @@ pub fn camera_report(
         let _ = writeln!(o, "  lens              pinhole: everything is sharp");
         return o;
     };
-    let _ = writeln!(
-        o,
-        "  lens              thin, aperture {}",
-        aperture_name(camera)
-    );
+    let _ = writeln!(o, "  lens              {}", aperture_name(camera));
     let _ = writeln!(o, "  f-number          f/{:.3}", d.f_number);
     let _ = writeln!(o, "  aperture radius   {}", both(d.aperture_radius));
     let _ = writeln!(
@@ -310,6 +306,7 @@ mod tests {
         let cam = fifty(360, 240, 5.0);
         let r = camera_report(&cam, 1.0, &[(Some("ball".into()), (4.0, 6.0))]);
         for s in [
+            "lens              thin, aperture circle\n",
             "f/2.000",
             "50.00 mm",
             "12.50 mm",
