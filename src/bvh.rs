@@ -57,16 +57,27 @@
 //! current closest hit are skipped.
 
 use crate::geometry::Aabb;
-use glam::Vec3;
+use glam::{Vec3, Vec4};
+use rayon::prelude::*;
 
-/// Number of SAH bins per axis.
+/// Number of SAH bins per axis (nodes with more than [`SMALL_NODE`]
+/// primitives).
 pub const BINS: usize = 16;
+/// Bins per axis for nodes of at most [`SMALL_NODE`] primitives.
+pub const BINS_SMALL: usize = 8;
+/// Nodes up to this size use [`BINS_SMALL`] bins.
+pub const SMALL_NODE: usize = 32;
 /// Largest leaf the SAH may choose.
 pub const MAX_LEAF: usize = 4;
 /// Largest leaf made when the centroids cannot be separated.
 pub const MAX_LEAF_DEGENERATE: usize = 16;
 /// Nodes with more primitives than this build their children in parallel.
 pub const PARALLEL_THRESHOLD: usize = 4096;
+/// Nodes with more primitives than this bin them in parallel (fixed
+/// chunks, exact min/max/count reductions: the result does not depend on
+/// the schedule).
+pub const PARALLEL_BIN_THRESHOLD: usize = 1 << 16;
+const BIN_CHUNK: usize = 1 << 14;
 /// Depth from which only median splits are made (bounds the tree depth to
 /// `MEDIAN_DEPTH + 32`).
 pub const MEDIAN_DEPTH: u32 = 48;
@@ -76,18 +87,28 @@ pub const C_TRAV: f32 = 2.0;
 /// Traversal stack size (≥ the largest possible depth).
 const STACK_SIZE: usize = 96;
 
-/// One node of the flattened tree, 32 bytes.
+/// A child reference with its box, 32 bytes: either a leaf (`count > 0`,
+/// primitives `a .. a + count`) or an interior node (`count == 0`, `a` =
+/// index into [`Bvh::nodes`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BvhNode {
     /// Box minimum corner.
     pub min: [f32; 3],
-    /// Interior: offset of the second child from this node (first child is
-    /// the next node). Leaf: index of the first primitive.
+    /// Interior: index of the node in [`Bvh::nodes`]. Leaf: index of the
+    /// first primitive.
     pub a: u32,
     /// Box maximum corner.
     pub max: [f32; 3],
     /// Leaf: number of primitives (> 0). Interior: 0.
     pub count: u32,
+}
+
+/// An interior node: the boxes and links of its two children, one 64-byte
+/// cache line (both boxes are tested from one load).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct BvhNode2 {
+    pub children: [BvhNode; 2],
 }
 
 impl BvhNode {
@@ -162,41 +183,92 @@ impl BoxRay {
     }
 }
 
-/// The tree: nodes plus the order in which the caller must store its
-/// primitives (`order[i]` = input index of the primitive at slot `i`).
-#[derive(Clone, Debug, Default, PartialEq)]
+/// The tree: the root reference, the interior nodes, and the order in
+/// which the caller must store its primitives (`order[i]` = input index of
+/// the primitive at slot `i`).
+#[derive(Clone, Debug, PartialEq)]
 pub struct Bvh {
-    pub nodes: Vec<BvhNode>,
+    /// The root (a leaf for tiny inputs; `count == 0` and `a == 0` with an
+    /// empty box for an empty tree, which has no nodes).
+    pub root: BvhNode,
+    /// Interior nodes in depth-first order (node 0 is the root when the
+    /// root is interior).
+    pub nodes: Vec<BvhNode2>,
     pub order: Vec<u32>,
 }
 
-/// A primitive during the build: its box and input index (32 bytes, moved
-/// by the in-place partition for locality).
+impl Default for Bvh {
+    fn default() -> Self {
+        Bvh {
+            root: leaf_node(&Box4::EMPTY, 0, 0),
+            nodes: Vec::new(),
+            order: Vec::new(),
+        }
+    }
+}
+
+/// A box in SIMD registers (the `w` lanes are ignored).
+#[derive(Clone, Copy, Debug)]
+struct Box4 {
+    min: Vec4,
+    max: Vec4,
+}
+
+impl Box4 {
+    const EMPTY: Box4 = Box4 {
+        min: Vec4::splat(f32::INFINITY),
+        max: Vec4::splat(f32::NEG_INFINITY),
+    };
+    #[inline(always)]
+    fn grow_box(&mut self, min: Vec4, max: Vec4) {
+        self.min = self.min.min(min);
+        self.max = self.max.max(max);
+    }
+    #[inline(always)]
+    fn grow(&mut self, p: Vec4) {
+        self.grow_box(p, p);
+    }
+    #[inline(always)]
+    fn union(&self, o: &Box4) -> Box4 {
+        Box4 {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+        }
+    }
+    #[inline(always)]
+    fn extent(&self) -> Vec3 {
+        (self.max - self.min).truncate()
+    }
+    #[inline(always)]
+    fn surface_area(&self) -> f32 {
+        let e = self.extent();
+        if e.x < 0.0 || e.y < 0.0 || e.z < 0.0 {
+            0.0
+        } else {
+            2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
+        }
+    }
+}
+
+/// A primitive during the build: its box, with the input index stored in
+/// the bits of `min.w` (32 bytes, moved by the in-place partition).
 #[derive(Clone, Copy, Debug)]
 struct PrimRef {
-    min: Vec3,
-    id: u32,
-    max: Vec3,
+    min: Vec4,
+    max: Vec4,
 }
 
 impl PrimRef {
     /// Twice the centroid (the factor ½ cancels in the binning).
-    #[inline]
-    fn c2(&self) -> Vec3 {
+    #[inline(always)]
+    fn c2(&self) -> Vec4 {
         self.min + self.max
     }
+    #[inline(always)]
+    fn id(&self) -> u32 {
+        self.min.w.to_bits()
+    }
 }
-
-#[derive(Clone, Copy)]
-struct Bin {
-    b: Aabb,
-    n: u32,
-}
-
-const EMPTY_BIN: Bin = Bin {
-    b: Aabb::EMPTY,
-    n: 0,
-};
 
 impl Bvh {
     /// Builds over primitive boxes (each must be non-empty and finite; the
@@ -207,36 +279,52 @@ impl Bvh {
             return Bvh::default();
         }
         let mut refs: Vec<PrimRef> = boxes
-            .iter()
+            .par_iter()
             .enumerate()
             .map(|(i, b)| PrimRef {
-                min: b.min,
-                id: i as u32,
-                max: b.max,
+                min: b.min.extend(f32::from_bits(i as u32)),
+                max: b.max.extend(0.0),
             })
             .collect();
         let bounds = bounds_of(&refs);
-        let mut nodes = Vec::with_capacity(boxes.len() / 2 + 1);
-        build_rec(&mut nodes, &mut refs, 0, bounds, 0);
-        nodes.shrink_to_fit();
-        let order = refs.iter().map(|r| r.id).collect();
-        Bvh { nodes, order }
+        let cb = centroid_bounds(&refs);
+        let mut flat = Vec::with_capacity(boxes.len() / 2 + 1);
+        build_rec(&mut flat, &mut refs, 0, bounds, cb, 0);
+        let order = refs.iter().map(PrimRef::id).collect();
+        // Re-pack the depth-first binary tree so that a node holds the
+        // boxes of both children.
+        let mut nodes = Vec::with_capacity(flat.len() / 2);
+        let root = pack(&flat, 0, &mut nodes);
+        Bvh { root, nodes, order }
     }
 
     /// Bytes held by the nodes and the order array.
     pub fn bytes(&self) -> usize {
-        self.nodes.capacity() * std::mem::size_of::<BvhNode>()
+        self.nodes.capacity() * std::mem::size_of::<BvhNode2>()
             + self.order.capacity() * std::mem::size_of::<u32>()
+    }
+
+    /// Number of tree nodes (interior and leaves).
+    pub fn node_count(&self) -> usize {
+        if self.root.is_leaf() {
+            1
+        } else {
+            2 * self.nodes.len() + 1
+        }
     }
 
     /// Box of the whole tree (empty for an empty tree).
     pub fn bounds(&self) -> Aabb {
-        self.nodes.first().map_or(Aabb::EMPTY, BvhNode::aabb)
+        self.root.aabb()
+    }
+
+    fn is_empty(&self) -> bool {
+        !self.root.is_leaf() && self.nodes.is_empty()
     }
 
     /// Closest-hit traversal. `leaf(first, count, t_max)` intersects the
     /// primitives `first .. first + count` and lowers `*t_max` to the
-    /// distance of any closer hit it finds; leaves whose box starts beyond
+    /// distance of any closer hit it finds; subtrees whose box starts beyond
     /// the current `t_max` are skipped.
     #[inline]
     pub fn traverse_closest(
@@ -245,42 +333,33 @@ impl Bvh {
         mut t_max: f32,
         mut leaf: impl FnMut(usize, usize, &mut f32),
     ) {
-        let Some(root) = self.nodes.first() else {
-            return;
-        };
-        if root.hit(ray, t_max).is_none() {
+        if self.is_empty() || self.root.hit(ray, t_max).is_none() {
             return;
         }
-        let mut stack = [(0u32, 0f32); STACK_SIZE];
+        let mut stack = [(0u32, 0u32, 0f32); STACK_SIZE];
         let mut sp = 0usize;
-        let mut idx = 0usize;
+        let (mut a, mut count) = (self.root.a, self.root.count);
         loop {
-            let node = &self.nodes[idx];
-            if node.is_leaf() {
-                leaf(node.a as usize, node.count as usize, &mut t_max);
+            if count > 0 {
+                leaf(a as usize, count as usize, &mut t_max);
             } else {
-                let l = idx + 1;
-                let r = idx + node.a as usize;
-                let hl = self.nodes[l].hit(ray, t_max);
-                let hr = self.nodes[r].hit(ray, t_max);
-                match (hl, hr) {
-                    (Some(tl), Some(tr)) => {
-                        if tl <= tr {
-                            stack[sp] = (r as u32, tr);
-                            idx = l;
-                        } else {
-                            stack[sp] = (l as u32, tl);
-                            idx = r;
-                        }
+                let [c0, c1] = &self.nodes[a as usize].children;
+                let h0 = c0.hit(ray, t_max);
+                let h1 = c1.hit(ray, t_max);
+                match (h0, h1) {
+                    (Some(t0), Some(t1)) => {
+                        let (n, f, tf) = if t0 <= t1 { (c0, c1, t1) } else { (c1, c0, t0) };
+                        stack[sp] = (f.a, f.count, tf);
                         sp += 1;
+                        (a, count) = (n.a, n.count);
                         continue;
                     }
                     (Some(_), None) => {
-                        idx = l;
+                        (a, count) = (c0.a, c0.count);
                         continue;
                     }
                     (None, Some(_)) => {
-                        idx = r;
+                        (a, count) = (c1.a, c1.count);
                         continue;
                     }
                     (None, None) => {}
@@ -292,9 +371,9 @@ impl Bvh {
                     return;
                 }
                 sp -= 1;
-                let (n, t) = stack[sp];
+                let (na, nc, t) = stack[sp];
                 if t <= t_max {
-                    idx = n as usize;
+                    (a, count) = (na, nc);
                     break;
                 }
             }
@@ -310,40 +389,35 @@ impl Bvh {
         t_max: f32,
         mut leaf: impl FnMut(usize, usize) -> bool,
     ) -> bool {
-        let Some(root) = self.nodes.first() else {
-            return false;
-        };
-        if root.hit(ray, t_max).is_none() {
+        if self.is_empty() || self.root.hit(ray, t_max).is_none() {
             return false;
         }
-        let mut stack = [0u32; STACK_SIZE];
+        let mut stack = [(0u32, 0u32); STACK_SIZE];
         let mut sp = 0usize;
-        let mut idx = 0usize;
+        let (mut a, mut count) = (self.root.a, self.root.count);
         loop {
-            let node = &self.nodes[idx];
-            if node.is_leaf() {
-                if leaf(node.a as usize, node.count as usize) {
+            if count > 0 {
+                if leaf(a as usize, count as usize) {
                     return true;
                 }
             } else {
-                let l = idx + 1;
-                let r = idx + node.a as usize;
-                let hl = self.nodes[l].hit(ray, t_max);
-                let hr = self.nodes[r].hit(ray, t_max);
-                match (hl, hr) {
-                    (Some(tl), Some(tr)) => {
-                        let (near, far) = if tl <= tr { (l, r) } else { (r, l) };
-                        stack[sp] = far as u32;
+                let [c0, c1] = &self.nodes[a as usize].children;
+                let h0 = c0.hit(ray, t_max);
+                let h1 = c1.hit(ray, t_max);
+                match (h0, h1) {
+                    (Some(t0), Some(t1)) => {
+                        let (n, f) = if t0 <= t1 { (c0, c1) } else { (c1, c0) };
+                        stack[sp] = (f.a, f.count);
                         sp += 1;
-                        idx = near;
+                        (a, count) = (n.a, n.count);
                         continue;
                     }
                     (Some(_), None) => {
-                        idx = l;
+                        (a, count) = (c0.a, c0.count);
                         continue;
                     }
                     (None, Some(_)) => {
-                        idx = r;
+                        (a, count) = (c1.a, c1.count);
                         continue;
                     }
                     (None, None) => {}
@@ -353,59 +427,98 @@ impl Bvh {
                 return false;
             }
             sp -= 1;
-            idx = stack[sp] as usize;
+            (a, count) = stack[sp];
         }
     }
 
     /// Maximum depth (root = 0), for tests and statistics.
     pub fn depth(&self) -> usize {
-        fn rec(nodes: &[BvhNode], i: usize) -> usize {
-            let n = &nodes[i];
-            if n.is_leaf() {
+        fn rec(nodes: &[BvhNode2], c: &BvhNode) -> usize {
+            if c.is_leaf() {
                 0
             } else {
-                1 + rec(nodes, i + 1).max(rec(nodes, i + n.a as usize))
+                let [l, r] = &nodes[c.a as usize].children;
+                1 + rec(nodes, l).max(rec(nodes, r))
             }
         }
-        if self.nodes.is_empty() {
+        if self.is_empty() {
             0
         } else {
-            rec(&self.nodes, 0)
+            rec(&self.nodes, &self.root)
         }
     }
 }
 
-fn bounds_of(refs: &[PrimRef]) -> Aabb {
-    let mut b = Aabb::EMPTY;
-    for r in refs {
-        b.min = b.min.min(r.min);
-        b.max = b.max.max(r.max);
+/// Converts the flat depth-first subtree at `i` (first child `i + 1`,
+/// second `i + a`) into packed nodes; returns its reference.
+fn pack(flat: &[BvhNode], i: usize, out: &mut Vec<BvhNode2>) -> BvhNode {
+    let n = flat[i];
+    if n.is_leaf() {
+        return n;
     }
-    b
-}
-
-fn centroid_bounds(refs: &[PrimRef]) -> Aabb {
-    let mut b = Aabb::EMPTY;
-    for r in refs {
-        b.grow(r.c2());
-    }
-    b
-}
-
-fn leaf_node(bounds: Aabb, first: u32, count: usize) -> BvhNode {
+    let k = out.len();
+    out.push(BvhNode2 {
+        children: [n; 2],
+    });
+    let l = pack(flat, i + 1, out);
+    let r = pack(flat, i + n.a as usize, out);
+    out[k].children = [l, r];
     BvhNode {
-        min: bounds.min.to_array(),
+        a: k as u32,
+        count: 0,
+        ..n
+    }
+}
+
+fn bounds_of(refs: &[PrimRef]) -> Box4 {
+    let f = |s: &[PrimRef]| {
+        let mut b = Box4::EMPTY;
+        for r in s {
+            b.grow_box(r.min, r.max);
+        }
+        b
+    };
+    if refs.len() > PARALLEL_BIN_THRESHOLD {
+        refs.par_chunks(BIN_CHUNK)
+            .map(f)
+            .reduce(|| Box4::EMPTY, |a, b| a.union(&b))
+    } else {
+        f(refs)
+    }
+}
+
+fn centroid_bounds(refs: &[PrimRef]) -> Box4 {
+    let f = |s: &[PrimRef]| {
+        let mut b = Box4::EMPTY;
+        for r in s {
+            b.grow(r.c2());
+        }
+        b
+    };
+    if refs.len() > PARALLEL_BIN_THRESHOLD {
+        refs.par_chunks(BIN_CHUNK)
+            .map(f)
+            .reduce(|| Box4::EMPTY, |a, b| a.union(&b))
+    } else {
+        f(refs)
+    }
+}
+
+fn leaf_node(bounds: &Box4, first: u32, count: usize) -> BvhNode {
+    BvhNode {
+        min: bounds.min.truncate().to_array(),
         a: first,
-        max: bounds.max.to_array(),
+        max: bounds.max.truncate().to_array(),
         count: count as u32,
     }
 }
 
-/// Bin index of a (doubled) centroid coordinate; the same function is used
-/// for binning and partitioning so both agree exactly.
+/// Bin index of a scaled (doubled) centroid coordinate `(c − cmin)·scale`;
+/// the same expression is used for binning and partitioning so both agree
+/// exactly.
 #[inline(always)]
-fn bin_of(c: f32, cmin: f32, scale: f32) -> usize {
-    (((c - cmin) * scale) as usize).min(BINS - 1)
+fn bin_of(t: f32, nb: usize) -> usize {
+    (t as usize).min(nb - 1)
 }
 
 /// A chosen split: axis, first bin of the right side, child boxes.
@@ -413,51 +526,97 @@ struct Split {
     axis: usize,
     bin: usize,
     cost: f32,
-    left: Aabb,
-    right: Aabb,
+    left: Box4,
+    right: Box4,
 }
 
-fn find_split(refs: &[PrimRef], cb: &Aabb) -> Option<Split> {
+/// Per-axis bins: boxes and counts.
+#[derive(Clone, Copy)]
+struct Bins {
+    b: [[Box4; BINS]; 3],
+    n: [[u32; BINS]; 3],
+}
+
+impl Bins {
+    fn new() -> Self {
+        Bins {
+            b: [[Box4::EMPTY; BINS]; 3],
+            n: [[0; BINS]; 3],
+        }
+    }
+    fn merge(mut self, o: &Bins) -> Bins {
+        for a in 0..3 {
+            for i in 0..BINS {
+                self.b[a][i] = self.b[a][i].union(&o.b[a][i]);
+                self.n[a][i] += o.n[a][i];
+            }
+        }
+        self
+    }
+}
+
+fn bin_refs(refs: &[PrimRef], cmin: Vec4, scale: Vec4, nb: usize) -> Bins {
+    let mut bins = Bins::new();
+    for r in refs {
+        let t = (r.c2() - cmin) * scale;
+        let (ix, iy, iz) = (bin_of(t.x, nb), bin_of(t.y, nb), bin_of(t.z, nb));
+        bins.b[0][ix].grow_box(r.min, r.max);
+        bins.n[0][ix] += 1;
+        bins.b[1][iy].grow_box(r.min, r.max);
+        bins.n[1][iy] += 1;
+        bins.b[2][iz].grow_box(r.min, r.max);
+        bins.n[2][iz] += 1;
+    }
+    bins
+}
+
+/// Bins per axis and `(c − cmin)·scale` factors for a node.
+fn bin_params(n: usize, cb: &Box4) -> (usize, Vec4) {
+    let nb = if n <= SMALL_NODE { BINS_SMALL } else { BINS };
     let ext = cb.extent();
-    let mut bins = [[EMPTY_BIN; BINS]; 3];
-    let mut scale = [0.0f32; 3];
+    let mut scale = [0.0f32; 4];
     for a in 0..3 {
         if ext[a] > 0.0 {
-            scale[a] = BINS as f32 / ext[a];
+            scale[a] = nb as f32 / ext[a];
         }
     }
+    (nb, Vec4::from_array(scale))
+}
+
+fn find_split(refs: &[PrimRef], cb: &Box4) -> Option<Split> {
+    let (nb, scale) = bin_params(refs.len(), cb);
     let cmin = cb.min;
-    for r in refs {
-        let c = r.c2();
-        for a in 0..3 {
-            let b = &mut bins[a][bin_of(c[a], cmin[a], scale[a])];
-            b.n += 1;
-            b.b.min = b.b.min.min(r.min);
-            b.b.max = b.b.max.max(r.max);
-        }
-    }
+    let bins = if refs.len() > PARALLEL_BIN_THRESHOLD {
+        refs.par_chunks(BIN_CHUNK)
+            .map(|c| bin_refs(c, cmin, scale, nb))
+            .reduce(Bins::new, |a, b| a.merge(&b))
+    } else {
+        bin_refs(refs, cmin, scale, nb)
+    };
+    let ext = cb.extent();
     let mut best: Option<Split> = None;
-    for (a, bins) in bins.iter().enumerate() {
+    let total = refs.len() as u32;
+    for a in 0..3 {
         if ext[a].partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             continue;
         }
+        let (bb, bn) = (&bins.b[a], &bins.n[a]);
         // Right-to-left sweep: area·count of bins i.. .
         let mut right_cost = [0.0f32; BINS];
-        let mut right_box = [Aabb::EMPTY; BINS];
-        let mut acc = Aabb::EMPTY;
+        let mut right_box = [Box4::EMPTY; BINS];
+        let mut acc = Box4::EMPTY;
         let mut n = 0u32;
-        for i in (1..BINS).rev() {
-            acc = acc.union(&bins[i].b);
-            n += bins[i].n;
+        for i in (1..nb).rev() {
+            acc = acc.union(&bb[i]);
+            n += bn[i];
             right_box[i] = acc;
             right_cost[i] = acc.surface_area() * n as f32;
         }
-        let mut acc = Aabb::EMPTY;
+        let mut acc = Box4::EMPTY;
         let mut nl = 0u32;
-        let total = refs.len() as u32;
-        for i in 1..BINS {
-            acc = acc.union(&bins[i - 1].b);
-            nl += bins[i - 1].n;
+        for i in 1..nb {
+            acc = acc.union(&bb[i - 1]);
+            nl += bn[i - 1];
             if nl == 0 || nl == total {
                 continue;
             }
@@ -477,56 +636,71 @@ fn find_split(refs: &[PrimRef], cb: &Aabb) -> Option<Split> {
 }
 
 /// In-place partition: elements satisfying `pred` first; returns their
-/// count. Deterministic (pure function of the input order).
-fn partition(refs: &mut [PrimRef], pred: impl Fn(&PrimRef) -> bool) -> usize {
+/// count and the centroid bounds of both sides. Deterministic (pure
+/// function of the input order).
+fn partition(refs: &mut [PrimRef], pred: impl Fn(&PrimRef) -> bool) -> (usize, Box4, Box4) {
+    let (mut lc, mut rc) = (Box4::EMPTY, Box4::EMPTY);
     let mut i = 0;
     let mut j = refs.len();
     loop {
         while i < j && pred(&refs[i]) {
+            lc.grow(refs[i].c2());
             i += 1;
         }
         while i < j && !pred(&refs[j - 1]) {
+            rc.grow(refs[j - 1].c2());
             j -= 1;
         }
         if i >= j {
-            return i;
+            return (i, lc, rc);
         }
         refs.swap(i, j - 1);
+        lc.grow(refs[i].c2());
+        rc.grow(refs[j - 1].c2());
         i += 1;
         j -= 1;
     }
 }
 
-/// Builds the subtree over `refs` (slots `first ..`) into `out`.
-fn build_rec(out: &mut Vec<BvhNode>, refs: &mut [PrimRef], first: u32, bounds: Aabb, depth: u32) {
+/// Builds the subtree over `refs` (slots `first ..`, box `bounds`,
+/// centroid box `cb`) into `out`, depth first (second child at `i + a`).
+fn build_rec(
+    out: &mut Vec<BvhNode>,
+    refs: &mut [PrimRef],
+    first: u32,
+    bounds: Box4,
+    cb: Box4,
+    depth: u32,
+) {
     let n = refs.len();
     if n == 1 {
-        out.push(leaf_node(bounds, first, 1));
+        out.push(leaf_node(&bounds, first, 1));
         return;
     }
-    let cb = centroid_bounds(refs);
     let split = if depth < MEDIAN_DEPTH {
         find_split(refs, &cb)
     } else {
         None
     };
-    let (mid, lb, rb) = match split {
+    let (mid, lb, rb, lc, rc) = match split {
         Some(s) => {
             let leaf_cost = bounds.surface_area() * n as f32;
             let split_cost = C_TRAV * bounds.surface_area() + s.cost;
             if n <= MAX_LEAF && leaf_cost <= split_cost {
-                out.push(leaf_node(bounds, first, n));
+                out.push(leaf_node(&bounds, first, n));
                 return;
             }
-            let ext = cb.extent();
-            let scale = BINS as f32 / ext[s.axis];
-            let (axis, cmin, bin) = (s.axis, cb.min[s.axis], s.bin);
-            let mid = partition(refs, |r| bin_of(r.c2()[axis], cmin, scale) < bin);
-            (mid, s.left, s.right)
+            let (_, scale) = bin_params(n, &cb);
+            let (axis, cmin, bin) = (s.axis, cb.min, s.bin);
+            let nb = if n <= SMALL_NODE { BINS_SMALL } else { BINS };
+            let (mid, lc, rc) = partition(refs, |r| {
+                bin_of(((r.c2() - cmin) * scale)[axis], nb) < bin
+            });
+            (mid, s.left, s.right, lc, rc)
         }
         None => {
             if n <= MAX_LEAF_DEGENERATE && depth < MEDIAN_DEPTH {
-                out.push(leaf_node(bounds, first, n));
+                out.push(leaf_node(&bounds, first, n));
                 return;
             }
             // Object median along the largest centroid extent (or just
@@ -535,20 +709,27 @@ fn build_rec(out: &mut Vec<BvhNode>, refs: &mut [PrimRef], first: u32, bounds: A
             let axis = cb.extent().max_position();
             if cb.extent()[axis] > 0.0 {
                 refs.select_nth_unstable_by(mid, |a, b| {
-                    a.c2()[axis].total_cmp(&b.c2()[axis]).then(a.id.cmp(&b.id))
+                    a.c2()[axis]
+                        .total_cmp(&b.c2()[axis])
+                        .then(a.id().cmp(&b.id()))
                 });
             }
             let (l, r) = refs.split_at(mid);
-            (mid, bounds_of(l), bounds_of(r))
+            (
+                mid,
+                bounds_of(l),
+                bounds_of(r),
+                centroid_bounds(l),
+                centroid_bounds(r),
+            )
         }
     };
     debug_assert!(mid > 0 && mid < n);
     let parent = out.len();
     out.push(BvhNode {
-        min: bounds.min.to_array(),
         a: 0,
-        max: bounds.max.to_array(),
         count: 0,
+        ..leaf_node(&bounds, 0, 0)
     });
     let (lrefs, rrefs) = refs.split_at_mut(mid);
     let rfirst = first + mid as u32;
@@ -556,12 +737,12 @@ fn build_rec(out: &mut Vec<BvhNode>, refs: &mut [PrimRef], first: u32, bounds: A
         let (lv, rv) = rayon::join(
             || {
                 let mut v = Vec::new();
-                build_rec(&mut v, lrefs, first, lb, depth + 1);
+                build_rec(&mut v, lrefs, first, lb, lc, depth + 1);
                 v
             },
             || {
                 let mut v = Vec::new();
-                build_rec(&mut v, rrefs, rfirst, rb, depth + 1);
+                build_rec(&mut v, rrefs, rfirst, rb, rc, depth + 1);
                 v
             },
         );
@@ -569,9 +750,9 @@ fn build_rec(out: &mut Vec<BvhNode>, refs: &mut [PrimRef], first: u32, bounds: A
         out.extend_from_slice(&lv);
         out.extend_from_slice(&rv);
     } else {
-        build_rec(out, lrefs, first, lb, depth + 1);
+        build_rec(out, lrefs, first, lb, lc, depth + 1);
         out[parent].a = (out.len() - parent) as u32;
-        build_rec(out, rrefs, rfirst, rb, depth + 1);
+        build_rec(out, rrefs, rfirst, rb, rc, depth + 1);
     }
 }
 
@@ -596,21 +777,22 @@ mod tests {
             .collect()
     }
 
-    fn check(bvh: &Bvh, boxes: &[Aabb], i: usize) -> usize {
-        let n = &bvh.nodes[i];
-        let b = n.aabb();
-        if n.is_leaf() {
-            for s in n.a..n.a + n.count {
+    fn check(bvh: &Bvh, boxes: &[Aabb], c: &BvhNode) -> usize {
+        let b = c.aabb();
+        if c.is_leaf() {
+            for s in c.a..c.a + c.count {
                 let pb = boxes[bvh.order[s as usize] as usize];
                 assert!(b.min.cmple(pb.min).all() && b.max.cmpge(pb.max).all());
             }
-            n.count as usize
+            c.count as usize
         } else {
-            for c in [i + 1, i + n.a as usize] {
-                let cb = bvh.nodes[c].aabb();
+            let mut total = 0;
+            for k in &bvh.nodes[c.a as usize].children {
+                let cb = k.aabb();
                 assert!(b.min.cmple(cb.min).all() && b.max.cmpge(cb.max).all());
+                total += check(bvh, boxes, k);
             }
-            check(bvh, boxes, i + 1) + check(bvh, boxes, i + n.a as usize)
+            total
         }
     }
 
@@ -619,12 +801,12 @@ mod tests {
         for n in [1, 2, 3, 7, 100, 10_000] {
             let boxes = random_boxes(n, n as u64);
             let bvh = Bvh::build(&boxes);
-            assert_eq!(check(&bvh, &boxes, 0), n);
+            assert_eq!(check(&bvh, &boxes, &bvh.root), n);
             let mut seen = bvh.order.clone();
             seen.sort_unstable();
             assert!(seen.iter().enumerate().all(|(i, &v)| i as u32 == v));
         }
-        assert!(Bvh::build(&[]).nodes.is_empty());
+        assert!(Bvh::build(&[]).is_empty());
     }
 
     #[test]
@@ -632,7 +814,7 @@ mod tests {
         // All boxes identical: no SAH split possible, median splits.
         let boxes = vec![Aabb::from_points(Vec3::ZERO, Vec3::ONE); 5000];
         let bvh = Bvh::build(&boxes);
-        assert_eq!(check(&bvh, &boxes, 0), 5000);
+        assert_eq!(check(&bvh, &boxes, &bvh.root), 5000);
         assert!(bvh.depth() < STACK_SIZE);
     }
 

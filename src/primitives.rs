@@ -397,6 +397,20 @@ impl PrimitivesBuilder {
         let mut bvh = Bvh::build(&boxes);
         let prims: Vec<u32> = bvh.order.iter().map(|&i| refs[i as usize]).collect();
         bvh.order = Vec::new();
+        // Triangle vertices copied in leaf order: a leaf test reads one
+        // contiguous run instead of prim → index → position.
+        let tri_slots: Vec<[Vec3; 3]> = prims
+            .iter()
+            .map(|&r| {
+                if r >> TAG_SHIFT == TAG_TRI {
+                    let [a, b, c] = d.tris[(r & INDEX_MASK) as usize];
+                    let p = &d.positions;
+                    [p[a as usize], p[b as usize], p[c as usize]]
+                } else {
+                    [Vec3::ZERO; 3]
+                }
+            })
+            .collect();
         let build_seconds = start.elapsed().as_secs_f64();
         drop(boxes);
         drop(refs);
@@ -434,6 +448,7 @@ impl PrimitivesBuilder {
             bounds: bvh.bounds(),
             bvh,
             prims,
+            tri_slots,
             build_seconds,
         }
     }
@@ -445,6 +460,9 @@ pub struct Primitives {
     bvh: Bvh,
     /// Tagged primitive references in BVH leaf order.
     prims: Vec<u32>,
+    /// World vertices of the triangle at each slot of `prims` (zeros for
+    /// other primitives).
+    tri_slots: Vec<[Vec3; 3]>,
     bounds: Aabb,
     build_seconds: f64,
 }
@@ -651,11 +669,12 @@ impl Primitives {
 
     /// Tests one tagged primitive; on a hit closer than `t_max`, returns it.
     #[inline(always)]
-    fn test_prim(&self, r: u32, ray: &Ray, tr: &TriRay, t_max: f32) -> Option<RawHit> {
+    fn test_prim(&self, slot: usize, ray: &Ray, tr: &TriRay, t_max: f32) -> Option<RawHit> {
+        let r = self.prims[slot];
         let i = (r & INDEX_MASK) as usize;
         match r >> TAG_SHIFT {
             TAG_TRI => {
-                let (p0, p1, p2) = self.tri_vertices(i);
+                let [p0, p1, p2] = self.tri_slots[slot];
                 intersect_triangle(tr, p0, p1, p2, t_max).map(|(t, s, r2)| RawHit {
                     t,
                     prim: r,
@@ -686,8 +705,8 @@ impl Primitives {
         let br = BoxRay::new(ray.o, ray.d);
         let mut best: Option<RawHit> = None;
         self.bvh.traverse_closest(&br, t_max, |first, count, tm| {
-            for &r in &self.prims[first..first + count] {
-                if let Some(h) = self.test_prim(r, ray, &tr, *tm) {
+            for slot in first..first + count {
+                if let Some(h) = self.test_prim(slot, ray, &tr, *tm) {
                     *tm = h.t;
                     best = Some(h);
                 }
@@ -702,8 +721,8 @@ impl Primitives {
         let tr = TriRay::new(ray);
         let mut tm = t_max;
         let mut best = None;
-        for &r in &self.prims {
-            if let Some(h) = self.test_prim(r, ray, &tr, tm) {
+        for slot in 0..self.prims.len() {
+            if let Some(h) = self.test_prim(slot, ray, &tr, tm) {
                 tm = h.t;
                 best = Some(h);
             }
@@ -716,9 +735,7 @@ impl Primitives {
         let tr = TriRay::new(ray);
         let br = BoxRay::new(ray.o, ray.d);
         self.bvh.traverse_any(&br, t_max, |first, count| {
-            self.prims[first..first + count]
-                .iter()
-                .any(|&r| self.test_prim(r, ray, &tr, t_max).is_some())
+            (first..first + count).any(|slot| self.test_prim(slot, ray, &tr, t_max).is_some())
         })
     }
 
@@ -926,12 +943,13 @@ impl Primitives {
             + meshes
             + shapes
             + vb(&self.prims)
+            + vb(&self.tri_slots)
             + self.bvh.bytes();
         PrimitiveStats {
             triangles: d.tris.len(),
             spheres: d.spheres.len(),
             quads: d.quads.len(),
-            bvh_nodes: self.bvh.nodes.len(),
+            bvh_nodes: self.bvh.node_count(),
             bytes,
             build_seconds: self.build_seconds,
         }
