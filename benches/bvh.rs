@@ -6,7 +6,10 @@
 //! 1 254 400-triangle scene: build time with 1 and 2 rayon threads, bytes
 //! per triangle, and rays/s (closest hit and any hit) for primary-like
 //! (camera raster order) and incoherent (random origin and direction) rays
-//! with 1 and 2 threads.
+//! with 1 and 2 threads. Then the shipped benchmark scene
+//! `scenes/bench/bench.toml` end to end (load + BVH build, render) with 1
+//! and 2 threads: CPU seconds, wall seconds and rays/s (see
+//! `docs/benchmarks.md`).
 
 use dofray::geometry::{Ray, Transform};
 use dofray::mesh::{Mesh, subdivided_sphere};
@@ -168,7 +171,49 @@ fn report(name: &str, parts: &[(Mesh, Transform)], eye: Vec3, target: Vec3, lo: 
     }
 }
 
+/// The shipped benchmark scene, load + build and render, CPU and wall time.
+fn bench_scene() {
+    use dofray::scene_build::{Overrides, load_scene_file};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/bench/bench.toml");
+    println!("== {} (end to end, without the image write)", path.display());
+    for threads in [1i64, 2] {
+        let ov = Overrides {
+            threads: Some(threads),
+            ..Default::default()
+        };
+        let (c0, t0) = (cpu_seconds(), Instant::now());
+        let loaded = match pool(threads as usize).install(|| load_scene_file(&path, &ov)) {
+            Ok(l) => l,
+            Err(e) => {
+                println!("  cannot load: {e}");
+                return;
+            }
+        };
+        let (c1, t1) = (cpu_seconds(), Instant::now());
+        let r = dofray::render::render(&loaded.scene, &loaded.settings, None).unwrap();
+        let c2 = cpu_seconds();
+        let st = loaded.scene.primitives.stats();
+        println!(
+            "  {threads} thread(s): load + BVH {:.2} CPU-s ({:.2} s wall, BVH {:.2} s wall, {:.1} B/triangle); render {:.2} CPU-s ({:.2} s wall), {} rays, {:.2} Mrays/s, {:.2} Mrays per CPU-s; total {:.2} CPU-s",
+            c1 - c0,
+            (t1 - t0).as_secs_f64(),
+            st.build_seconds,
+            st.bytes as f64 / st.triangles.max(1) as f64,
+            c2 - c1,
+            t1.elapsed().as_secs_f64(),
+            r.stats.rays,
+            r.stats.rays as f64 / r.stats.seconds / 1e6,
+            r.stats.rays as f64 / (c2 - c1) / 1e6,
+            c2 - c0
+        );
+    }
+}
+
 fn main() {
+    if std::env::args().any(|a| a == "--scene-only") {
+        bench_scene();
+        return;
+    }
     let t = Instant::now();
     let big = subdivided_sphere(224);
     println!(
@@ -204,4 +249,5 @@ fn main() {
         Vec3::new(-6.0, -2.0, -4.0),
         Vec3::new(6.0, 3.0, 2.0),
     );
+    bench_scene();
 }

@@ -79,13 +79,13 @@ pub const PARALLEL_THRESHOLD: usize = 4096;
 pub const PARALLEL_BIN_THRESHOLD: usize = 1 << 16;
 const BIN_CHUNK: usize = 1 << 14;
 /// Depth from which only median splits are made (bounds the tree depth to
-/// `MEDIAN_DEPTH + 32`).
-pub const MEDIAN_DEPTH: u32 = 48;
+/// `MEDIAN_DEPTH + 30` for at most 2³⁰ primitives).
+pub const MEDIAN_DEPTH: u32 = 32;
 /// Cost of visiting an interior node (two box tests) relative to one
 /// primitive test, in the SAH: `C = C_TRAV·A(N) + A(L)·|L| + A(R)·|R|`.
 pub const C_TRAV: f32 = 2.0;
 /// Traversal stack size (≥ the largest possible depth).
-const STACK_SIZE: usize = 96;
+const STACK_SIZE: usize = 64;
 
 /// A child reference with its box, 32 bytes: either a leaf (`count > 0`,
 /// primitives `a .. a + count`) or an interior node (`count == 0`, `a` =
@@ -532,21 +532,21 @@ struct Split {
 
 /// Per-axis bins: boxes and counts.
 #[derive(Clone, Copy)]
-struct Bins {
-    b: [[Box4; BINS]; 3],
-    n: [[u32; BINS]; 3],
+struct Bins<const N: usize> {
+    b: [[Box4; N]; 3],
+    n: [[u32; N]; 3],
 }
 
-impl Bins {
+impl<const N: usize> Bins<N> {
     fn new() -> Self {
         Bins {
-            b: [[Box4::EMPTY; BINS]; 3],
-            n: [[0; BINS]; 3],
+            b: [[Box4::EMPTY; N]; 3],
+            n: [[0; N]; 3],
         }
     }
-    fn merge(mut self, o: &Bins) -> Bins {
+    fn merge(mut self, o: &Bins<N>) -> Bins<N> {
         for a in 0..3 {
-            for i in 0..BINS {
+            for i in 0..N {
                 self.b[a][i] = self.b[a][i].union(&o.b[a][i]);
                 self.n[a][i] += o.n[a][i];
             }
@@ -555,8 +555,8 @@ impl Bins {
     }
 }
 
-fn bin_refs(refs: &[PrimRef], cmin: Vec4, scale: Vec4, nb: usize) -> Bins {
-    let mut bins = Bins::new();
+fn bin_refs<const N: usize>(bins: &mut Bins<N>, refs: &[PrimRef], cmin: Vec4, scale: Vec4) {
+    let nb = N;
     for r in refs {
         let t = (r.c2() - cmin) * scale;
         let (ix, iy, iz) = (bin_of(t.x, nb), bin_of(t.y, nb), bin_of(t.z, nb));
@@ -567,7 +567,6 @@ fn bin_refs(refs: &[PrimRef], cmin: Vec4, scale: Vec4, nb: usize) -> Bins {
         bins.b[2][iz].grow_box(r.min, r.max);
         bins.n[2][iz] += 1;
     }
-    bins
 }
 
 /// Bins per axis and `(c − cmin)·scale` factors for a node.
@@ -584,14 +583,29 @@ fn bin_params(n: usize, cb: &Box4) -> (usize, Vec4) {
 }
 
 fn find_split(refs: &[PrimRef], cb: &Box4) -> Option<Split> {
+    if refs.len() <= SMALL_NODE {
+        find_split_n::<BINS_SMALL>(refs, cb)
+    } else {
+        find_split_n::<BINS>(refs, cb)
+    }
+}
+
+fn find_split_n<const N: usize>(refs: &[PrimRef], cb: &Box4) -> Option<Split> {
     let (nb, scale) = bin_params(refs.len(), cb);
+    debug_assert_eq!(nb, N);
     let cmin = cb.min;
     let bins = if refs.len() > PARALLEL_BIN_THRESHOLD {
         refs.par_chunks(BIN_CHUNK)
-            .map(|c| bin_refs(c, cmin, scale, nb))
+            .map(|c| {
+                let mut b = Bins::<N>::new();
+                bin_refs(&mut b, c, cmin, scale);
+                b
+            })
             .reduce(Bins::new, |a, b| a.merge(&b))
     } else {
-        bin_refs(refs, cmin, scale, nb)
+        let mut b = Bins::<N>::new();
+        bin_refs(&mut b, refs, cmin, scale);
+        b
     };
     let ext = cb.extent();
     let mut best: Option<Split> = None;
@@ -602,8 +616,8 @@ fn find_split(refs: &[PrimRef], cb: &Box4) -> Option<Split> {
         }
         let (bb, bn) = (&bins.b[a], &bins.n[a]);
         // Right-to-left sweep: area·count of bins i.. .
-        let mut right_cost = [0.0f32; BINS];
-        let mut right_box = [Box4::EMPTY; BINS];
+        let mut right_cost = [0.0f32; N];
+        let mut right_box = [Box4::EMPTY; N];
         let mut acc = Box4::EMPTY;
         let mut n = 0u32;
         for i in (1..nb).rev() {

@@ -77,6 +77,7 @@ pub fn trace(scene: &Scene, ray: Ray, s: &mut SampleStream, max_depth: i32) -> P
     // Number of path segments up to the current vertex.
     let mut depth = 1i32;
     let mut rays = 0u32;
+    let sees_emitters = scene_has_emitters(scene);
     loop {
         rays += 1;
         let Some(hit) = scene.primitives.intersect(&ray, f32::INFINITY) else {
@@ -210,7 +211,12 @@ pub fn trace(scene: &Scene, ray: Ray, s: &mut SampleStream, max_depth: i32) -> P
             }
         }
 
-        // Continue the path.
+        // Continue the path. When the next vertex would be the last one
+        // and nothing in the scene emits (no environment, no emissive
+        // surface), that ray cannot add anything: skip it.
+        if max_depth >= 0 && depth + 1 >= max_depth && !sees_emitters {
+            break;
+        }
         let Some(bs) = bsdf.sample(wo_local, u_lobe, u_bsdf) else {
             break;
         };
@@ -242,6 +248,17 @@ pub fn trace(scene: &Scene, ray: Ray, s: &mut SampleStream, max_depth: i32) -> P
         first_hit,
         rays,
     }
+}
+
+/// True if a ray can pick up emission: an environment light or an
+/// emissive material (a handful of materials: cheap per sample).
+#[inline]
+fn scene_has_emitters(scene: &Scene) -> bool {
+    scene.environment.is_some()
+        || scene
+            .materials
+            .iter()
+            .any(|m| matches!(m, Material::Emissive { .. }))
 }
 
 /// Picks a light by power and samples it from the point `p` with (oriented)

@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""Mitsuba 3 version of scenes/bench/bench.toml, for a side-by-side timing.
+
+Optional comparison only: Mitsuba is not a dependency of dofray and this
+script is not run by CI or the tests.
+
+Setup (Debian 12):
+
+    pip install mitsuba            # 3.9.1 was used for docs/benchmarks.md
+    apt-get install -y libllvm19   # the llvm_ad_rgb variant needs libLLVM 19
+
+Run from the repository root (whole-process figures with GNU time):
+
+    /usr/bin/time -f "%U %S %e" python3 scenes/bench/mitsuba_bench.py -o /tmp/mi.exr
+    /usr/bin/time -f "%U %S %e" ./target/release/dofray render \
+        scenes/bench/bench.toml --stats -o /tmp/b.png
+
+The scene matches bench.toml: five copies of sphere250k.ply (scale 0.8, then
+the same translations), a 40 x 40 ground quad at y = 0, diffuse BSDFs with
+the same albedos, a 400 W/sr point light, a thin-lens camera (vertical fov
+35 degrees, aperture radius 0.08, focus distance 9), 640 x 360, box filter,
+independent sampler, 16 spp, and the path tracer with max_depth = 2 (direct
+lighting: camera ray, one light sample with its shadow ray and one BSDF
+sample, as dofray's integrator with max_depth = 2).
+
+Prints the time of the render call alone (mi.render plus a sync) and of the
+scene load (PLY parse + BVH build), on stderr.
+"""
+
+import argparse
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("-o", "--output", default="mitsuba_bench.exr")
+    ap.add_argument("--variant", default="llvm_ad_rgb",
+                    help="llvm_ad_rgb (needs libLLVM 19) or scalar_rgb")
+    ap.add_argument("--spp", type=int, default=16)
+    args = ap.parse_args()
+
+    t0 = time.perf_counter()
+    import drjit as dr
+    import mitsuba as mi
+
+    mi.set_variant(args.variant)
+    T = mi.ScalarTransform4f
+    ply = os.path.join(HERE, "sphere250k.ply")
+    scene = {
+        "type": "scene",
+        "integrator": {"type": "path", "max_depth": 2},
+        "sensor": {
+            "type": "thinlens",
+            "fov": 35.0,
+            "fov_axis": "y",
+            "aperture_radius": 0.08,
+            "focus_distance": 9.0,
+            "to_world": T().look_at(origin=[0.0, 2.0, 9.0],
+                                    target=[0.0, 0.8, 0.0],
+                                    up=[0.0, 1.0, 0.0]),
+            "film": {
+                "type": "hdrfilm",
+                "width": 640,
+                "height": 360,
+                "rfilter": {"type": "box"},
+            },
+            "sampler": {"type": "independent", "sample_count": args.spp},
+        },
+        "light": {
+            "type": "point",
+            "position": [3.0, 8.0, 6.0],
+            "intensity": {"type": "rgb", "value": [400.0, 400.0, 400.0]},
+        },
+        # bench.toml: corner (-20, 0, 20), edges (40, 0, 0) and (0, 0, -40):
+        # Mitsuba's rectangle is [-1, 1]^2 in z = 0 with normal +z.
+        "ground": {
+            "type": "rectangle",
+            "to_world": T().scale(20.0) @ T().rotate([1.0, 0.0, 0.0], -90.0),
+            "bsdf": {"type": "diffuse",
+                     "reflectance": {"type": "rgb", "value": [0.5, 0.5, 0.5]}},
+        },
+    }
+    for i, tr in enumerate([[-4.0, 0.8, -2.0], [-2.0, 0.8, 0.0], [0.0, 0.8, 1.5],
+                            [2.0, 0.8, 0.0], [4.0, 0.8, -2.0]]):
+        scene[f"sphere{i}"] = {
+            "type": "ply",
+            "filename": ply,
+            "to_world": T().translate(tr) @ T().scale(0.8),
+            "bsdf": {"type": "diffuse",
+                     "reflectance": {"type": "rgb", "value": [0.7, 0.55, 0.4]}},
+        }
+    t1 = time.perf_counter()
+    sc = mi.load_dict(scene)
+    t2 = time.perf_counter()
+    img = mi.render(sc, spp=args.spp)
+    dr.eval(img)
+    dr.sync_thread()
+    t3 = time.perf_counter()
+    mi.util.write_bitmap(args.output, img)
+    t4 = time.perf_counter()
+    print(f"mitsuba {mi.__version__} {args.variant}: import {t1 - t0:.3f} s, "
+          f"load + BVH {t2 - t1:.3f} s, render {t3 - t2:.3f} s, "
+          f"write {t4 - t3:.3f} s", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
