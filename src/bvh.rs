@@ -57,7 +57,7 @@
 //! current closest hit are skipped.
 
 use crate::geometry::Aabb;
-use glam::{Vec3, Vec4};
+use glam::{IVec4, Vec3, Vec4};
 use rayon::prelude::*;
 
 /// Number of SAH bins per axis (nodes with more than [`SMALL_NODE`]
@@ -67,6 +67,10 @@ pub const BINS: usize = 16;
 pub const BINS_SMALL: usize = 8;
 /// Nodes up to this size use [`BINS_SMALL`] bins.
 pub const SMALL_NODE: usize = 32;
+/// Bins per axis for nodes of at most [`TINY_NODE`] primitives.
+pub const BINS_TINY: usize = 4;
+/// Nodes up to this size use [`BINS_TINY`] bins.
+pub const TINY_NODE: usize = 6;
 /// Largest leaf the SAH may choose.
 pub const MAX_LEAF: usize = 4;
 /// Largest leaf made when the centroids cannot be separated.
@@ -513,12 +517,14 @@ fn leaf_node(bounds: &Box4, first: u32, count: usize) -> BvhNode {
     }
 }
 
-/// Bin index of a scaled (doubled) centroid coordinate `(c − cmin)·scale`;
-/// the same expression is used for binning and partitioning so both agree
-/// exactly.
+/// Bin indices (x, y, z lanes) of a doubled centroid, `(c − cmin)·scale`
+/// clamped to `0 .. nb`; the same function is used for binning and
+/// partitioning so both agree exactly.
 #[inline(always)]
-fn bin_of(t: f32, nb: usize) -> usize {
-    (t as usize).min(nb - 1)
+fn bins_of(c2: Vec4, cmin: Vec4, scale: Vec4, nb: usize) -> IVec4 {
+    ((c2 - cmin) * scale)
+        .as_ivec4()
+        .clamp(IVec4::ZERO, IVec4::splat(nb as i32 - 1))
 }
 
 /// A chosen split: axis, first bin of the right side, child boxes.
@@ -556,10 +562,9 @@ impl<const N: usize> Bins<N> {
 }
 
 fn bin_refs<const N: usize>(bins: &mut Bins<N>, refs: &[PrimRef], cmin: Vec4, scale: Vec4) {
-    let nb = N;
     for r in refs {
-        let t = (r.c2() - cmin) * scale;
-        let (ix, iy, iz) = (bin_of(t.x, nb), bin_of(t.y, nb), bin_of(t.z, nb));
+        let i = bins_of(r.c2(), cmin, scale, N);
+        let (ix, iy, iz) = (i.x as usize, i.y as usize, i.z as usize);
         bins.b[0][ix].grow_box(r.min, r.max);
         bins.n[0][ix] += 1;
         bins.b[1][iy].grow_box(r.min, r.max);
@@ -571,7 +576,13 @@ fn bin_refs<const N: usize>(bins: &mut Bins<N>, refs: &[PrimRef], cmin: Vec4, sc
 
 /// Bins per axis and `(c − cmin)·scale` factors for a node.
 fn bin_params(n: usize, cb: &Box4) -> (usize, Vec4) {
-    let nb = if n <= SMALL_NODE { BINS_SMALL } else { BINS };
+    let nb = if n <= TINY_NODE {
+        BINS_TINY
+    } else if n <= SMALL_NODE {
+        BINS_SMALL
+    } else {
+        BINS
+    };
     let ext = cb.extent();
     let mut scale = [0.0f32; 4];
     for a in 0..3 {
@@ -583,7 +594,9 @@ fn bin_params(n: usize, cb: &Box4) -> (usize, Vec4) {
 }
 
 fn find_split(refs: &[PrimRef], cb: &Box4) -> Option<Split> {
-    if refs.len() <= SMALL_NODE {
+    if refs.len() <= TINY_NODE {
+        find_split_n::<BINS_TINY>(refs, cb)
+    } else if refs.len() <= SMALL_NODE {
         find_split_n::<BINS_SMALL>(refs, cb)
     } else {
         find_split_n::<BINS>(refs, cb)
@@ -704,12 +717,9 @@ fn build_rec(
                 out.push(leaf_node(&bounds, first, n));
                 return;
             }
-            let (_, scale) = bin_params(n, &cb);
-            let (axis, cmin, bin) = (s.axis, cb.min, s.bin);
-            let nb = if n <= SMALL_NODE { BINS_SMALL } else { BINS };
-            let (mid, lc, rc) = partition(refs, |r| {
-                bin_of(((r.c2() - cmin) * scale)[axis], nb) < bin
-            });
+            let (nb, scale) = bin_params(n, &cb);
+            let (axis, cmin, bin) = (s.axis, cb.min, s.bin as i32);
+            let (mid, lc, rc) = partition(refs, |r| bins_of(r.c2(), cmin, scale, nb)[axis] < bin);
             (mid, s.left, s.right, lc, rc)
         }
         None => {
