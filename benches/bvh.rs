@@ -175,7 +175,10 @@ fn report(name: &str, parts: &[(Mesh, Transform)], eye: Vec3, target: Vec3, lo: 
 fn bench_scene() {
     use dofray::scene_build::{Overrides, load_scene_file};
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/bench/bench.toml");
-    println!("== {} (end to end, without the image write)", path.display());
+    println!(
+        "== {} (end to end, without the image write)",
+        path.display()
+    );
     for threads in [1i64, 2] {
         let ov = Overrides {
             threads: Some(threads),

@@ -10,5 +10,9 @@ fn main() {
         .unwrap_or_else(|| "scenes/bench/sphere250k.ply".into());
     let mesh = dofray::mesh::subdivided_sphere(112);
     dofray::mesh::write_ply_binary(&mesh, std::path::Path::new(&out)).expect("write mesh");
-    println!("wrote {out}: {} triangles, {} vertices", mesh.indices.len(), mesh.positions.len());
+    println!(
+        "wrote {out}: {} triangles, {} vertices",
+        mesh.indices.len(),
+        mesh.positions.len()
+    );
 }

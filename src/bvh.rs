@@ -4,9 +4,8 @@
 //! # Why a hand-written BVH (and not `obvhs` or `bvh`)
 //!
 //! * It meets the build target on the 2-core build machine (see
-//!   `benches/bvh.rs`): a 1 003 520-triangle mesh takes 1.2 CPU-seconds
-//!   including `add_mesh` (measured on the shared machine, load average
-//!   ≈ 11, so wall-clock figures there were 3× higher), at 58 bytes per
+//!   `benches/bvh.rs` and `docs/benchmarks.md`): the 1 254 400-triangle
+//!   benchmark scene builds in about 1.1 CPU-seconds, at 94 bytes per
 //!   triangle for all primitive and BVH storage. `obvhs` (faster to trace
 //!   with its 8-wide CWBVH) would add an indirection layer (its own
 //!   primitive ids and triangle copies) and a dependency whose
@@ -24,7 +23,13 @@
 //! # Build
 //!
 //! Top-down binned SAH (Wald 2007): at each node the primitive centroids
-//! are binned into [`BINS`] bins along each of the three axes; the split
+//! are binned into [`BINS`] bins along each of the three axes (fewer for
+//! small nodes: [`BINS_SMALL`], [`BINS_TINY`]); boxes are held in SIMD
+//! `Vec4`s (the input index rides in the bits of `min.w`), nodes above
+//! [`PARALLEL_BIN_THRESHOLD`] are binned in parallel over fixed chunks
+//! (exact min/max and integer counts, so the result is schedule
+//! independent), and the partition computes the children's centroid
+//! bounds on the way, so no separate pass is needed; the split
 //! plane minimising
 //!
 //! `C = C_trav · A(N) + C_isect · (A(L)·|L| + A(R)·|R|)`
@@ -43,10 +48,13 @@
 //!
 //! # Layout
 //!
-//! Flattened depth-first array of 32-byte [`BvhNode`]s: the first child of
-//! interior node `i` is `i + 1`, the second is `i + offset`. Leaves hold a
-//! range `first .. first + count` into the caller's primitive array
-//! (permuted into [`Bvh::order`]).
+//! The build produces a depth-first binary tree, which is then packed into
+//! 64-byte [`BvhNode2`]s (one cache line) that hold the boxes and links of
+//! both children, so one load feeds both box tests. A child link is a
+//! 32-byte [`BvhNode`]: a leaf (`count > 0`) holds a range `first .. first +
+//! count` into the caller's primitive array (permuted into
+//! [`Bvh::order`]), an interior link the index of its node. The root link
+//! is [`Bvh::root`].
 //!
 //! # Traversal
 //!
@@ -461,9 +469,7 @@ fn pack(flat: &[BvhNode], i: usize, out: &mut Vec<BvhNode2>) -> BvhNode {
         return n;
     }
     let k = out.len();
-    out.push(BvhNode2 {
-        children: [n; 2],
-    });
+    out.push(BvhNode2 { children: [n; 2] });
     let l = pack(flat, i + 1, out);
     let r = pack(flat, i + n.a as usize, out);
     out[k].children = [l, r];
@@ -844,7 +850,8 @@ mod tests {
 
     #[test]
     fn deterministic_across_thread_counts() {
-        let boxes = random_boxes(50_000, 7);
+        // Above PARALLEL_BIN_THRESHOLD, so the root is binned in parallel.
+        let boxes = random_boxes(100_000, 7);
         let build_with = |threads| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)

@@ -34,11 +34,13 @@
 //!
 //! # Memory
 //!
-//! Per triangle: 12 B of indices, 4 B of BVH primitive reference, ~16 B of
-//! BVH nodes (32-byte nodes, ≤ 4 primitives per leaf) and 4 B of the area
-//! CDF for light sampling; per vertex 12 B position (+12 B normal, +8 B uv
-//! when present). [`Primitives::stats`] reports the capacity of every
-//! vector.
+//! Per triangle: 12 B of indices, 4 B of BVH primitive reference, 36 B of
+//! world vertices copied in BVH leaf order (so a leaf test reads one
+//! contiguous run, with no index → position indirection), ~22 B of BVH
+//! nodes (64-byte two-child nodes, ≤ 4 primitives per leaf) and 4 B of the
+//! area CDF for light sampling; per vertex 12 B position (+12 B normal,
+//! +8 B uv when present). [`Primitives::stats`] reports the capacity of
+//! every vector.
 
 use crate::bvh::{BoxRay, Bvh};
 use crate::geometry::{Aabb, Ray, Transform};

@@ -41,6 +41,8 @@ def main():
     ap.add_argument("--variant", default="llvm_ad_rgb",
                     help="llvm_ad_rgb (needs libLLVM 19) or scalar_rgb")
     ap.add_argument("--spp", type=int, default=16)
+    ap.add_argument("--threads", type=int, default=0,
+                    help="worker threads (0 = all cores)")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
@@ -48,6 +50,8 @@ def main():
     import mitsuba as mi
 
     mi.set_variant(args.variant)
+    if args.threads > 0:
+        dr.set_thread_count(args.threads)
     T = mi.ScalarTransform4f
     ply = os.path.join(HERE, "sphere250k.ply")
     scene = {
