@@ -10,6 +10,8 @@ pub mod image_io;
 pub mod mesh;
 pub mod primitives;
 pub mod sampler;
+pub mod converge;
+pub mod plot;
 pub mod camera;
 pub mod distribution;
 pub mod film;

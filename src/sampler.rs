@@ -6,8 +6,29 @@
 //! dimensions 0–1 the position inside the pixel ([`SampleStream::pixel_2d`]),
 //! 2–3 the point on the lens ([`SampleStream::lens_2d`]), 4 onwards the
 //! integrator's choices ([`SampleStream::get_1d`], [`SampleStream::get_2d`]).
+//!
+//! # The samplers
+//!
+//! | name | pixel + lens (dims 0–3) | integrator dims (4+) | best at |
+//! | --- | --- | --- | --- |
+//! | `independent` | hashed uniform random numbers | same | any spp |
+//! | `stratified` | jittered `cols×rows` grid ([`grid_dims`]) over the pixel and, with another per-pixel permutation of the cells, over the lens | jittered 1D strata / 2D grid, permuted per dimension | spp with a square or 2:1 grid: 4, 8, 9, 16, 32, 64… |
+//! | `uniform` | cell centres of the same grid, no jitter (biased; the classic banding, for teaching) | cell centres, permuted per dimension | as `stratified` |
+//! | `sobol` | one 4D Owen-scrambled Sobol point (Burley 2020, `sobol_burley`): dims 0–1 pixel, 2–3 lens, a per-pixel seed | padded: each 1D / 2D request is Sobol dims 0 / 0–1 with its own per-pixel, per-dimension seed | powers of 2 |
+//! | `zsobol` | Owen-scrambled Sobol indexed along a Morton (Z) curve over the pixels with per-digit random permutations (Ahmed & Wonka 2020, as pbrt-v4's `ZSobolSampler`): one sequence for the whole image, so error is spread as blue noise across pixels | same, each 1D / 2D request its own index permutation and scramble | powers of 2 |
+//!
+//! Sample counts outside a sampler's favourite ones still work and stay
+//! unbiased (except `uniform`); [`SamplerKind::advice`] says why they
+//! waste some of the pattern's quality, for the command line to warn.
+//!
+//! Limits: `sobol_burley` supports 2¹⁶ indices per sequence; `sobol` starts
+//! a new, independently seeded sequence every 65 536 samples of a pixel
+//! (each block is a full (0,2)-net; the pixel's estimate stays unbiased).
+//! `zsobol` uses its own 64-bit-index Sobol generator for dimensions 0–1
+//! and supports images up to 2¹⁶ pixels a side and 2²⁰ samples per pixel.
 
 use glam::Vec2;
+use sobol_burley::parts::{hash as hash32, owen_scramble_rev, u32_to_f32_norm};
 
 /// Which sample pattern to use (`[render] sampler`, `--sampler`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -20,6 +41,12 @@ pub enum SamplerKind {
     /// Cell centres of the k×l grid, no jitter: shows the banding of
     /// uniform sampling (for teaching).
     Uniform,
+    /// Owen-scrambled Sobol: pixel and lens as one 4D point, per-pixel
+    /// seed.
+    Sobol,
+    /// Z-order (Morton) shuffled Owen-scrambled Sobol over the whole image:
+    /// blue-noise error distribution across pixels.
+    ZSobol,
 }
 
 impl SamplerKind {
@@ -29,6 +56,8 @@ impl SamplerKind {
             SamplerKind::Independent => "independent",
             SamplerKind::Stratified => "stratified",
             SamplerKind::Uniform => "uniform",
+            SamplerKind::Sobol => "sobol",
+            SamplerKind::ZSobol => "zsobol",
         }
     }
 
@@ -38,12 +67,63 @@ impl SamplerKind {
             "independent" => SamplerKind::Independent,
             "stratified" => SamplerKind::Stratified,
             "uniform" => SamplerKind::Uniform,
+            "sobol" => SamplerKind::Sobol,
+            "zsobol" => SamplerKind::ZSobol,
             _ => return None,
         })
     }
 
     /// All names, for error messages.
-    pub const NAMES: &'static [&'static str] = &["independent", "stratified", "uniform"];
+    pub const NAMES: &'static [&'static str] =
+        &["independent", "stratified", "uniform", "sobol", "zsobol"];
+
+    /// A warning when `spp` is not a sample count this sampler is good at
+    /// (not a power of 2 for `sobol` / `zsobol`; a strata grid more than 2:1
+    /// for `stratified` / `uniform`), `None` when it is. Rendering still
+    /// works: print this once, never fail on it.
+    pub fn advice(self, spp: u32) -> Option<String> {
+        let spp = spp.max(1);
+        let pow2_below = 1u32 << (31 - spp.leading_zeros());
+        match self {
+            SamplerKind::Independent => None,
+            SamplerKind::Sobol | SamplerKind::ZSobol => {
+                if !spp.is_power_of_two() {
+                    Some(format!(
+                        "sampler '{}' is best at a power of 2 samples per pixel; {spp} spp breaks its (0,2)-net stratification (use {} or {})",
+                        self.name(),
+                        pow2_below,
+                        pow2_below * 2
+                    ))
+                } else if self == SamplerKind::Sobol && spp > SOBOL_BLOCK {
+                    Some(format!(
+                        "sampler 'sobol' restarts its sequence every {SOBOL_BLOCK} samples; {spp} spp is {} independently scrambled blocks",
+                        spp / SOBOL_BLOCK
+                    ))
+                } else {
+                    None
+                }
+            }
+            SamplerKind::Stratified | SamplerKind::Uniform => {
+                let (cols, rows) = grid_dims(spp);
+                if cols > 2 * rows {
+                    let better: Vec<String> = (spp.saturating_sub(4).max(1)..=spp + 4)
+                        .filter(|&n| {
+                            let (c, r) = grid_dims(n);
+                            c <= 2 * r && n != spp
+                        })
+                        .map(|n| n.to_string())
+                        .collect();
+                    Some(format!(
+                        "sampler '{}' at {spp} spp uses a {cols}x{rows} grid of strata (elongated cells stratify poorly); prefer a count with a square or 2:1 grid such as {}",
+                        self.name(),
+                        better.join(", ")
+                    ))
+                } else {
+                    None
+                }
+            }
+        }
+    }
 }
 
 /// The factorization `spp = cols · rows` with `cols ≥ rows` and the two as
@@ -58,6 +138,13 @@ pub fn grid_dims(n: u32) -> (u32, u32) {
     (n / rows.max(1), rows.max(1))
 }
 
+/// Length of one `sobol_burley` sequence (its index limit, 2¹⁶).
+pub const SOBOL_BLOCK: u32 = 1 << 16;
+
+/// Base-4 digits of the Morton pixel index in `zsobol`: image sides up to
+/// 2¹⁶ pixels (the scene builder allows 2¹⁵).
+const ZSOBOL_PIXEL_DIGITS: u32 = 16;
+
 /// A sampler configuration shared by all threads.
 #[derive(Clone, Debug)]
 pub struct Sampler {
@@ -68,15 +155,19 @@ pub struct Sampler {
     pub seed: u64,
     /// Stratification grid (columns, rows), `cols·rows = spp`.
     grid: (u32, u32),
+    /// `zsobol`: log₂ of spp rounded up to a power of 2.
+    log2_spp: u32,
 }
 
 impl Sampler {
     pub fn new(kind: SamplerKind, spp: u32, seed: u64) -> Self {
+        let spp = spp.max(1);
         Self {
             kind,
-            spp: spp.max(1),
+            spp,
             seed,
             grid: grid_dims(spp),
+            log2_spp: spp.next_power_of_two().trailing_zeros(),
         }
     }
 
@@ -85,14 +176,25 @@ impl Sampler {
         self.grid
     }
 
+    /// [`SamplerKind::advice`] for this sampler's spp.
+    pub fn advice(&self) -> Option<String> {
+        self.kind.advice(self.spp)
+    }
+
     /// The sample stream of sample `index` (0-based, `< spp`) of pixel
     /// `(px, py)`.
     #[inline]
     pub fn start(&self, px: u32, py: u32, index: u32) -> SampleStream<'_> {
         let pixel_hash = mix64(self.seed ^ mix64(((py as u64) << 32) | px as u64));
+        let morton = if self.kind == SamplerKind::ZSobol {
+            morton2(px, py)
+        } else {
+            0
+        };
         SampleStream {
             sampler: self,
             pixel_hash,
+            morton,
             index,
             dim: 0,
         }
@@ -103,6 +205,8 @@ impl Sampler {
 pub struct SampleStream<'a> {
     sampler: &'a Sampler,
     pixel_hash: u64,
+    /// `zsobol`: the Morton code of the pixel.
+    morton: u64,
     index: u32,
     dim: u32,
 }
@@ -119,14 +223,14 @@ impl SampleStream<'_> {
     #[inline]
     pub fn pixel_2d(&mut self) -> Vec2 {
         self.dim = DIM_PIXEL;
-        self.grid_2d()
+        self.camera_2d()
     }
 
     /// Point on the unit square to be warped onto the aperture, [0,1)².
     #[inline]
     pub fn lens_2d(&mut self) -> Vec2 {
         self.dim = DIM_LENS;
-        self.grid_2d()
+        self.camera_2d()
     }
 
     /// The next integrator dimension, [0,1).
@@ -135,17 +239,54 @@ impl SampleStream<'_> {
         if self.dim < DIM_INTEGRATOR {
             self.dim = DIM_INTEGRATOR;
         }
-        let v = self.random(self.dim, self.index);
+        let d = self.dim;
         self.dim += 1;
-        v
+        let s = self.sampler;
+        match s.kind {
+            SamplerKind::Independent => self.random(d, self.index),
+            SamplerKind::Stratified | SamplerKind::Uniform => {
+                let n = s.spp;
+                let cell = permute(self.index % n, n, self.dim_hash(d) as u32);
+                let j = if s.kind == SamplerKind::Uniform {
+                    0.5
+                } else {
+                    self.random(d, self.index)
+                };
+                ((cell as f32 + j) / n as f32).min(ONE_MINUS_EPS)
+            }
+            SamplerKind::Sobol => {
+                let (i, seed) = sobol_index_seed(self.index, self.dim_hash(d) as u32);
+                sobol_burley::sample(i, 0, seed)
+            }
+            SamplerKind::ZSobol => {
+                let i = self.zsobol_index(d);
+                owen_to_unit(sobol64_dim0(i), self.zsobol_scramble(d))
+            }
+        }
     }
 
-    /// The next two integrator dimensions, [0,1)².
+    /// The next two integrator dimensions, [0,1)², stratified as a pair.
     #[inline]
     pub fn get_2d(&mut self) -> Vec2 {
-        let x = self.get_1d();
-        let y = self.get_1d();
-        Vec2::new(x, y)
+        if self.dim < DIM_INTEGRATOR {
+            self.dim = DIM_INTEGRATOR;
+        }
+        let d = self.dim;
+        self.dim += 2;
+        match self.sampler.kind {
+            SamplerKind::Independent => {
+                Vec2::new(self.random(d, self.index), self.random(d + 1, self.index))
+            }
+            SamplerKind::Stratified | SamplerKind::Uniform => self.grid_2d(d),
+            SamplerKind::Sobol => {
+                let (i, seed) = sobol_index_seed(self.index, self.dim_hash(d) as u32);
+                Vec2::new(
+                    sobol_burley::sample(i, 0, seed),
+                    sobol_burley::sample(i, 1, seed),
+                )
+            }
+            SamplerKind::ZSobol => self.zsobol_2d(d),
+        }
     }
 
     /// A uniform value for (pixel, `index`, `dim`) from the hash.
@@ -155,34 +296,203 @@ impl SampleStream<'_> {
         to_unit(h)
     }
 
-    /// A 2D sample at the current dimension pair, stratified per kind.
-    fn grid_2d(&mut self) -> Vec2 {
+    /// A hash of (pixel, seed, dimension).
+    #[inline]
+    fn dim_hash(&self, dim: u32) -> u64 {
+        mix64(self.pixel_hash ^ mix64(dim as u64 ^ 0x5bd1_e995_0000_0000))
+    }
+
+    /// The pixel or lens pair (dims 0–1 or 2–3).
+    #[inline]
+    fn camera_2d(&mut self) -> Vec2 {
         let d = self.dim;
         self.dim += 2;
-        let s = self.sampler;
-        match s.kind {
+        match self.sampler.kind {
             SamplerKind::Independent => {
                 Vec2::new(self.random(d, self.index), self.random(d + 1, self.index))
             }
-            SamplerKind::Stratified | SamplerKind::Uniform => {
-                let (cols, rows) = s.grid;
-                let n = cols * rows;
-                // A different permutation of the strata per pixel and per
-                // dimension pair decorrelates pixel and lens.
-                let cell = permute(self.index % n, n, (self.pixel_hash ^ mix64(d as u64)) as u32);
-                let (cx, cy) = (cell % cols, cell / cols);
-                let (jx, jy) = if s.kind == SamplerKind::Uniform {
-                    (0.5, 0.5)
+            SamplerKind::Stratified | SamplerKind::Uniform => self.grid_2d(d),
+            SamplerKind::Sobol => {
+                // Dims 0–3 are one 4D point; the per-pixel seed decorrelates
+                // pixels.
+                let seed = (self.pixel_hash ^ (self.pixel_hash >> 32)) as u32;
+                let (i, seed) = sobol_index_seed(self.index, seed);
+                let p = sobol_burley::sample_4d(i, 0, seed);
+                if d == DIM_PIXEL {
+                    Vec2::new(p[0], p[1])
                 } else {
-                    (self.random(d, self.index), self.random(d + 1, self.index))
-                };
-                Vec2::new(
-                    ((cx as f32 + jx) / cols as f32).min(ONE_MINUS_EPS),
-                    ((cy as f32 + jy) / rows as f32).min(ONE_MINUS_EPS),
-                )
+                    Vec2::new(p[2], p[3])
+                }
             }
+            SamplerKind::ZSobol => self.zsobol_2d(d),
         }
     }
+
+    /// One sample of the jittered (or centred) `cols×rows` grid; the cells
+    /// are permuted per pixel and per dimension pair, which decorrelates
+    /// the pixel, the lens and the integrator's pairs.
+    fn grid_2d(&self, d: u32) -> Vec2 {
+        let s = self.sampler;
+        let (cols, rows) = s.grid;
+        let n = cols * rows;
+        let cell = permute(
+            self.index % n,
+            n,
+            (self.pixel_hash ^ mix64(d as u64)) as u32,
+        );
+        let (cx, cy) = (cell % cols, cell / cols);
+        let (jx, jy) = if s.kind == SamplerKind::Uniform {
+            (0.5, 0.5)
+        } else {
+            (self.random(d, self.index), self.random(d + 1, self.index))
+        };
+        Vec2::new(
+            ((cx as f32 + jx) / cols as f32).min(ONE_MINUS_EPS),
+            ((cy as f32 + jy) / rows as f32).min(ONE_MINUS_EPS),
+        )
+    }
+
+    /// `zsobol`: the Sobol index of this sample for dimension `d`.
+    #[inline]
+    fn zsobol_index(&self, d: u32) -> u64 {
+        zsobol_index(
+            self.morton,
+            self.index,
+            self.sampler.log2_spp,
+            mix64(self.sampler.seed ^ mix64(d as u64 ^ 0x9e37_79b9_7f4a_7c15)),
+        )
+    }
+
+    /// `zsobol`: the Owen scramble of dimension `d` (one per image).
+    #[inline]
+    fn zsobol_scramble(&self, d: u32) -> u32 {
+        let h = mix64(self.sampler.seed ^ mix64(d as u64 ^ 0x2545_f491_4f6c_dd1d));
+        hash32((h ^ (h >> 32)) as u32)
+    }
+
+    /// `zsobol`: a 2D point (Sobol dims 0–1) for dimension pair `d, d+1`.
+    #[inline]
+    fn zsobol_2d(&self, d: u32) -> Vec2 {
+        let i = self.zsobol_index(d);
+        Vec2::new(
+            owen_to_unit(sobol64_dim0(i), self.zsobol_scramble(d)),
+            owen_to_unit(sobol64_dim1(i), self.zsobol_scramble(d + 1)),
+        )
+    }
+}
+
+/// `sobol_burley` takes indices below 2¹⁶: sample `index` of a pixel is
+/// sample `index mod 2¹⁶` of a sequence seeded by `(seed, index div 2¹⁶)`.
+#[inline]
+fn sobol_index_seed(index: u32, seed: u32) -> (u32, u32) {
+    if index < SOBOL_BLOCK {
+        (index, seed)
+    } else {
+        (
+            index % SOBOL_BLOCK,
+            hash32(seed ^ (index / SOBOL_BLOCK).wrapping_mul(0x9e37_79b9)),
+        )
+    }
+}
+
+/// Owen-scrambles a 32-bit fixed-point value (Burley's hash-based
+/// scramble) and maps it to [0,1).
+#[inline]
+fn owen_to_unit(x: u32, scramble: u32) -> f32 {
+    u32_to_f32_norm(owen_scramble_rev(x.reverse_bits(), scramble).reverse_bits())
+}
+
+/// Sobol dimension 0 (van der Corput) of a 64-bit index, as a 32-bit
+/// fraction.
+#[inline]
+pub fn sobol64_dim0(i: u64) -> u32 {
+    (i.reverse_bits() >> 32) as u32
+}
+
+/// Sobol dimension 1 (primitive polynomial x + 1: direction numbers
+/// `v₀ = ½`, `vₖ = vₖ₋₁ ⊕ (vₖ₋₁ >> 1)`, the Pascal matrix mod 2) of a
+/// 64-bit index, as a 32-bit fraction.
+#[inline]
+pub fn sobol64_dim1(mut i: u64) -> u32 {
+    let mut v = 1u64 << 63;
+    let mut r = 0u64;
+    while i != 0 {
+        if i & 1 == 1 {
+            r ^= v;
+        }
+        i >>= 1;
+        v ^= v >> 1;
+    }
+    (r >> 32) as u32
+}
+
+/// Interleaves the bits of `x` (even bits) and `y` (odd bits).
+#[inline]
+pub fn morton2(x: u32, y: u32) -> u64 {
+    fn spread(v: u32) -> u64 {
+        let mut v = v as u64;
+        v = (v | (v << 16)) & 0x0000_ffff_0000_ffff;
+        v = (v | (v << 8)) & 0x00ff_00ff_00ff_00ff;
+        v = (v | (v << 4)) & 0x0f0f_0f0f_0f0f_0f0f;
+        v = (v | (v << 2)) & 0x3333_3333_3333_3333;
+        v = (v | (v << 1)) & 0x5555_5555_5555_5555;
+        v
+    }
+    spread(x) | (spread(y) << 1)
+}
+
+/// The 24 permutations of four base-4 digits.
+const PERMUTATIONS_4: [[u8; 4]; 24] = [
+    [0, 1, 2, 3],
+    [0, 1, 3, 2],
+    [0, 2, 1, 3],
+    [0, 2, 3, 1],
+    [0, 3, 2, 1],
+    [0, 3, 1, 2],
+    [1, 0, 2, 3],
+    [1, 0, 3, 2],
+    [1, 2, 0, 3],
+    [1, 2, 3, 0],
+    [1, 3, 2, 0],
+    [1, 3, 0, 2],
+    [2, 1, 0, 3],
+    [2, 1, 3, 0],
+    [2, 0, 1, 3],
+    [2, 0, 3, 1],
+    [2, 3, 0, 1],
+    [2, 3, 1, 0],
+    [3, 1, 2, 0],
+    [3, 1, 0, 2],
+    [3, 2, 1, 0],
+    [3, 2, 0, 1],
+    [3, 0, 2, 1],
+    [3, 0, 1, 2],
+];
+
+/// The global Sobol index of sample `index` of the pixel with Morton code
+/// `morton` (Ahmed & Wonka 2020, pbrt-v4 `ZSobolSampler::GetSampleIndex`):
+/// the index `morton·2^log2_spp + index` written in base 4, each digit
+/// permuted by one of the 24 permutations chosen by a hash of the digits
+/// above it and of the dimension (`dim_hash`). With an odd `log2_spp` the
+/// lowest binary digit is flipped by a hash instead. A pixel's samples stay
+/// one aligned block of `2^log2_spp` indices (a (0,m,2)-net in dims 0–1),
+/// and neighbouring pixels get well-spread, decorrelated blocks.
+pub fn zsobol_index(morton: u64, index: u32, log2_spp: u32, dim_hash: u64) -> u64 {
+    let m = (morton << log2_spp) | index as u64;
+    let odd = log2_spp & 1;
+    let digits = ZSOBOL_PIXEL_DIGITS + log2_spp.div_ceil(2);
+    let mut out = 0u64;
+    for i in (odd..digits).rev() {
+        let shift = 2 * i - odd;
+        let digit = (m >> shift) & 3;
+        let higher = m >> (shift + 2);
+        let p = (mix64(higher ^ dim_hash) >> 24) % 24;
+        out |= (PERMUTATIONS_4[p as usize][digit as usize] as u64) << shift;
+    }
+    if odd == 1 {
+        out |= (m & 1) ^ (mix64((m >> 1) ^ dim_hash) & 1);
+    }
+    out
 }
 
 /// The largest f32 below 1.
@@ -285,7 +595,8 @@ mod tests {
                 let l = st.lens_2d();
                 for (v, count) in [(p, &mut pix), (l, &mut lens)] {
                     assert!((0.0..1.0).contains(&v.x) && (0.0..1.0).contains(&v.y));
-                    let c = (v.x * cols as f32) as usize + (v.y * rows as f32) as usize * cols as usize;
+                    let c =
+                        (v.x * cols as f32) as usize + (v.y * rows as f32) as usize * cols as usize;
                     count[c] += 1;
                 }
             }

@@ -1,0 +1,339 @@
+//! The convergence tool (`dofray converge`): renders a scene with several
+//! samplers at several sample counts, measures each image's error against a
+//! reference, fits the error slopes in log-log and plots them.
+//!
+//! Error measures, over all pixels `p` and the three channels `c` (`N` =
+//! 3·pixels), with `x` the render and `r` the reference:
+//!
+//! - `RMSE = √( Σ (x − r)² / N )` (radiance units);
+//! - relative MSE `relMSE = Σ (x − r)² / (r² + ε) / N` with
+//!   [`REL_MSE_EPSILON`] `ε = 10⁻²`, so that dark pixels do not dominate
+//!   (the radiance scale of the scenes is ~1; ε matches a value of 0.1).
+//!
+//! The slope of each sampler is the least-squares fit of
+//! `ln relMSE = slope · ln spp + b` over the measured sample counts: about
+//! −1 for independent sampling (Monte Carlo), steeper for stratified and
+//! low-discrepancy patterns where the integrand is smooth enough.
+//!
+//! A reference rendered by the tool uses seed `seed + REFERENCE_SEED_OFFSET`,
+//! so that its samples are not the measured renders' samples (with the same
+//! seed the first 256 samples of a Sobol reference would *be* the 256-spp
+//! render, and its error would look too small).
+
+use crate::plot::{LogLogPlot, Series};
+use crate::render::{self, Rendered, Settings};
+use crate::sampler::SamplerKind;
+use crate::scene::Scene;
+use glam::Vec3;
+
+/// The ε of the relative MSE `(x − r)² / (r² + ε)`.
+pub const REL_MSE_EPSILON: f64 = 1e-2;
+
+/// Added to the seed of a reference the tool renders itself.
+pub const REFERENCE_SEED_OFFSET: u64 = 0x5eed_0000_0000;
+
+/// Default sample counts: 1, 2, 4, …, 256.
+pub const DEFAULT_SPP: &[u32] = &[1, 2, 4, 8, 16, 32, 64, 128, 256];
+
+/// Default samplers compared.
+pub const DEFAULT_SAMPLERS: &[SamplerKind] = &[
+    SamplerKind::Independent,
+    SamplerKind::Stratified,
+    SamplerKind::Sobol,
+    SamplerKind::ZSobol,
+];
+
+/// Default sample count of a self-rendered reference.
+pub const DEFAULT_REFERENCE_SPP: u32 = 4096;
+
+/// The sampler a self-rendered reference uses (the one with the lowest
+/// error per ray in our measurements).
+pub const REFERENCE_SAMPLER: SamplerKind = SamplerKind::Sobol;
+
+/// Error of one image against the reference.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImageError {
+    /// Root mean square error over pixels and channels, radiance units.
+    pub rmse: f64,
+    /// Mean of `(x − r)² / (r² + ε)`, ε = [`REL_MSE_EPSILON`].
+    pub rel_mse: f64,
+}
+
+/// Compares an image with a reference of the same size (row-major pixels).
+/// Non-finite render values count as an error of the reference value.
+pub fn image_error(image: &[Vec3], reference: &[Vec3]) -> Result<ImageError, String> {
+    if image.len() != reference.len() || image.is_empty() {
+        return Err(format!(
+            "image has {} pixels, the reference {}",
+            image.len(),
+            reference.len()
+        ));
+    }
+    let (mut se, mut rel) = (0.0f64, 0.0f64);
+    for (x, r) in image.iter().zip(reference) {
+        for c in 0..3 {
+            let rv = r[c] as f64;
+            let xv = if x[c].is_finite() { x[c] as f64 } else { 0.0 };
+            let d2 = (xv - rv) * (xv - rv);
+            se += d2;
+            rel += d2 / (rv * rv + REL_MSE_EPSILON);
+        }
+    }
+    let n = 3.0 * image.len() as f64;
+    Ok(ImageError {
+        rmse: (se / n).sqrt(),
+        rel_mse: rel / n,
+    })
+}
+
+/// Least-squares line through `(ln x, ln y)`: returns `(slope, intercept)`,
+/// or `None` with fewer than two usable (positive, finite) points or all
+/// `x` equal.
+pub fn fit_log_log(points: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let p: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite())
+        .map(|&(x, y)| (x.ln(), y.ln()))
+        .collect();
+    if p.len() < 2 {
+        return None;
+    }
+    let n = p.len() as f64;
+    let mx = p.iter().map(|q| q.0).sum::<f64>() / n;
+    let my = p.iter().map(|q| q.1).sum::<f64>() / n;
+    let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let sxy: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
+    let slope = sxy / sxx;
+    Some((slope, my - slope * mx))
+}
+
+/// One measured render.
+#[derive(Clone, Copy, Debug)]
+pub struct Measurement {
+    pub sampler: SamplerKind,
+    pub spp: u32,
+    pub error: ImageError,
+    /// Render wall-clock seconds.
+    pub seconds: f64,
+    /// Rays traced (camera, bounce and shadow).
+    pub rays: u64,
+}
+
+/// What to measure.
+#[derive(Clone, Debug)]
+pub struct ConvergeConfig {
+    pub samplers: Vec<SamplerKind>,
+    pub spps: Vec<u32>,
+}
+
+/// Renders the reference: [`REFERENCE_SAMPLER`] at `spp`, seed offset by
+/// [`REFERENCE_SEED_OFFSET`].
+pub fn render_reference(scene: &Scene, settings: &Settings, spp: u32) -> Result<Rendered, String> {
+    let mut s = settings.clone();
+    s.sampler = REFERENCE_SAMPLER;
+    s.spp = spp.max(1);
+    s.seed = settings.seed.wrapping_add(REFERENCE_SEED_OFFSET);
+    render::render(scene, &s, None)
+}
+
+/// Renders every (sampler, spp) combination of `cfg` with `settings`
+/// otherwise unchanged and measures it against `reference`. `on_done` is
+/// called after each render (for progress lines).
+pub fn measure(
+    scene: &Scene,
+    settings: &Settings,
+    reference: &[Vec3],
+    cfg: &ConvergeConfig,
+    on_done: &mut dyn FnMut(&Measurement),
+) -> Result<Vec<Measurement>, String> {
+    let mut out = Vec::new();
+    for &sampler in &cfg.samplers {
+        for &spp in &cfg.spps {
+            let mut s = settings.clone();
+            s.sampler = sampler;
+            s.spp = spp.max(1);
+            let r = render::render(scene, &s, None)?;
+            let m = Measurement {
+                sampler,
+                spp: s.spp,
+                error: image_error(&r.pixels, reference)?,
+                seconds: r.stats.seconds,
+                rays: r.stats.rays,
+            };
+            on_done(&m);
+            out.push(m);
+        }
+    }
+    Ok(out)
+}
+
+/// The fitted relative-MSE slope `(slope, intercept)` of one sampler.
+pub fn sampler_fit(ms: &[Measurement], sampler: SamplerKind) -> Option<(f64, f64)> {
+    let p: Vec<(f64, f64)> = ms
+        .iter()
+        .filter(|m| m.sampler == sampler)
+        .map(|m| (m.spp as f64, m.error.rel_mse))
+        .collect();
+    fit_log_log(&p)
+}
+
+/// The samplers of `ms`, in first-seen order.
+fn samplers_of(ms: &[Measurement]) -> Vec<SamplerKind> {
+    let mut v: Vec<SamplerKind> = Vec::new();
+    for m in ms {
+        if !v.contains(&m.sampler) {
+            v.push(m.sampler);
+        }
+    }
+    v
+}
+
+/// A Markdown table of the measurements, then one of the fitted slopes
+/// and of the relative MSE of each sampler relative to `independent` at
+/// the same spp (when measured).
+pub fn format_table(ms: &[Measurement]) -> String {
+    let mut t = String::new();
+    t.push_str("| sampler | spp | RMSE | relMSE | relMSE / independent | seconds | rays |\n");
+    t.push_str("| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n");
+    for m in ms {
+        let base = ms
+            .iter()
+            .find(|b| b.sampler == SamplerKind::Independent && b.spp == m.spp)
+            .map(|b| format!("{:.3}", m.error.rel_mse / b.error.rel_mse))
+            .unwrap_or_else(|| "-".into());
+        t.push_str(&format!(
+            "| {} | {} | {:.5} | {:.5} | {} | {:.2} | {} |\n",
+            m.sampler.name(),
+            m.spp,
+            m.error.rmse,
+            m.error.rel_mse,
+            base,
+            m.seconds,
+            m.rays
+        ));
+    }
+    t.push_str("\n| sampler | relMSE slope (log-log fit) |\n| --- | ---: |\n");
+    for s in samplers_of(ms) {
+        let slope = sampler_fit(ms, s)
+            .map(|(k, _)| format!("{k:.3}"))
+            .unwrap_or_else(|| "-".into());
+        t.push_str(&format!("| {} | {} |\n", s.name(), slope));
+    }
+    t
+}
+
+/// The log-log plot of relative MSE against spp, one series per sampler
+/// with its fitted slope in the legend.
+pub fn make_plot(ms: &[Measurement], title: &str) -> LogLogPlot {
+    let series = samplers_of(ms)
+        .into_iter()
+        .map(|s| {
+            let fit = sampler_fit(ms, s);
+            Series {
+                label: match fit {
+                    Some((k, _)) => format!("{}  (slope {k:.2})", s.name()),
+                    None => s.name().to_string(),
+                },
+                points: ms
+                    .iter()
+                    .filter(|m| m.sampler == s)
+                    .map(|m| (m.spp as f64, m.error.rel_mse))
+                    .collect(),
+                fit,
+            }
+        })
+        .collect();
+    LogLogPlot {
+        title: title.to_string(),
+        x_label: "samples per pixel".into(),
+        y_label: "relative MSE".into(),
+        series,
+        width: 900,
+        height: 560,
+    }
+}
+
+/// Parses a comma-separated list of sample counts (`1,2,4`), each
+/// `1..=max`.
+pub fn parse_spp_list(s: &str, max: u32) -> Result<Vec<u32>, String> {
+    let v: Result<Vec<u32>, String> = s
+        .split(',')
+        .map(|t| t.trim())
+        .filter(|t| !t.is_empty())
+        .map(|t| match t.parse::<u32>() {
+            Ok(n) if (1..=max).contains(&n) => Ok(n),
+            _ => Err(format!(
+                "bad sample count '{t}' (expected an integer from 1 to {max})"
+            )),
+        })
+        .collect();
+    let v = v?;
+    if v.is_empty() {
+        return Err("empty sample-count list".into());
+    }
+    Ok(v)
+}
+
+/// Parses a comma-separated list of sampler names.
+pub fn parse_sampler_list(s: &str) -> Result<Vec<SamplerKind>, String> {
+    let v: Result<Vec<SamplerKind>, String> = s
+        .split(',')
+        .map(|t| t.trim())
+        .filter(|t| !t.is_empty())
+        .map(|t| {
+            SamplerKind::from_name(t).ok_or_else(|| {
+                format!(
+                    "unknown sampler '{t}' (expected one of: {})",
+                    SamplerKind::NAMES.join(", ")
+                )
+            })
+        })
+        .collect();
+    let v = v?;
+    if v.is_empty() {
+        return Err("empty sampler list".into());
+    }
+    Ok(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errors_of_known_images() {
+        let r = vec![Vec3::splat(1.0), Vec3::ZERO];
+        let x = vec![Vec3::splat(2.0), Vec3::ZERO];
+        let e = image_error(&x, &r).unwrap();
+        // Squared errors: 1,1,1 and 0,0,0 over 6 values.
+        assert!((e.rmse - (0.5f64).sqrt()).abs() < 1e-12);
+        assert!((e.rel_mse - 3.0 / (1.0 + REL_MSE_EPSILON) / 6.0).abs() < 1e-12);
+        assert_eq!(image_error(&x, &r[..1]).ok(), None);
+    }
+
+    #[test]
+    fn slope_fit_recovers_power_law() {
+        let p: Vec<(f64, f64)> = [1.0, 2.0, 4.0, 8.0]
+            .iter()
+            .map(|&x: &f64| (x, 3.0 * x.powf(-1.5)))
+            .collect();
+        let (k, b) = fit_log_log(&p).unwrap();
+        assert!((k + 1.5).abs() < 1e-12 && (b - 3f64.ln()).abs() < 1e-12);
+        assert_eq!(fit_log_log(&p[..1]), None);
+    }
+
+    #[test]
+    fn list_parsing() {
+        assert_eq!(parse_spp_list("1, 2,4", 16).unwrap(), vec![1, 2, 4]);
+        assert!(parse_spp_list("0", 16).is_err());
+        assert!(parse_spp_list("x", 16).is_err());
+        assert_eq!(
+            parse_sampler_list("sobol,independent").unwrap(),
+            vec![SamplerKind::Sobol, SamplerKind::Independent]
+        );
+        assert!(parse_sampler_list("nope").is_err());
+    }
+}
