@@ -57,7 +57,15 @@ pub struct ImageError {
     pub rmse: f64,
     /// Mean of `(x − r)² / (r² + ε)`, ε = [`REL_MSE_EPSILON`].
     pub rel_mse: f64,
+    /// The relative MSE without the [`TRIM_FRACTION`] of pixels with the
+    /// largest relative error (robust to the rare very bright paths,
+    /// "fireflies", that a single image may or may not contain).
+    pub rel_mse_trimmed: f64,
 }
+
+/// Fraction of pixels (the worst ones) left out of
+/// [`ImageError::rel_mse_trimmed`]: 0.1 %.
+pub const TRIM_FRACTION: f64 = 1e-3;
 
 /// Compares an image with a reference of the same size (row-major pixels).
 /// Non-finite render values count as an error of the reference value.
@@ -69,8 +77,10 @@ pub fn image_error(image: &[Vec3], reference: &[Vec3]) -> Result<ImageError, Str
             reference.len()
         ));
     }
-    let (mut se, mut rel) = (0.0f64, 0.0f64);
+    let mut se = 0.0f64;
+    let mut per_pixel: Vec<f64> = Vec::with_capacity(image.len());
     for (x, r) in image.iter().zip(reference) {
+        let mut rel = 0.0;
         for c in 0..3 {
             let rv = r[c] as f64;
             let xv = if x[c].is_finite() { x[c] as f64 } else { 0.0 };
@@ -78,11 +88,16 @@ pub fn image_error(image: &[Vec3], reference: &[Vec3]) -> Result<ImageError, Str
             se += d2;
             rel += d2 / (rv * rv + REL_MSE_EPSILON);
         }
+        per_pixel.push(rel / 3.0);
     }
-    let n = 3.0 * image.len() as f64;
+    let n = image.len();
+    let rel_mse = per_pixel.iter().sum::<f64>() / n as f64;
+    per_pixel.sort_by(|a, b| a.total_cmp(b));
+    let keep = n - ((n as f64 * TRIM_FRACTION).ceil() as usize).min(n - 1);
     Ok(ImageError {
-        rmse: (se / n).sqrt(),
-        rel_mse: rel / n,
+        rmse: (se / (3 * n) as f64).sqrt(),
+        rel_mse,
+        rel_mse_trimmed: per_pixel[..keep].iter().sum::<f64>() / keep as f64,
     })
 }
 
@@ -196,21 +211,28 @@ fn samplers_of(ms: &[Measurement]) -> Vec<SamplerKind> {
 /// the same spp (when measured).
 pub fn format_table(ms: &[Measurement]) -> String {
     let mut t = String::new();
-    t.push_str("| sampler | spp | RMSE | relMSE | relMSE / independent | seconds | rays |\n");
-    t.push_str("| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n");
+    t.push_str("| sampler | spp | RMSE | relMSE | relMSE / independent | relMSE trimmed | trimmed / independent | seconds | rays |\n");
+    t.push_str("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n");
     for m in ms {
         let base = ms
             .iter()
             .find(|b| b.sampler == SamplerKind::Independent && b.spp == m.spp)
-            .map(|b| format!("{:.3}", m.error.rel_mse / b.error.rel_mse))
-            .unwrap_or_else(|| "-".into());
+            .map(|b| {
+                (
+                    format!("{:.3}", m.error.rel_mse / b.error.rel_mse),
+                    format!("{:.3}", m.error.rel_mse_trimmed / b.error.rel_mse_trimmed),
+                )
+            })
+            .unwrap_or_else(|| ("-".into(), "-".into()));
         t.push_str(&format!(
-            "| {} | {} | {:.5} | {:.5} | {} | {:.2} | {} |\n",
+            "| {} | {} | {:.5} | {:.5} | {} | {:.5} | {} | {:.2} | {} |\n",
             m.sampler.name(),
             m.spp,
             m.error.rmse,
             m.error.rel_mse,
-            base,
+            base.0,
+            m.error.rel_mse_trimmed,
+            base.1,
             m.seconds,
             m.rays
         ));

@@ -23,6 +23,9 @@ struct Cli {
 enum Command {
     /// Render a scene file (or the built-in demo) to PNG, EXR or PFM.
     Render(RenderArgs),
+    /// Measure error against a reference for several samplers and sample
+    /// counts; print a table and write a log-log plot (see docs/sampling.md).
+    Converge(ConvergeArgs),
     /// Validate a scene file and print a summary.
     Check {
         /// The scene file (TOML).
@@ -69,7 +72,7 @@ struct OverrideArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<i64>,
-    /// Sampler: independent, stratified, uniform.
+    /// Sampler: independent, stratified, uniform, sobol, zsobol.
     #[arg(long)]
     sampler: Option<String>,
     /// Thin-lens aperture radius, world units.
@@ -105,6 +108,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Render(args) => cmd_render(args),
         Command::Check { scene } => cmd_check(&scene),
+        Command::Converge(args) => cmd_converge(args),
     }
 }
 
@@ -139,6 +143,11 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     };
     let load_seconds = t_load.elapsed().as_secs_f64();
     let LoadedScene { scene, settings, .. } = loaded;
+    if !args.quiet
+        && let Some(a) = settings.sampler.advice(settings.spp)
+    {
+        eprintln!("warning: {a}");
+    }
     if args.stats && !args.quiet {
         let s = scene.primitives.stats();
         println!(
@@ -250,4 +259,190 @@ fn cmd_check(path: &Path) -> ExitCode {
             ExitCode::from(EXIT_BAD_INPUT)
         }
     }
+}
+
+#[derive(Args)]
+struct ConvergeArgs {
+    /// The scene file (TOML).
+    #[arg(required_unless_present = "demo", conflicts_with = "demo")]
+    scene: Option<PathBuf>,
+    /// Use the built-in demo scene.
+    #[arg(long)]
+    demo: bool,
+    /// Reference image (EXR/PFM, linear) of the same size. Without it a
+    /// reference is rendered with the sobol sampler at --reference-spp and
+    /// written next to the plot.
+    #[arg(long)]
+    reference: Option<PathBuf>,
+    /// Sample counts, comma-separated.
+    #[arg(long, default_value = "1,2,4,8,16,32,64,128,256")]
+    spp: String,
+    /// Samplers, comma-separated.
+    #[arg(long, default_value = "independent,stratified,sobol,zsobol")]
+    sampler: String,
+    /// Output plot (PNG). Default: SCENE-converge.png.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Samples per pixel of a self-rendered reference.
+    #[arg(long, default_value_t = dofray::converge::DEFAULT_REFERENCE_SPP)]
+    reference_spp: u32,
+    /// Image width, pixels (default: the scene's).
+    #[arg(long)]
+    width: Option<i64>,
+    /// Image height, pixels (default: the scene's).
+    #[arg(long)]
+    height: Option<i64>,
+    /// Random seed of the measured renders.
+    #[arg(long)]
+    seed: Option<i64>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<i64>,
+}
+
+fn cmd_converge(args: ConvergeArgs) -> ExitCode {
+    use dofray::converge;
+    let max_spp = scene_build::MAX_SPP as u32;
+    let (spps, samplers) = match (
+        converge::parse_spp_list(&args.spp, max_spp),
+        converge::parse_sampler_list(&args.sampler),
+    ) {
+        (Ok(a), Ok(b)) => (a, b),
+        (Err(e), _) | (_, Err(e)) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    if !(1..=max_spp).contains(&args.reference_spp) {
+        eprintln!("error: --reference-spp must be between 1 and {max_spp}");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    let stem = args
+        .scene
+        .as_ref()
+        .and_then(|p| p.file_stem())
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "dofray-demo".into());
+    let plot_path = args.plot.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}-converge.png")));
+    if plot_path.extension().map(|e| e.to_ascii_lowercase()) != Some("png".into()) {
+        eprintln!("error: --plot must name a .png file");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    let overrides = Overrides {
+        width: args.width,
+        height: args.height,
+        seed: args.seed,
+        threads: args.threads,
+        ..Overrides::default()
+    };
+    let LoadedScene { scene, settings, .. } = match load(args.scene.as_deref(), &overrides) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    for &k in &samplers {
+        for &n in &spps {
+            if let Some(a) = k.advice(n) {
+                eprintln!("warning: {a}");
+            }
+        }
+    }
+    let reference = match &args.reference {
+        Some(p) => match image_io::load_image(p) {
+            Ok(img) if (img.width, img.height) == (settings.width, settings.height) => {
+                println!("reference: {} ({}x{})", p.display(), img.width, img.height);
+                img.pixels
+            }
+            Ok(img) => {
+                eprintln!(
+                    "error: reference '{}' is {}x{}, the renders are {}x{} (use --width/--height)",
+                    p.display(),
+                    img.width,
+                    img.height,
+                    settings.width,
+                    settings.height
+                );
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+        },
+        None => {
+            let ref_path = plot_path.with_file_name(format!(
+                "{}-reference.exr",
+                plot_path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+            ));
+            println!(
+                "no --reference given: rendering one with the {} sampler at {} spp (seed {} + {:#x}) -> {}",
+                converge::REFERENCE_SAMPLER.name(),
+                args.reference_spp,
+                settings.seed,
+                converge::REFERENCE_SEED_OFFSET,
+                ref_path.display()
+            );
+            let r = match converge::render_reference(&scene, &settings, args.reference_spp) {
+                Ok(r) => r,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(EXIT_FAILURE);
+                }
+            };
+            println!("reference rendered in {:.2} s", r.stats.seconds);
+            let mut metadata = scene.camera.metadata();
+            metadata.push(("dofray:spp".into(), args.reference_spp.to_string()));
+            metadata.push(("dofray:sampler".into(), converge::REFERENCE_SAMPLER.name().into()));
+            let image = OutputImage {
+                rgb: RgbImage {
+                    width: r.width,
+                    height: r.height,
+                    pixels: r.pixels.clone(),
+                },
+                layers: Vec::new(),
+                metadata,
+            };
+            if let Err(e) = image_io::write_output(&ref_path, &image) {
+                eprintln!("error: {e}");
+                return ExitCode::from(EXIT_FAILURE);
+            }
+            r.pixels
+        }
+    };
+    let cfg = converge::ConvergeConfig { samplers, spps };
+    let mut log = |m: &converge::Measurement| {
+        eprintln!(
+            "  {:<11} {:>6} spp: relMSE {:.5}  RMSE {:.5}  {:.2} s",
+            m.sampler.name(),
+            m.spp,
+            m.error.rel_mse,
+            m.error.rmse,
+            m.seconds
+        );
+    };
+    let ms = match converge::measure(&scene, &settings, &reference, &cfg, &mut log) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_FAILURE);
+        }
+    };
+    println!(
+        "{} at {}x{}, seed {}, relMSE epsilon {}:\n",
+        stem,
+        settings.width,
+        settings.height,
+        settings.seed,
+        converge::REL_MSE_EPSILON
+    );
+    println!("{}", converge::format_table(&ms));
+    let title = format!("{stem} ({}x{}): relative MSE vs spp", settings.width, settings.height);
+    if let Err(e) = converge::make_plot(&ms, &title).write_png(&plot_path) {
+        eprintln!("error: {e}");
+        return ExitCode::from(EXIT_FAILURE);
+    }
+    println!("wrote {}", plot_path.display());
+    ExitCode::SUCCESS
 }

@@ -335,11 +335,11 @@ impl SampleStream<'_> {
         let s = self.sampler;
         let (cols, rows) = s.grid;
         let n = cols * rows;
-        let cell = permute(
-            self.index % n,
-            n,
-            (self.pixel_hash ^ mix64(d as u64)) as u32,
-        );
+        // The seed must be hashed *after* combining pixel and dimension:
+        // `(pixel_hash ^ c_d) as u32` gives the pixel and lens pairs seeds
+        // that differ by a constant xor, which correlates the pixel and lens
+        // cells (through `permute`'s final offset) and biases the estimate.
+        let cell = permute(self.index % n, n, self.dim_hash(d) as u32);
         let (cx, cy) = (cell % cols, cell / cols);
         let (jx, jy) = if s.kind == SamplerKind::Uniform {
             (0.5, 0.5)
@@ -613,5 +613,260 @@ mod tests {
         assert_ne!(a, s.start(4, 4, 2).get_2d());
         let other_seed = Sampler::new(SamplerKind::Independent, 4, 2);
         assert_ne!(a, other_seed.start(3, 4, 2).get_2d());
+    }
+
+    const ALL: [SamplerKind; 5] = [
+        SamplerKind::Independent,
+        SamplerKind::Stratified,
+        SamplerKind::Uniform,
+        SamplerKind::Sobol,
+        SamplerKind::ZSobol,
+    ];
+
+    /// The first `dims` values (pixel, lens, then 1D integrator values) of
+    /// sample `i` of pixel `(x, y)`.
+    fn values(s: &Sampler, x: u32, y: u32, i: u32) -> Vec<f32> {
+        let mut st = s.start(x, y, i);
+        let p = st.pixel_2d();
+        let l = st.lens_2d();
+        let a = st.get_1d();
+        let b = st.get_2d();
+        let c = st.get_1d();
+        let d = st.get_2d();
+        vec![p.x, p.y, l.x, l.y, a, b.x, b.y, c, d.x, d.y]
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for k in ALL {
+            assert_eq!(SamplerKind::from_name(k.name()), Some(k));
+            assert!(SamplerKind::NAMES.contains(&k.name()));
+        }
+        assert_eq!(SamplerKind::NAMES.len(), ALL.len());
+        assert_eq!(SamplerKind::from_name("halton"), None);
+    }
+
+    #[test]
+    fn every_sampler_is_in_unit_interval_deterministic_and_pixel_dependent() {
+        for k in ALL {
+            for spp in [1u32, 12, 16] {
+                let s = Sampler::new(k, spp, 3);
+                let mut seqs = Vec::new();
+                for (x, y) in [(0u32, 0u32), (1, 0), (0, 1), (57, 31)] {
+                    let mut seq = Vec::new();
+                    for i in 0..spp {
+                        let v = values(&s, x, y, i);
+                        assert!(v.iter().all(|&u| (0.0..1.0).contains(&u)), "{k:?} {v:?}");
+                        assert_eq!(v, values(&s, x, y, i), "{k:?} not deterministic");
+                        seq.extend(v);
+                    }
+                    seqs.push(seq);
+                }
+                // Cell centres of a 1-sample grid are the same everywhere.
+                if k == SamplerKind::Uniform && spp == 1 {
+                    continue;
+                }
+                for a in 0..seqs.len() {
+                    for b in a + 1..seqs.len() {
+                        assert_ne!(
+                            seqs[a], seqs[b],
+                            "{k:?} spp {spp}: pixels {a} and {b} agree"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn seed_changes_every_sampler() {
+        for k in ALL {
+            let a = Sampler::new(k, 16, 1);
+            let b = Sampler::new(k, 16, 2);
+            let va: Vec<f32> = (0..16).flat_map(|i| values(&a, 5, 7, i)).collect();
+            let vb: Vec<f32> = (0..16).flat_map(|i| values(&b, 5, 7, i)).collect();
+            assert_ne!(va, vb, "{k:?}");
+        }
+    }
+
+    #[test]
+    fn uniform_uses_cell_centres_one_per_cell() {
+        let s = Sampler::new(SamplerKind::Uniform, 8, 0);
+        let (cols, rows) = s.grid();
+        let mut seen = vec![false; 8];
+        for i in 0..8 {
+            let l = s.start(2, 3, i).lens_2d();
+            let (fx, fy) = (l.x * cols as f32, l.y * rows as f32);
+            assert!((fx.fract() - 0.5).abs() < 1e-6 && (fy.fract() - 0.5).abs() < 1e-6);
+            let c = fx as usize + fy as usize * cols as usize;
+            assert!(!seen[c]);
+            seen[c] = true;
+        }
+    }
+
+    #[test]
+    fn stratified_integrator_dimensions_are_stratified_too() {
+        let s = Sampler::new(SamplerKind::Stratified, 16, 9);
+        let mut cells1 = [0; 16];
+        let mut cells2 = [0; 16];
+        for i in 0..16 {
+            let mut st = s.start(4, 4, i);
+            let a = st.get_1d();
+            let b = st.get_2d();
+            cells1[(a * 16.0) as usize] += 1;
+            cells2[(b.x * 4.0) as usize + 4 * (b.y * 4.0) as usize] += 1;
+        }
+        assert!(cells1.iter().all(|&c| c == 1) && cells2.iter().all(|&c| c == 1));
+    }
+
+    /// True if the points form a (0,m,2)-net in base 2: every elementary
+    /// interval of area 2⁻ᵐ holds exactly one point.
+    fn is_02_net(points: &[(f32, f32)]) -> bool {
+        let n = points.len();
+        assert!(n.is_power_of_two());
+        let m = n.trailing_zeros();
+        (0..=m).all(|a| {
+            let (nx, ny) = (1usize << a, 1usize << (m - a));
+            let mut count = vec![0u8; n];
+            for &(x, y) in points {
+                count[(x * nx as f32) as usize + nx * (y * ny as f32) as usize] += 1;
+            }
+            count.iter().all(|&c| c == 1)
+        })
+    }
+
+    #[test]
+    fn sobol_pixel_dimensions_are_a_02_sequence() {
+        // 256 samples: every aligned block of 2^m consecutive samples is a
+        // (0,m,2)-net, for every m.
+        let s = Sampler::new(SamplerKind::Sobol, 256, 11);
+        for (x, y) in [(0, 0), (3, 9), (1000, 700)] {
+            let p: Vec<(f32, f32)> = (0..256)
+                .map(|i| {
+                    let v = s.start(x, y, i).pixel_2d();
+                    (v.x, v.y)
+                })
+                .collect();
+            for m in 0..=8 {
+                for block in p.chunks(1 << m) {
+                    assert!(is_02_net(block), "pixel ({x},{y}) block of {}", 1 << m);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sobol_padded_integrator_pairs_are_02_nets() {
+        let s = Sampler::new(SamplerKind::Sobol, 64, 2);
+        let p: Vec<(f32, f32)> = (0..64)
+            .map(|i| {
+                let mut st = s.start(8, 1, i);
+                st.get_1d();
+                let v = st.get_2d();
+                (v.x, v.y)
+            })
+            .collect();
+        assert!(is_02_net(&p));
+    }
+
+    #[test]
+    fn zsobol_pixel_and_lens_samples_of_a_pixel_are_02_nets() {
+        for m in 0..=8u32 {
+            let s = Sampler::new(SamplerKind::ZSobol, 1 << m, 5);
+            for (x, y) in [(0, 0), (1, 0), (17, 33)] {
+                let mut pix = Vec::new();
+                let mut lens = Vec::new();
+                for i in 0..1 << m {
+                    let mut st = s.start(x, y, i);
+                    let p = st.pixel_2d();
+                    let l = st.lens_2d();
+                    pix.push((p.x, p.y));
+                    lens.push((l.x, l.y));
+                }
+                assert!(
+                    is_02_net(&pix) && is_02_net(&lens),
+                    "spp {} pixel ({x},{y})",
+                    1 << m
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn sobol_beyond_the_crate_limit_stays_valid() {
+        let s = Sampler::new(SamplerKind::Sobol, 1 << 17, 0);
+        let a = values(&s, 1, 2, 70_000);
+        assert!(a.iter().all(|&u| (0.0..1.0).contains(&u)));
+        assert_eq!(a, values(&s, 1, 2, 70_000));
+        assert_ne!(a, values(&s, 1, 2, 70_000 - SOBOL_BLOCK));
+    }
+
+    #[test]
+    fn own_sobol_matches_sobol_burley_unscrambled() {
+        use sobol_burley::parts::sobol_rev;
+        for i in 0..4096u32 {
+            assert_eq!(
+                sobol64_dim0(i as u64),
+                sobol_rev(i.reverse_bits(), 0).reverse_bits()
+            );
+            assert_eq!(
+                sobol64_dim1(i as u64),
+                sobol_rev(i.reverse_bits(), 1).reverse_bits()
+            );
+        }
+    }
+
+    #[test]
+    fn zsobol_index_is_a_bijection_within_the_image() {
+        // 4x4 pixels, 8 spp: the 128 (pixel, sample) pairs get distinct
+        // indices, and each pixel's 8 indices form one aligned block.
+        let mut all = Vec::new();
+        for y in 0..4 {
+            for x in 0..4 {
+                let idx: Vec<u64> = (0..8)
+                    .map(|i| zsobol_index(morton2(x, y), i, 3, 99))
+                    .collect();
+                let base = idx[0] >> 3;
+                assert!(idx.iter().all(|&v| v >> 3 == base));
+                all.extend(idx);
+            }
+        }
+        all.sort_unstable();
+        all.dedup();
+        assert_eq!(all.len(), 128);
+    }
+
+    #[test]
+    fn permutation_table_is_complete() {
+        let mut t: Vec<[u8; 4]> = PERMUTATIONS_4.to_vec();
+        for p in &t {
+            let mut q = *p;
+            q.sort_unstable();
+            assert_eq!(q, [0, 1, 2, 3]);
+        }
+        t.sort_unstable();
+        t.dedup();
+        assert_eq!(t.len(), 24);
+    }
+
+    #[test]
+    fn morton_interleaves() {
+        assert_eq!(morton2(0b11, 0), 0b0101);
+        assert_eq!(morton2(0, 0b11), 0b1010);
+        assert_eq!(morton2(0xffff, 0xffff), 0xffff_ffff);
+    }
+
+    #[test]
+    fn advice_warns_only_off_the_sweet_spot() {
+        assert!(SamplerKind::Sobol.advice(12).is_some());
+        assert!(SamplerKind::ZSobol.advice(12).is_some());
+        assert!(SamplerKind::Sobol.advice(16).is_none());
+        assert!(SamplerKind::Sobol.advice(1 << 17).is_some());
+        assert!(SamplerKind::Stratified.advice(7).is_some());
+        assert!(SamplerKind::Uniform.advice(13).is_some());
+        for n in [1, 2, 4, 8, 9, 12, 16, 32, 64] {
+            assert!(SamplerKind::Stratified.advice(n).is_none(), "{n}");
+        }
+        assert!(SamplerKind::Independent.advice(7).is_none());
     }
 }
