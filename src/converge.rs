@@ -142,6 +142,10 @@ pub struct Measurement {
 pub struct ConvergeConfig {
     pub samplers: Vec<SamplerKind>,
     pub spps: Vec<u32>,
+    /// Independent renders per combination (seeds `seed, seed+1, …`); the
+    /// reported errors are the means over the runs (RMSE: root of the mean
+    /// MSE), time and rays the means per run. 1 = a single render.
+    pub runs: u32,
 }
 
 /// Renders the reference: [`REFERENCE_SAMPLER`] at `spp`, seed offset by
@@ -167,16 +171,32 @@ pub fn measure(
     let mut out = Vec::new();
     for &sampler in &cfg.samplers {
         for &spp in &cfg.spps {
-            let mut s = settings.clone();
-            s.sampler = sampler;
-            s.spp = spp.max(1);
-            let r = render::render(scene, &s, None)?;
+            let runs = cfg.runs.max(1);
+            let (mut mse, mut rel, mut trim, mut secs, mut rays) = (0.0, 0.0, 0.0, 0.0, 0u64);
+            for k in 0..runs {
+                let mut s = settings.clone();
+                s.sampler = sampler;
+                s.spp = spp.max(1);
+                s.seed = settings.seed.wrapping_add(k as u64);
+                let r = render::render(scene, &s, None)?;
+                let e = image_error(&r.pixels, reference)?;
+                mse += e.rmse * e.rmse;
+                rel += e.rel_mse;
+                trim += e.rel_mse_trimmed;
+                secs += r.stats.seconds;
+                rays += r.stats.rays;
+            }
+            let n = runs as f64;
             let m = Measurement {
                 sampler,
-                spp: s.spp,
-                error: image_error(&r.pixels, reference)?,
-                seconds: r.stats.seconds,
-                rays: r.stats.rays,
+                spp: spp.max(1),
+                error: ImageError {
+                    rmse: (mse / n).sqrt(),
+                    rel_mse: rel / n,
+                    rel_mse_trimmed: trim / n,
+                },
+                seconds: secs / n,
+                rays: rays / runs as u64,
             };
             on_done(&m);
             out.push(m);
@@ -185,12 +205,58 @@ pub fn measure(
     Ok(out)
 }
 
-/// The fitted relative-MSE slope `(slope, intercept)` of one sampler.
-pub fn sampler_fit(ms: &[Measurement], sampler: SamplerKind) -> Option<(f64, f64)> {
+/// Which error the plot shows and a slope is fitted to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Metric {
+    /// [`ImageError::rel_mse`].
+    RelMse,
+    /// [`ImageError::rel_mse_trimmed`].
+    RelMseTrimmed,
+    /// [`ImageError::rmse`].
+    Rmse,
+}
+
+impl Metric {
+    pub fn of(self, e: &ImageError) -> f64 {
+        match self {
+            Metric::RelMse => e.rel_mse,
+            Metric::RelMseTrimmed => e.rel_mse_trimmed,
+            Metric::Rmse => e.rmse,
+        }
+    }
+
+    /// CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::RelMse => "relmse",
+            Metric::RelMseTrimmed => "trimmed",
+            Metric::Rmse => "rmse",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        [Metric::RelMse, Metric::RelMseTrimmed, Metric::Rmse]
+            .into_iter()
+            .find(|m| m.name() == s)
+    }
+
+    /// Axis label.
+    pub fn label(self) -> &'static str {
+        match self {
+            Metric::RelMse => "relative MSE",
+            Metric::RelMseTrimmed => "relative MSE (worst 0.1% pixels left out)",
+            Metric::Rmse => "RMSE",
+        }
+    }
+}
+
+/// The fitted log-log slope `(slope, intercept)` of one sampler's
+/// `metric` against spp.
+pub fn sampler_fit(ms: &[Measurement], sampler: SamplerKind, metric: Metric) -> Option<(f64, f64)> {
     let p: Vec<(f64, f64)> = ms
         .iter()
         .filter(|m| m.sampler == sampler)
-        .map(|m| (m.spp as f64, m.error.rel_mse))
+        .map(|m| (m.spp as f64, metric.of(&m.error)))
         .collect();
     fit_log_log(&p)
 }
@@ -237,23 +303,31 @@ pub fn format_table(ms: &[Measurement]) -> String {
             m.rays
         ));
     }
-    t.push_str("\n| sampler | relMSE slope (log-log fit) |\n| --- | ---: |\n");
+    t.push_str("\n| sampler | relMSE slope | trimmed relMSE slope | RMSE slope |\n| --- | ---: | ---: | ---: |\n");
     for s in samplers_of(ms) {
-        let slope = sampler_fit(ms, s)
-            .map(|(k, _)| format!("{k:.3}"))
-            .unwrap_or_else(|| "-".into());
-        t.push_str(&format!("| {} | {} |\n", s.name(), slope));
+        let slope = |m| {
+            sampler_fit(ms, s, m)
+                .map(|(k, _)| format!("{k:.3}"))
+                .unwrap_or_else(|| "-".into())
+        };
+        t.push_str(&format!(
+            "| {} | {} | {} | {} |\n",
+            s.name(),
+            slope(Metric::RelMse),
+            slope(Metric::RelMseTrimmed),
+            slope(Metric::Rmse)
+        ));
     }
     t
 }
 
-/// The log-log plot of relative MSE against spp, one series per sampler
+/// The log-log plot of `metric` against spp, one series per sampler
 /// with its fitted slope in the legend.
-pub fn make_plot(ms: &[Measurement], title: &str) -> LogLogPlot {
+pub fn make_plot(ms: &[Measurement], title: &str, metric: Metric) -> LogLogPlot {
     let series = samplers_of(ms)
         .into_iter()
         .map(|s| {
-            let fit = sampler_fit(ms, s);
+            let fit = sampler_fit(ms, s, metric);
             Series {
                 label: match fit {
                     Some((k, _)) => format!("{}  (slope {k:.2})", s.name()),
@@ -262,7 +336,7 @@ pub fn make_plot(ms: &[Measurement], title: &str) -> LogLogPlot {
                 points: ms
                     .iter()
                     .filter(|m| m.sampler == s)
-                    .map(|m| (m.spp as f64, m.error.rel_mse))
+                    .map(|m| (m.spp as f64, metric.of(&m.error)))
                     .collect(),
                 fit,
             }
@@ -271,7 +345,7 @@ pub fn make_plot(ms: &[Measurement], title: &str) -> LogLogPlot {
     LogLogPlot {
         title: title.to_string(),
         x_label: "samples per pixel".into(),
-        y_label: "relative MSE".into(),
+        y_label: metric.label().into(),
         series,
         width: 900,
         height: 560,

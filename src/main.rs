@@ -298,6 +298,18 @@ struct ConvergeArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<i64>,
+    /// Renders per (sampler, spp) with seeds seed, seed+1, ...; errors are
+    /// averaged over them.
+    #[arg(long, default_value_t = 1)]
+    runs: u32,
+    /// Override the scene's max_depth (1 = emitters only: a pure pixel + lens
+    /// integral, no light-transport noise).
+    #[arg(long, allow_negative_numbers = true)]
+    max_depth: Option<i32>,
+    /// The error the plot shows: relmse, trimmed (relMSE without the worst
+    /// 0.1% of pixels) or rmse.
+    #[arg(long, default_value = "relmse")]
+    plot_metric: String,
 }
 
 fn cmd_converge(args: ConvergeArgs) -> ExitCode {
@@ -312,6 +324,10 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
             eprintln!("error: {e}");
             return ExitCode::from(EXIT_BAD_INPUT);
         }
+    };
+    let Some(metric) = converge::Metric::from_name(&args.plot_metric) else {
+        eprintln!("error: --plot-metric must be relmse, trimmed or rmse");
+        return ExitCode::from(EXIT_BAD_INPUT);
     };
     if !(1..=max_spp).contains(&args.reference_spp) {
         eprintln!("error: --reference-spp must be between 1 and {max_spp}");
@@ -335,13 +351,18 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
         threads: args.threads,
         ..Overrides::default()
     };
-    let LoadedScene { scene, settings, .. } = match load(args.scene.as_deref(), &overrides) {
+    let LoadedScene {
+        scene, mut settings, ..
+    } = match load(args.scene.as_deref(), &overrides) {
         Ok(l) => l,
         Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(EXIT_BAD_INPUT);
         }
     };
+    if let Some(d) = args.max_depth {
+        settings.max_depth = d;
+    }
     for &k in &samplers {
         for &n in &spps {
             if let Some(a) = k.advice(n) {
@@ -411,7 +432,11 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
             r.pixels
         }
     };
-    let cfg = converge::ConvergeConfig { samplers, spps };
+    let cfg = converge::ConvergeConfig {
+        samplers,
+        spps,
+        runs: args.runs.max(1),
+    };
     let mut log = |m: &converge::Measurement| {
         eprintln!(
             "  {:<11} {:>6} spp: relMSE {:.5}  RMSE {:.5}  {:.2} s",
@@ -430,16 +455,19 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
         }
     };
     println!(
-        "{} at {}x{}, seed {}, relMSE epsilon {}:\n",
+        "{} at {}x{}, max_depth {}, seed {}, {} run(s) per entry, relMSE epsilon {}, trimmed = without the worst {}% of pixels:\n",
         stem,
         settings.width,
         settings.height,
+        settings.max_depth,
         settings.seed,
-        converge::REL_MSE_EPSILON
+        cfg.runs,
+        converge::REL_MSE_EPSILON,
+        converge::TRIM_FRACTION * 100.0
     );
     println!("{}", converge::format_table(&ms));
-    let title = format!("{stem} ({}x{}): relative MSE vs spp", settings.width, settings.height);
-    if let Err(e) = converge::make_plot(&ms, &title).write_png(&plot_path) {
+    let title = format!("{stem} ({}x{}): {} vs spp", settings.width, settings.height, metric.label());
+    if let Err(e) = converge::make_plot(&ms, &title, metric).write_png(&plot_path) {
         eprintln!("error: {e}");
         return ExitCode::from(EXIT_FAILURE);
     }

@@ -130,6 +130,7 @@ impl Canvas {
 
     /// Draws `text` at size `size` px; `anchor` (0..1, 0..1) is the point
     /// of the text box placed at `(x, y)` (0,0 top-left, 1,1 bottom-right).
+    #[allow(clippy::too_many_arguments)]
     fn text(
         &mut self,
         font: &FontRef,

@@ -132,7 +132,7 @@ impl SamplerKind {
 pub fn grid_dims(n: u32) -> (u32, u32) {
     let n = n.max(1);
     let mut rows = (n as f64).sqrt() as u32;
-    while rows > 1 && n % rows != 0 {
+    while rows > 1 && !n.is_multiple_of(rows) {
         rows -= 1;
     }
     (n / rows.max(1), rows.max(1))
@@ -482,8 +482,15 @@ pub fn zsobol_index(morton: u64, index: u32, log2_spp: u32, dim_hash: u64) -> u6
     let odd = log2_spp & 1;
     let digits = ZSOBOL_PIXEL_DIGITS + log2_spp.div_ceil(2);
     let mut out = 0u64;
+    // Above the highest non-zero digit every digit and its `higher` are 0:
+    // one hash serves all those levels (same result, fewer hashes).
+    let zero_digit = PERMUTATIONS_4[((mix64(dim_hash) >> 24) % 24) as usize][0] as u64;
     for i in (odd..digits).rev() {
         let shift = 2 * i - odd;
+        if m >> shift == 0 {
+            out |= zero_digit << shift;
+            continue;
+        }
         let digit = (m >> shift) & 3;
         let higher = m >> (shift + 2);
         let p = (mix64(higher ^ dim_hash) >> 24) % 24;
@@ -693,7 +700,7 @@ mod tests {
     fn uniform_uses_cell_centres_one_per_cell() {
         let s = Sampler::new(SamplerKind::Uniform, 8, 0);
         let (cols, rows) = s.grid();
-        let mut seen = vec![false; 8];
+        let mut seen = [false; 8];
         for i in 0..8 {
             let l = s.start(2, 3, i).lens_2d();
             let (fx, fy) = (l.x * cols as f32, l.y * rows as f32);
