@@ -7,7 +7,7 @@
 use glam::Vec2;
 
 /// A piecewise-constant density on [0,1) with `n` equal-width bins.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Distribution1D {
     /// Non-negative bin weights as given.
     pub func: Vec<f32>,
@@ -25,7 +25,9 @@ impl Distribution1D {
         let func: Vec<f32> = if func.is_empty() {
             vec![1.0]
         } else {
-            func.iter().map(|&f| if f.is_finite() && f > 0.0 { f } else { 0.0 }).collect()
+            func.iter()
+                .map(|&f| if f.is_finite() && f > 0.0 { f } else { 0.0 })
+                .collect()
         };
         let mut cdf = Vec::with_capacity(n + 1);
         cdf.push(0.0f64);
@@ -66,7 +68,11 @@ impl Distribution1D {
     pub fn sample_discrete(&self, u: f32) -> (usize, f32, f32) {
         let i = self.find(u);
         let p = self.pmf(i);
-        let rest = if p > 0.0 { ((u - self.cdf[i]) / p).clamp(0.0, ONE_MINUS) } else { 0.0 };
+        let rest = if p > 0.0 {
+            ((u - self.cdf[i]) / p).clamp(0.0, ONE_MINUS)
+        } else {
+            0.0
+        };
         (i, p, rest)
     }
 
@@ -95,7 +101,11 @@ impl Distribution1D {
         let mut hi = n;
         while lo + 1 < hi {
             let mid = (lo + hi) / 2;
-            if self.cdf[mid] <= u { lo = mid } else { hi = mid }
+            if self.cdf[mid] <= u {
+                lo = mid
+            } else {
+                hi = mid
+            }
         }
         let mut i = lo;
         while i + 1 < n && self.pmf(i) == 0.0 {
@@ -112,7 +122,7 @@ const ONE_MINUS: f32 = 1.0 - f32::EPSILON / 2.0;
 
 /// A piecewise-constant density on [0,1)² over a `width × height` grid
 /// (row 0 at v = 0): marginal over rows, conditional within each row.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Distribution2D {
     conditional: Vec<Distribution1D>,
     marginal: Distribution1D,
