@@ -429,7 +429,10 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
         .and_then(|p| p.file_stem())
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "dofray-demo".into());
-    let plot_path = args.plot.clone().unwrap_or_else(|| PathBuf::from(format!("{stem}-converge.png")));
+    let plot_path = args
+        .plot
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("{stem}-converge.png")));
     if plot_path.extension().map(|e| e.to_ascii_lowercase()) != Some("png".into()) {
         eprintln!("error: --plot must name a .png file");
         return ExitCode::from(EXIT_BAD_INPUT);
@@ -442,7 +445,9 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
         ..Overrides::default()
     };
     let LoadedScene {
-        scene, mut settings, ..
+        scene,
+        mut settings,
+        ..
     } = match load(args.scene.as_deref(), &overrides) {
         Ok(l) => l,
         Err(e) => {
@@ -485,7 +490,10 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
         None => {
             let ref_path = plot_path.with_file_name(format!(
                 "{}-reference.exr",
-                plot_path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+                plot_path
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default()
             ));
             println!(
                 "no --reference given: rendering one with the {} sampler at {} spp (seed {} + {:#x}) -> {}",
@@ -505,7 +513,10 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
             println!("reference rendered in {:.2} s", r.stats.seconds);
             let mut metadata = scene.camera.metadata();
             metadata.push(("dofray:spp".into(), args.reference_spp.to_string()));
-            metadata.push(("dofray:sampler".into(), converge::REFERENCE_SAMPLER.name().into()));
+            metadata.push((
+                "dofray:sampler".into(),
+                converge::REFERENCE_SAMPLER.name().into(),
+            ));
             let image = OutputImage {
                 rgb: RgbImage {
                     width: r.width,
@@ -556,7 +567,12 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
         converge::TRIM_FRACTION * 100.0
     );
     println!("{}", converge::format_table(&ms));
-    let title = format!("{stem} ({}x{}): {} vs spp", settings.width, settings.height, metric.label());
+    let title = format!(
+        "{stem} ({}x{}): {} vs spp",
+        settings.width,
+        settings.height,
+        metric.label()
+    );
     if let Err(e) = converge::make_plot(&ms, &title, metric).write_png(&plot_path) {
         eprintln!("error: {e}");
         return ExitCode::from(EXIT_FAILURE);

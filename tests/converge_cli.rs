@@ -54,7 +54,9 @@ radiance = [0.2, 0.2, 0.2]
 "#;
 
 fn is_png(path: &Path) -> bool {
-    std::fs::read(path).map(|b| b.len() > 8 && &b[1..4] == b"PNG").unwrap_or(false)
+    std::fs::read(path)
+        .map(|b| b.len() > 8 && &b[1..4] == b"PNG")
+        .unwrap_or(false)
 }
 
 #[test]
@@ -66,7 +68,12 @@ fn converge_runs_end_to_end() {
     let r = bin()
         .arg("converge")
         .arg(&scene)
-        .args(["--spp", "1,2,4,8", "--sampler", "independent,stratified,sobol,zsobol"])
+        .args([
+            "--spp",
+            "1,2,4,8",
+            "--sampler",
+            "independent,stratified,sobol,zsobol",
+        ])
         .args(["--reference-spp", "64", "--plot"])
         .arg(&plot)
         .output()
@@ -90,13 +97,28 @@ fn converge_runs_end_to_end() {
         .arg(&scene)
         .arg("--reference")
         .arg(&reference)
-        .args(["--spp", "2,4", "--sampler", "sobol", "--runs", "2", "--plot-metric", "trimmed", "--threads", "1"])
+        .args([
+            "--spp",
+            "2,4",
+            "--sampler",
+            "sobol",
+            "--runs",
+            "2",
+            "--plot-metric",
+            "trimmed",
+            "--threads",
+            "1",
+        ])
         .arg("--plot")
         .arg(&plot2)
         .output()
         .unwrap();
     let out = String::from_utf8_lossy(&r.stdout);
-    assert!(r.status.success(), "{out}\n{}", String::from_utf8_lossy(&r.stderr));
+    assert!(
+        r.status.success(),
+        "{out}\n{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
     assert!(out.contains("reference: "), "{out}");
     assert!(!out.contains("no --reference given"), "{out}");
     assert!(is_png(&plot2));
@@ -112,7 +134,10 @@ fn converge_runs_end_to_end() {
         .output()
         .unwrap();
     assert!(r.status.success());
-    assert!(String::from_utf8_lossy(&r.stderr).contains("warning: sampler 'sobol' is best at a power of 2"));
+    assert!(
+        String::from_utf8_lossy(&r.stderr)
+            .contains("warning: sampler 'sobol' is best at a power of 2")
+    );
 
     // Bad input: unknown sampler, reference of the wrong size.
     let r = bin()
