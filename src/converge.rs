@@ -61,15 +61,54 @@ pub struct ImageError {
     /// largest relative error (robust to the rare very bright paths,
     /// "fireflies", that a single image may or may not contain).
     pub rel_mse_trimmed: f64,
+    /// The relative MSE of the 3×3-box-blurred render against the
+    /// 3×3-box-blurred reference (borders clamped): low when the error is
+    /// blue noise (neighbouring pixels' errors cancel), as for `zsobol`.
+    pub rel_mse_blurred: f64,
 }
 
 /// Fraction of pixels (the worst ones) left out of
 /// [`ImageError::rel_mse_trimmed`]: 0.1 %.
 pub const TRIM_FRACTION: f64 = 1e-3;
 
-/// Compares an image with a reference of the same size (row-major pixels).
-/// Non-finite render values count as an error of the reference value.
-pub fn image_error(image: &[Vec3], reference: &[Vec3]) -> Result<ImageError, String> {
+/// A 3×3 box blur with clamped borders of a `width`-wide row-major image.
+pub fn box_blur_3x3(img: &[Vec3], width: usize) -> Vec<Vec3> {
+    let w = width.max(1);
+    let h = img.len() / w;
+    let mut out = vec![Vec3::ZERO; img.len()];
+    for y in 0..h {
+        for x in 0..w {
+            let mut s = Vec3::ZERO;
+            for dy in [-1i64, 0, 1] {
+                for dx in [-1i64, 0, 1] {
+                    let xx = (x as i64 + dx).clamp(0, w as i64 - 1) as usize;
+                    let yy = (y as i64 + dy).clamp(0, h as i64 - 1) as usize;
+                    let v = img[yy * w + xx];
+                    s += if v.is_finite() { v } else { Vec3::ZERO };
+                }
+            }
+            out[y * w + x] = s / 9.0;
+        }
+    }
+    out
+}
+
+/// Mean of `(x − r)² / (r² + ε)` over pixels and channels.
+fn rel_mse_of(image: &[Vec3], reference: &[Vec3]) -> f64 {
+    let mut rel = 0.0f64;
+    for (x, r) in image.iter().zip(reference) {
+        for c in 0..3 {
+            let (xv, rv) = (x[c] as f64, r[c] as f64);
+            rel += (xv - rv) * (xv - rv) / (rv * rv + REL_MSE_EPSILON);
+        }
+    }
+    rel / (3 * image.len().max(1)) as f64
+}
+
+/// Compares an image with a reference of the same size (row-major pixels,
+/// `width` wide). Non-finite render values count as an error of the
+/// reference value.
+pub fn image_error(image: &[Vec3], reference: &[Vec3], width: usize) -> Result<ImageError, String> {
     if image.len() != reference.len() || image.is_empty() {
         return Err(format!(
             "image has {} pixels, the reference {}",
@@ -98,6 +137,7 @@ pub fn image_error(image: &[Vec3], reference: &[Vec3]) -> Result<ImageError, Str
         rmse: (se / (3 * n) as f64).sqrt(),
         rel_mse,
         rel_mse_trimmed: per_pixel[..keep].iter().sum::<f64>() / keep as f64,
+        rel_mse_blurred: rel_mse_of(&box_blur_3x3(image, width), &box_blur_3x3(reference, width)),
     })
 }
 
@@ -172,17 +212,19 @@ pub fn measure(
     for &sampler in &cfg.samplers {
         for &spp in &cfg.spps {
             let runs = cfg.runs.max(1);
-            let (mut mse, mut rel, mut trim, mut secs, mut rays) = (0.0, 0.0, 0.0, 0.0, 0u64);
+            let (mut mse, mut rel, mut trim, mut blur, mut secs, mut rays) =
+                (0.0, 0.0, 0.0, 0.0, 0.0, 0u64);
             for k in 0..runs {
                 let mut s = settings.clone();
                 s.sampler = sampler;
                 s.spp = spp.max(1);
                 s.seed = settings.seed.wrapping_add(k as u64);
                 let r = render::render(scene, &s, None)?;
-                let e = image_error(&r.pixels, reference)?;
+                let e = image_error(&r.pixels, reference, r.width as usize)?;
                 mse += e.rmse * e.rmse;
                 rel += e.rel_mse;
                 trim += e.rel_mse_trimmed;
+                blur += e.rel_mse_blurred;
                 secs += r.stats.seconds;
                 rays += r.stats.rays;
             }
@@ -194,6 +236,7 @@ pub fn measure(
                     rmse: (mse / n).sqrt(),
                     rel_mse: rel / n,
                     rel_mse_trimmed: trim / n,
+                    rel_mse_blurred: blur / n,
                 },
                 seconds: secs / n,
                 rays: rays / runs as u64,
@@ -277,8 +320,8 @@ fn samplers_of(ms: &[Measurement]) -> Vec<SamplerKind> {
 /// the same spp (when measured).
 pub fn format_table(ms: &[Measurement]) -> String {
     let mut t = String::new();
-    t.push_str("| sampler | spp | RMSE | relMSE | relMSE / independent | relMSE trimmed | trimmed / independent | seconds | rays |\n");
-    t.push_str("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n");
+    t.push_str("| sampler | spp | RMSE | relMSE | relMSE / independent | relMSE trimmed | trimmed / independent | relMSE 3x3 blur | blur / independent | seconds | rays |\n");
+    t.push_str("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n");
     for m in ms {
         let base = ms
             .iter()
@@ -287,11 +330,12 @@ pub fn format_table(ms: &[Measurement]) -> String {
                 (
                     format!("{:.3}", m.error.rel_mse / b.error.rel_mse),
                     format!("{:.3}", m.error.rel_mse_trimmed / b.error.rel_mse_trimmed),
+                    format!("{:.3}", m.error.rel_mse_blurred / b.error.rel_mse_blurred),
                 )
             })
-            .unwrap_or_else(|| ("-".into(), "-".into()));
+            .unwrap_or_else(|| ("-".into(), "-".into(), "-".into()));
         t.push_str(&format!(
-            "| {} | {} | {:.5} | {:.5} | {} | {:.5} | {} | {:.2} | {} |\n",
+            "| {} | {} | {:.5} | {:.5} | {} | {:.5} | {} | {:.5} | {} | {:.2} | {} |\n",
             m.sampler.name(),
             m.spp,
             m.error.rmse,
@@ -299,6 +343,8 @@ pub fn format_table(ms: &[Measurement]) -> String {
             base.0,
             m.error.rel_mse_trimmed,
             base.1,
+            m.error.rel_mse_blurred,
+            base.2,
             m.seconds,
             m.rays
         ));
@@ -403,11 +449,15 @@ mod tests {
     fn errors_of_known_images() {
         let r = vec![Vec3::splat(1.0), Vec3::ZERO];
         let x = vec![Vec3::splat(2.0), Vec3::ZERO];
-        let e = image_error(&x, &r).unwrap();
+        let e = image_error(&x, &r, 2).unwrap();
         // Squared errors: 1,1,1 and 0,0,0 over 6 values.
         assert!((e.rmse - (0.5f64).sqrt()).abs() < 1e-12);
         assert!((e.rel_mse - 3.0 / (1.0 + REL_MSE_EPSILON) / 6.0).abs() < 1e-12);
-        assert_eq!(image_error(&x, &r[..1]).ok(), None);
+        assert_eq!(image_error(&x, &r[..1], 1).ok(), None);
+        // Blurred: both pixels average to the same value: (2,2,2)/... vs
+        // (1,1,1)/...; a 2x1 image blurs each pixel to the mean of 9 taps.
+        let b = box_blur_3x3(&[Vec3::ONE, Vec3::ZERO], 2);
+        assert!((b[0].x - 6.0 / 9.0).abs() < 1e-6 && (b[1].x - 3.0 / 9.0).abs() < 1e-6);
     }
 
     #[test]
