@@ -5,6 +5,7 @@
 //! file to pixels.
 #![forbid(unsafe_code)]
 
+pub mod aov;
 pub mod bvh;
 pub mod camera;
 pub mod converge;

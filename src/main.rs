@@ -1,6 +1,7 @@
 //! The `dofray` command line: parses arguments and calls the library.
 
 use clap::{Args, Parser, Subcommand};
+use dofray::aov;
 use dofray::image_io::{self, OutputImage, RgbImage};
 use dofray::render::{self, Rendered};
 use dofray::scene_build::{self, LoadedScene, Overrides, SceneError};
@@ -38,15 +39,18 @@ enum Command {
     /// Print the camera in world units and mm: focal length, f-number,
     /// aperture, focus, hyperfocal distance, near/far limits, and each
     /// shape's circle of confusion.
-    Info {
-        /// The scene file (TOML).
-        scene: PathBuf,
-        /// Acceptable circle of confusion, pixels.
-        #[arg(long, default_value_t = 1.0)]
-        coc_px: f64,
-        #[command(flatten)]
-        overrides: OverrideArgs,
-    },
+    Info(Box<InfoArgs>),
+}
+
+#[derive(Args)]
+struct InfoArgs {
+    /// The scene file (TOML).
+    scene: PathBuf,
+    /// Acceptable circle of confusion, pixels.
+    #[arg(long, default_value_t = 1.0)]
+    coc_px: f64,
+    #[command(flatten)]
+    overrides: OverrideArgs,
 }
 
 #[derive(Args)]
@@ -63,6 +67,11 @@ struct RenderArgs {
     output: Option<PathBuf>,
     #[command(flatten)]
     overrides: OverrideArgs,
+    /// AOV layers, comma-separated: depth, distance, coc, focus, normal,
+    /// albedo, spp (replaces the scene's [film] aovs; "" for none). A
+    /// non-EXR output gets them in NAME.aovs.exr next to it.
+    #[arg(long, value_name = "LIST")]
+    aov: Option<String>,
     /// Print nothing but errors.
     #[arg(short, long)]
     quiet: bool,
@@ -146,6 +155,8 @@ impl OverrideArgs {
             aperture_pixels: self.aperture_pixels,
             image_plane_distance: self.image_plane_distance,
             jitter: self.jitter,
+            // Set by `render --aov`.
+            aovs: None,
         }
     }
 }
@@ -161,11 +172,7 @@ fn main() -> ExitCode {
         Command::Render(args) => cmd_render(*args),
         Command::Check { scene } => cmd_check(&scene),
         Command::Converge(args) => cmd_converge(*args),
-        Command::Info {
-            scene,
-            coc_px,
-            overrides,
-        } => cmd_info(&scene, coc_px, &overrides.to_overrides()),
+        Command::Info(a) => cmd_info(&a.scene, a.coc_px, &a.overrides.to_overrides()),
     }
 }
 
@@ -220,7 +227,14 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
         return ExitCode::from(EXIT_BAD_INPUT);
     }
     let t_load = Instant::now();
-    let loaded = match load(args.scene.as_deref(), &args.overrides.to_overrides()) {
+    let mut overrides = args.overrides.to_overrides();
+    overrides.aovs = args.aov.as_ref().map(|l| {
+        l.split(',')
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect()
+    });
+    let loaded = match load(args.scene.as_deref(), &overrides) {
         Ok(l) => l,
         Err(e) => {
             eprintln!("error: {e}");
@@ -283,27 +297,39 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     metadata.push(("dofray:seed".into(), settings.seed.to_string()));
     metadata.push(("dofray:sampler".into(), settings.sampler.name().into()));
     metadata.push(("dofray:filter".into(), settings.filter.name().into()));
+    metadata.extend(aov::metadata(&settings, &rendered));
+    let mean_spp = rendered.mean_spp();
     let image = OutputImage {
         rgb: RgbImage {
             width: rendered.width,
             height: rendered.height,
             pixels: rendered.pixels,
         },
-        layers: Vec::new(),
+        layers: rendered.layers,
         metadata,
     };
-    if let Err(e) = image_io::write_output(&output, &image) {
-        eprintln!("error: {e}");
-        return ExitCode::from(EXIT_FAILURE);
+    let files = aov::output_files(&output, image);
+    for (path, image) in &files {
+        if let Err(e) = image_io::write_output(path, image) {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_FAILURE);
+        }
     }
     if !args.quiet {
         let st = rendered.stats;
+        if let Some((sidecar, _)) = files.get(1) {
+            println!("wrote AOVs to {}", sidecar.display());
+        }
         println!(
             "wrote {} ({}x{}, {} spp) in {:.2} s render + {:.2} s load: {} samples, {:.2} M rays/s on {} threads",
             output.display(),
             rendered.width,
             rendered.height,
-            settings.spp,
+            if settings.adaptive.is_some() {
+                format!("adaptive, mean {mean_spp:.1}")
+            } else {
+                settings.spp.to_string()
+            },
             st.seconds,
             load_seconds,
             st.samples,

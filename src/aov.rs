@@ -1,0 +1,567 @@
+//! Arbitrary output variables (AOVs): the extra image layers written next
+//! to the beauty image for people who study defocus (docs/outputs.md).
+//!
+//! | AOV | EXR channels | value |
+//! | --- | --- | --- |
+//! | `depth` | `depth.Z` | planar depth: view-axis z of the surface, world units |
+//! | `distance` | `distance` | radial distance from the lens centre, world units |
+//! | `coc` | `coc` | signed circle-of-confusion diameter, pixels ([`Camera::coc_pixels`]) |
+//! | `focus` | `focus.R`, `focus.G`, `focus.B` | all-in-focus (pinhole) render of the same view |
+//! | `normal` | `normal.X`, `normal.Y`, `normal.Z` | mean world-space shading normal of the camera samples' first hits |
+//! | `albedo` | `albedo.R`, `albedo.G`, `albedo.B` | mean reflectance of the camera samples' first hits |
+//! | `spp` | `spp` | camera samples taken in the pixel |
+//!
+//! Definitions:
+//!
+//! - **Geometric AOVs** (`depth`, `distance`, `coc`) come from one ray per
+//!   pixel: the pinhole ray from the lens centre through the pixel centre
+//!   `(x + ½, y + ½)`. They are therefore sharp (no defocus, no filter) and
+//!   unambiguous: each pixel holds the geometry of one surface point. A
+//!   pixel whose centre ray hits nothing has `depth = distance = +∞` and the
+//!   CoC of a point at infinity (`coc_pixels(z → ∞) = 2A·H / (2f·tan(fov/2))`
+//!   for a thin lens of aperture radius A focused at f, 0 for a pinhole).
+//! - **CoC sign**: negative in front of the plane of focus (`z < f`),
+//!   positive behind it, 0 on it.
+//! - **`focus`**: the beauty render of the same scene and settings (film,
+//!   filter, sampler, seed, spp, adaptive sampling) with the lens replaced by
+//!   [`Lens::Pinhole`]; it is bit-identical to a separate render of the same
+//!   scene with `model = "pinhole"`.
+//! - **`normal`, `albedo`**: averages over *all* camera samples of the pixel
+//!   (the same rays as the beauty image, so they are blurred exactly like
+//!   it: what a denoiser wants). A sample whose ray hits nothing contributes
+//!   zero. Normals are averaged, not renormalized (a pixel straddling an
+//!   edge has a shorter normal). Albedo is the diffuse albedo, mirror
+//!   reflectance, 1 for glass, or the emitted radiance for emitters.
+//! - **`spp`**: the number of camera samples of the pixel; constant without
+//!   adaptive sampling, the per-pixel count with it.
+
+use crate::camera::{Camera, Lens};
+use crate::geometry::Ray;
+use crate::image_io::{Layer, OutputImage};
+use crate::render::{Rendered, Settings};
+use crate::scene::Scene;
+use glam::Vec2;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// One AOV (`[film] aovs`, `--aov`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Aov {
+    /// Planar depth (view-axis z), world units; +∞ for a miss.
+    Depth,
+    /// Radial distance from the lens centre, world units; +∞ for a miss.
+    Distance,
+    /// Signed circle of confusion, pixels.
+    Coc,
+    /// All-in-focus (pinhole) RGB.
+    Focus,
+    /// Mean world-space shading normal.
+    Normal,
+    /// Mean first-hit reflectance, linear RGB.
+    Albedo,
+    /// Camera samples per pixel.
+    Spp,
+}
+
+impl Aov {
+    /// All AOVs, in the order of [`Aov::NAMES`].
+    pub const ALL: [Aov; 7] = [
+        Aov::Depth,
+        Aov::Distance,
+        Aov::Coc,
+        Aov::Focus,
+        Aov::Normal,
+        Aov::Albedo,
+        Aov::Spp,
+    ];
+
+    /// All names, for error messages.
+    pub const NAMES: &'static [&'static str] = &[
+        "depth", "distance", "coc", "focus", "normal", "albedo", "spp",
+    ];
+
+    /// Scene-file / CLI name, also the EXR layer name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Aov::Depth => "depth",
+            Aov::Distance => "distance",
+            Aov::Coc => "coc",
+            Aov::Focus => "focus",
+            Aov::Normal => "normal",
+            Aov::Albedo => "albedo",
+            Aov::Spp => "spp",
+        }
+    }
+
+    /// Parses a scene-file / CLI name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|a| a.name() == s)
+    }
+
+    /// Channel names of the layer (`""`: the bare EXR channel `NAME`).
+    pub fn channels(self) -> &'static [&'static str] {
+        match self {
+            Aov::Depth => &["Z"],
+            Aov::Distance | Aov::Coc | Aov::Spp => &[""],
+            Aov::Focus | Aov::Albedo => &["R", "G", "B"],
+            Aov::Normal => &["X", "Y", "Z"],
+        }
+    }
+
+    /// Whether the AOV needs the camera samples' first hits.
+    pub fn needs_first_hits(self) -> bool {
+        matches!(self, Aov::Normal | Aov::Albedo)
+    }
+
+    /// Whether the AOV comes from the pixel-centre pinhole ray.
+    pub fn is_geometric(self) -> bool {
+        matches!(self, Aov::Depth | Aov::Distance | Aov::Coc)
+    }
+}
+
+/// A layer from per-pixel values.
+pub(crate) fn layer(aov: Aov, data: Vec<f32>) -> Layer {
+    Layer {
+        name: aov.name().to_string(),
+        channels: aov.channels().iter().map(|c| c.to_string()).collect(),
+        data,
+    }
+}
+
+/// The same camera with the lens replaced by a pinhole (same frame, field
+/// of view and film): the camera of the `focus` AOV.
+pub fn pinhole_of(camera: &Camera) -> Camera {
+    let mut c = camera.clone();
+    c.lens = Lens::Pinhole;
+    c
+}
+
+/// Geometry of the pinhole ray through one pixel centre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CentreSample {
+    /// View-axis depth, world units (+∞ for a miss).
+    pub depth: f32,
+    /// Distance from the lens centre, world units (+∞ for a miss).
+    pub distance: f32,
+    /// Signed CoC diameter, pixels.
+    pub coc: f32,
+}
+
+/// The pinhole ray from the lens centre through the centre of pixel
+/// `(x, y)`, and what it sees.
+pub fn centre_sample(scene: &Scene, x: u32, y: u32) -> CentreSample {
+    let cam = &scene.camera;
+    let q = cam.film_to_plane(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
+    let ray = Ray {
+        o: cam.frame.position,
+        d: cam.frame.to_world_dir(q).normalize(),
+    };
+    match scene.primitives.intersect(&ray, f32::INFINITY) {
+        Some(hit) => {
+            let depth = cam.depth(hit.p);
+            CentreSample {
+                depth,
+                distance: hit.t,
+                coc: cam.coc_pixels(depth),
+            }
+        }
+        None => CentreSample {
+            depth: f32::INFINITY,
+            distance: f32::INFINITY,
+            // The limit z → ∞ of the CoC formula (finite).
+            coc: cam.coc_pixels(f32::MAX),
+        },
+    }
+}
+
+/// The geometric AOV layers (`depth`, `distance`, `coc`) among `aovs`, in
+/// the order asked, computed on the current rayon pool.
+pub(crate) fn geometric_layers(
+    scene: &Scene,
+    width: u32,
+    height: u32,
+    aovs: &[Aov],
+) -> Vec<(Aov, Layer)> {
+    let wanted: Vec<Aov> = aovs.iter().copied().filter(|a| a.is_geometric()).collect();
+    if wanted.is_empty() {
+        return Vec::new();
+    }
+    let rows: Vec<Vec<CentreSample>> = (0..height)
+        .into_par_iter()
+        .map(|y| (0..width).map(|x| centre_sample(scene, x, y)).collect())
+        .collect();
+    let samples: Vec<CentreSample> = rows.into_iter().flatten().collect();
+    wanted
+        .into_iter()
+        .map(|a| {
+            let data = samples
+                .iter()
+                .map(|s| match a {
+                    Aov::Depth => s.depth,
+                    Aov::Distance => s.distance,
+                    _ => s.coc,
+                })
+                .collect();
+            (a, layer(a, data))
+        })
+        .collect()
+}
+
+/// Where the AOVs of a non-EXR output go: `NAME.aovs.exr` in the same
+/// folder (`shot.png` → `shot.aovs.exr`).
+pub fn sidecar_path(output: &Path) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    output.with_file_name(format!("{stem}.aovs.exr"))
+}
+
+/// Whether `path` names an EXR file (by extension, any case).
+pub fn is_exr(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
+}
+
+/// The files to write for a render to `output`: the image itself and, when
+/// it has layers and `output` is not an EXR, a sidecar EXR
+/// ([`sidecar_path`]) holding the RGB, the layers and the metadata (the
+/// main file then gets the RGB and metadata only).
+pub fn output_files(output: &Path, image: OutputImage) -> Vec<(PathBuf, OutputImage)> {
+    if image.layers.is_empty() || is_exr(output) {
+        return vec![(output.to_path_buf(), image)];
+    }
+    let main = OutputImage {
+        rgb: image.rgb.clone(),
+        layers: Vec::new(),
+        metadata: image.metadata.clone(),
+    };
+    vec![(output.to_path_buf(), main), (sidecar_path(output), image)]
+}
+
+/// Metadata keys for the AOVs and adaptive sampling of a render, added to
+/// the camera's ([`Camera::metadata`]):
+///
+/// - `dofray:aovs`: the layers, comma-separated, in file order (only with
+///   AOVs);
+/// - `dofray:aov_geometry`: how depth, distance and CoC are sampled (only
+///   with one of them);
+/// - `dofray:adaptive_min_spp`, `dofray:adaptive_max_spp`,
+///   `dofray:adaptive_threshold`, `dofray:adaptive_confidence` (only with
+///   adaptive sampling);
+/// - `dofray:mean_spp`: mean camera samples per pixel of the beauty image.
+pub fn metadata(settings: &Settings, rendered: &Rendered) -> Vec<(String, String)> {
+    let mut m = Vec::new();
+    if !settings.aovs.is_empty() {
+        let names: Vec<&str> = settings.aovs.iter().map(|a| a.name()).collect();
+        m.push(("dofray:aovs".into(), names.join(",")));
+    }
+    if settings.aovs.iter().any(|a| a.is_geometric()) {
+        m.push((
+            "dofray:aov_geometry".into(),
+            "depth, distance and coc: pinhole ray from the lens centre through the pixel centre; miss = inf".into(),
+        ));
+    }
+    if let Some(a) = settings.adaptive {
+        m.push(("dofray:adaptive_min_spp".into(), a.min_spp.to_string()));
+        m.push(("dofray:adaptive_max_spp".into(), a.max_spp.to_string()));
+        m.push(("dofray:adaptive_threshold".into(), a.threshold.to_string()));
+        m.push((
+            "dofray:adaptive_confidence".into(),
+            a.confidence.to_string(),
+        ));
+    }
+    m.push((
+        "dofray:mean_spp".into(),
+        format!("{:.3}", rendered.mean_spp()),
+    ));
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for (a, n) in Aov::ALL.iter().zip(Aov::NAMES) {
+            assert_eq!(a.name(), *n);
+            assert_eq!(Aov::from_name(n), Some(*a));
+        }
+        assert_eq!(Aov::from_name("Depth"), None);
+    }
+
+    #[test]
+    fn sidecar_next_to_output() {
+        assert_eq!(
+            sidecar_path(Path::new("out/shot.png")),
+            PathBuf::from("out/shot.aovs.exr")
+        );
+        assert_eq!(
+            sidecar_path(Path::new("a.pfm")),
+            PathBuf::from("a.aovs.exr")
+        );
+        assert!(is_exr(Path::new("x.EXR")));
+        assert!(!is_exr(Path::new("x.png")));
+    }
+
+    use crate::render::{self, Rendered};
+    use crate::scene_build::{LoadedScene, Overrides, load_scene_str};
+    use glam::Vec3;
+
+    fn load(text: &str) -> LoadedScene {
+        load_scene_str(
+            text,
+            Path::new("<test>"),
+            Path::new("."),
+            &Overrides::default(),
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    fn render_text(text: &str) -> (LoadedScene, Rendered) {
+        let l = load(text);
+        let r = render::render(&l.scene, &l.settings, None).unwrap();
+        (l, r)
+    }
+
+    fn layer_of<'a>(r: &'a Rendered, name: &str) -> &'a Layer {
+        r.layers
+            .iter()
+            .find(|l| l.name == name)
+            .unwrap_or_else(|| panic!("no layer {name}"))
+    }
+
+    /// Camera at the origin looking down −z; a wall facing it at z = −10
+    /// (albedo 0.5) and a sphere of radius 1 at (1.5, 0, −5).
+    fn wall_scene(lens: &str, aovs: &str, extra: &str) -> String {
+        format!(
+            r#"
+[film]
+width = 64
+height = 48
+aovs = {aovs}
+[render]
+spp = 8
+max_depth = 2
+{extra}
+[camera]
+position = [0, 0, 0]
+look_at = [0, 0, -1]
+fov = 40
+{lens}
+[materials.wall]
+type = "diffuse"
+albedo = 0.5
+[materials.ball]
+type = "diffuse"
+albedo = [0.8, 0.2, 0.1]
+[[shapes]]
+type = "quad"
+corner = [-20, -20, -10]
+edge_u = [40, 0, 0]
+edge_v = [0, 40, 0]
+material = "wall"
+[[shapes]]
+type = "sphere"
+center = [1.5, 0, -5]
+radius = 1
+material = "ball"
+[[lights]]
+type = "directional"
+direction = [0.2, -0.3, -1]
+irradiance = 3
+"#
+        )
+    }
+
+    const THIN: &str = "[camera.lens]\nmodel = \"thin\"\naperture_radius = 0.2\nfocus_distance = 5";
+
+    /// Depth, distance and CoC of the pixel-centre ray, computed here from
+    /// first principles (ray–plane and ray–sphere intersection, thin-lens
+    /// CoC `c_px = 2A·(z − f)/z / (2f·tan(fov/2)/H)`), in f64.
+    /// Also returns the ray–sphere discriminant (near 0: grazing ray).
+    fn expected(x: u32, y: u32) -> (f64, f64, f64, f64) {
+        let (w, h) = (64.0, 48.0);
+        let t = (20f64.to_radians()).tan();
+        let px = 2.0 * t / h;
+        let d = [
+            (x as f64 + 0.5 - w / 2.0) * px,
+            (h / 2.0 - (y as f64 + 0.5)) * px,
+            -1.0,
+        ];
+        let len = (d[0] * d[0] + d[1] * d[1] + 1.0).sqrt();
+        let u = [d[0] / len, d[1] / len, d[2] / len];
+        // Sphere: |t·u − c|² = 1.
+        let c = [1.5, 0.0, -5.0];
+        let b = u[0] * c[0] + u[1] * c[1] + u[2] * c[2];
+        let disc = b * b - (c[0] * c[0] + c[1] * c[1] + c[2] * c[2] - 1.0);
+        let dist = if disc >= 0.0 {
+            b - disc.sqrt()
+        } else {
+            10.0 / -u[2]
+        };
+        let z = dist * -u[2];
+        let (a, f) = (0.2, 5.0);
+        let coc = 2.0 * a * (z - f) / z / (2.0 * f * t / h);
+        (z, dist, coc, disc)
+    }
+
+    #[test]
+    fn depth_distance_and_coc_match_the_geometry() {
+        let (_, r) = render_text(&wall_scene(THIN, r#"["depth", "distance", "coc"]"#, ""));
+        let names: Vec<&str> = r.layers.iter().map(|l| l.name.as_str()).collect();
+        assert_eq!(names, ["depth", "distance", "coc"]);
+        assert_eq!(layer_of(&r, "depth").channels, ["Z"]);
+        assert_eq!(layer_of(&r, "coc").channels, [""]);
+        let (depth, dist, coc) = (
+            &layer_of(&r, "depth").data,
+            &layer_of(&r, "distance").data,
+            &layer_of(&r, "coc").data,
+        );
+        let mut on_sphere = 0;
+        for y in 0..48 {
+            for x in 0..64 {
+                let i = (y * 64 + x) as usize;
+                let (z, d, c, disc) = expected(x, y);
+                // A centre ray grazing the sphere's rim is ill-conditioned
+                // in f32; skip the few such pixels.
+                if disc.abs() < 1e-2 {
+                    continue;
+                }
+                if disc > 0.0 {
+                    on_sphere += 1;
+                }
+                assert!(
+                    (depth[i] as f64 - z).abs() < 1e-4 * z,
+                    "depth at ({x},{y}): {} vs {z}",
+                    depth[i]
+                );
+                assert!(
+                    (dist[i] as f64 - d).abs() < 1e-4 * d,
+                    "distance at ({x},{y}): {} vs {d}",
+                    dist[i]
+                );
+                assert!(
+                    (coc[i] as f64 - c).abs() < 1e-3 * c.abs().max(1.0),
+                    "coc at ({x},{y}): {} vs {c}",
+                    coc[i]
+                );
+                // Planar depth ≤ radial distance, equal on the axis only.
+                assert!(depth[i] <= dist[i] * (1.0 + 1e-6));
+                // In front of the focus plane (sphere front at z ≈ 4) the
+                // CoC is negative, behind it positive.
+                assert_eq!(coc[i] < 0.0, z < 5.0, "sign at ({x},{y})");
+            }
+        }
+        assert!(
+            on_sphere > 50,
+            "the sphere covers part of the frame: {on_sphere}"
+        );
+    }
+
+    #[test]
+    fn misses_have_infinite_depth_and_the_coc_of_infinity() {
+        let text = wall_scene(THIN, r#"["depth", "distance", "coc"]"#, "")
+            .replace("corner = [-20, -20, -10]", "corner = [-0.5, -20, -10]");
+        let (l, r) = render_text(&text);
+        // Pixel (0, 24) looks left of the wall, at nothing.
+        let i = 24 * 64;
+        assert_eq!(layer_of(&r, "depth").data[i], f32::INFINITY);
+        assert_eq!(layer_of(&r, "distance").data[i], f32::INFINITY);
+        let coc_inf = 2.0 * 0.2 / l.scene.camera.pixel_footprint(5.0);
+        assert!((layer_of(&r, "coc").data[i] - coc_inf).abs() < 1e-4 * coc_inf);
+        assert!(coc_inf.is_finite() && coc_inf > 0.0);
+    }
+
+    #[test]
+    fn pinhole_coc_is_zero() {
+        let (_, r) = render_text(&wall_scene("", r#"["coc"]"#, ""));
+        assert!(layer_of(&r, "coc").data.iter().all(|&c| c == 0.0));
+    }
+
+    #[test]
+    fn focus_layer_equals_a_pinhole_render_bit_for_bit() {
+        for adaptive in [false, true] {
+            // Adaptive sampling replaces `spp`.
+            let fix = |t: String| {
+                if adaptive {
+                    t.replace("spp = 8\n", "")
+                } else {
+                    t
+                }
+            };
+            let extra = if adaptive {
+                "adaptive = { min_spp = 4, max_spp = 32, threshold = 0.05 }"
+            } else {
+                ""
+            };
+            let thin_text = fix(wall_scene(THIN, r#"["focus", "spp"]"#, extra));
+            let pin_text = fix(wall_scene(
+                "[camera.lens]\nmodel = \"pinhole\"",
+                "[]",
+                extra,
+            ));
+            let (_, thin) = render_text(&thin_text);
+            let (_, pin) = render_text(&pin_text);
+            let focus = layer_of(&thin, "focus");
+            assert_eq!(focus.channels, ["R", "G", "B"]);
+            let want: Vec<f32> = pin.pixels.iter().flat_map(|c| c.to_array()).collect();
+            assert!(
+                focus.data == want,
+                "focus layer differs from the pinhole render (adaptive: {adaptive})"
+            );
+            // And the defocused beauty does differ.
+            assert_ne!(thin.pixels, pin.pixels);
+        }
+    }
+
+    #[test]
+    fn normal_and_albedo_average_the_first_hits() {
+        let (_, r) = render_text(&wall_scene(THIN, r#"["normal", "albedo"]"#, ""));
+        let (n, a) = (&layer_of(&r, "normal").data, &layer_of(&r, "albedo").data);
+        // Top-left pixel sees only the wall (the sphere is to the right).
+        for (x, y) in [(0usize, 0usize), (5, 40)] {
+            let i = (y * 64 + x) * 3;
+            assert!((Vec3::from_slice(&n[i..i + 3]) - Vec3::Z).length() < 1e-5);
+            assert!((Vec3::from_slice(&a[i..i + 3]) - Vec3::splat(0.5)).length() < 1e-5);
+        }
+        // Somewhere on the sphere's blurred image the albedo is a mix of the
+        // two materials.
+        let mixed = (0..64 * 48).any(|p| {
+            let r = a[3 * p];
+            r > 0.55 && r < 0.75
+        });
+        assert!(mixed);
+    }
+
+    #[test]
+    fn spp_layer_is_constant_without_adaptive() {
+        let (_, r) = render_text(&wall_scene("", r#"["spp"]"#, ""));
+        assert!(layer_of(&r, "spp").data.iter().all(|&v| v == 8.0));
+        assert!(r.spp.iter().all(|&v| v == 8));
+    }
+
+    #[test]
+    fn sidecar_split_for_non_exr_outputs() {
+        let img = OutputImage {
+            rgb: crate::image_io::RgbImage {
+                width: 1,
+                height: 1,
+                pixels: vec![Vec3::ONE],
+            },
+            layers: vec![layer(Aov::Spp, vec![4.0])],
+            metadata: vec![("dofray:spp".into(), "4".into())],
+        };
+        let files = output_files(Path::new("d/x.png"), img.clone());
+        assert_eq!(files.len(), 2);
+        assert!(files[0].1.layers.is_empty());
+        assert_eq!(files[0].1.metadata, img.metadata);
+        assert_eq!(files[1].0, PathBuf::from("d/x.aovs.exr"));
+        assert_eq!(files[1].1, img);
+        assert_eq!(
+            output_files(Path::new("x.exr"), img.clone()),
+            vec![(PathBuf::from("x.exr"), img)]
+        );
+    }
+}
