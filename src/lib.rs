@@ -8,6 +8,7 @@
 pub mod aov;
 pub mod bvh;
 pub mod camera;
+pub mod converge;
 pub mod distribution;
 pub mod film;
 pub mod geometry;
@@ -18,6 +19,7 @@ pub mod light;
 pub mod material;
 pub mod mesh;
 pub mod optics;
+pub mod plot;
 pub mod primitives;
 pub mod render;
 pub mod sampler;
