@@ -222,8 +222,8 @@ impl Transform {
 /// `p` is the surface point, `ng` the unit geometric normal, `w` the
 /// direction the new ray will take. The offset is along `±ng`, on the side
 /// of `w`, and scales with the magnitude of `p` (float error of the hit
-/// point grows with it): `ε = 1e-4 · max(1, ‖p‖∞)` world units... scaled by
-/// [`RAY_EPSILON_REL`].
+/// point grows with it): `ε = RAY_EPSILON_REL · max(1, ‖p‖∞)` world units
+/// (2e-5 · max(1, largest |coordinate|)).
 #[inline]
 pub fn offset_ray_origin(p: Vec3, ng: Vec3, w: Vec3) -> Vec3 {
     let scale = RAY_EPSILON_REL * p.abs().max_element().max(1.0);
