@@ -135,6 +135,7 @@ radiance = 1.0
     }
     assert!(n > 300, "sphere covers {n} pixels");
     let mean = sum / n as f64;
+    eprintln!("white furnace: mean {mean:.5} over {n} pixels (expected 0.8)");
     // The mean over hundreds of pixels has a standard error well under
     // 0.1 %: a 0.5 % tolerance detects any bias of that size.
     assert!(
@@ -240,6 +241,9 @@ material = "glow"
     );
     let area = values.iter().filter(|&&v| v > 0.5 * plateau).count() as f64;
     let measured = 2.0 * (area / std::f64::consts::PI).sqrt();
+    eprintln!(
+        "CoC: measured {measured:.2} px, predicted {expected:.2} px (c = {coc:.2}, d = {d:.2})"
+    );
     assert!(
         (measured - expected).abs() / expected < 0.03,
         "measured blob diameter {measured:.2} px, thin-lens prediction {expected:.2} px (c = {coc:.2} px, sphere image d = {d:.2} px)"
