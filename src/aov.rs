@@ -306,17 +306,11 @@ mod tests {
     }
 
     use crate::render::{self, Rendered};
-    use crate::scene_build::{LoadedScene, Overrides, load_scene_str};
+    use crate::scene_build::{LoadedScene, load_scene_text};
     use glam::Vec3;
 
     fn load(text: &str) -> LoadedScene {
-        load_scene_str(
-            text,
-            Path::new("<test>"),
-            Path::new("."),
-            &Overrides::default(),
-        )
-        .unwrap_or_else(|e| panic!("{e}"))
+        load_scene_text(text).unwrap_or_else(|e| panic!("{e}"))
     }
 
     fn render_text(text: &str) -> (LoadedScene, Rendered) {

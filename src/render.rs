@@ -511,17 +511,10 @@ fn render_tile(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene_build::{LoadedScene, Overrides, load_scene_str};
-    use std::path::Path;
+    use crate::scene_build::{LoadedScene, load_scene_text};
 
     fn load(text: &str) -> LoadedScene {
-        load_scene_str(
-            text,
-            Path::new("<test>"),
-            Path::new("."),
-            &Overrides::default(),
-        )
-        .unwrap_or_else(|e| panic!("{e}"))
+        load_scene_text(text).unwrap_or_else(|e| panic!("{e}"))
     }
 
     /// Left half: a checker wall far out of focus; right half: a checker

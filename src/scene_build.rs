@@ -117,6 +117,18 @@ pub fn load_scene_file(path: &Path, overrides: &Overrides) -> Result<LoadedScene
     load_scene_str(&text, path, &base, overrides)
 }
 
+/// Builds a scene held in memory, with no command-line overrides; it is
+/// named `<inline>` in errors and relative asset paths resolve against the
+/// current folder. For tests and embedding.
+pub fn load_scene_text(text: &str) -> Result<LoadedScene, SceneError> {
+    load_scene_str(
+        text,
+        Path::new("<inline>"),
+        Path::new("."),
+        &Overrides::default(),
+    )
+}
+
 /// Builds a scene from text; `file` names it in errors, `base_dir` anchors
 /// relative asset paths.
 pub fn load_scene_str(

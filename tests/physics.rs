@@ -1,18 +1,12 @@
 //! Known-answer renders: the path tracer and the camera against physics.
 
 use dofray::render::{self, Rendered};
-use dofray::scene_build::{LoadedScene, Overrides, load_scene_str};
+use dofray::scene_build::{LoadedScene, Overrides, load_scene_str, load_scene_text};
 use std::f32::consts::PI;
 use std::path::Path;
 
 fn load(text: &str) -> LoadedScene {
-    load_scene_str(
-        text,
-        Path::new("<test>"),
-        Path::new("."),
-        &Overrides::default(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
+    load_scene_text(text).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn render_text(text: &str) -> Rendered {

@@ -4,17 +4,10 @@
 use dofray::camera::Lens;
 use dofray::render::{self, Rendered};
 use dofray::sampler::{SamplerKind, grid_dims};
-use dofray::scene_build::{LoadedScene, Overrides, load_scene_str};
-use std::path::Path;
+use dofray::scene_build::{LoadedScene, load_scene_text};
 
 fn load(text: &str) -> LoadedScene {
-    load_scene_str(
-        text,
-        Path::new("<test>"),
-        Path::new("."),
-        &Overrides::default(),
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
+    load_scene_text(text).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn render_loaded(l: &LoadedScene) -> Rendered {
