@@ -549,8 +549,12 @@ fn intersect_triangle(
     let bz = r.sz * b[kz];
     let cz = r.sz * c[kz];
     let ts = u * az + v * bz + w * cz;
-    let (ts_abs, det_abs) = if det < 0.0 { (-ts, -det) } else { (ts, det) };
-    if ts_abs <= 0.0 || ts_abs >= t_max * det_abs {
+    // Same sign as t; no early `ts >= t_max·det` cull: that product rounds
+    // differently from `t = ts/det`, which made the closest of two hits a
+    // hair apart (a vertex shared by two meshes) depend on the order the
+    // triangles were tested in. Every primitive is accepted on its own
+    // computed `t < t_max`, so BVH and brute force agree exactly.
+    if ts == 0.0 || (ts < 0.0) != (det < 0.0) {
         return None;
     }
     let inv = 1.0 / det;
@@ -1329,7 +1333,10 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(256))]
+        // 256 cases by default; soak with `PROPTEST_CASES=100000 cargo test
+        // --release --lib bvh_matches`. Failures found in CI are kept in
+        // proptest-regressions/primitives.txt and replayed first.
+        #![proptest_config(ProptestConfig::default())]
         #[test]
         fn bvh_matches_brute_force(
             prims in prop::collection::vec(prim_strategy(), 1..120),
