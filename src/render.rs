@@ -3,8 +3,8 @@
 //! Every pixel's value depends only on the scene, the seed, the sampler
 //! and the sample count: the image is bit-identical whatever the number
 //! of threads or the order tiles finish in. With adaptive sampling
-//! ([`Adaptive`]) the number of samples of a pixel is decided from that
-//! pixel's own samples only, so this still holds.
+//! ([`Adaptive`]) the image is rendered in rounds and which pixels go on
+//! is decided on the whole image between rounds, so this still holds.
 //!
 //! Besides the beauty image a render can produce AOV layers
 //! ([`crate::aov`]): first-hit normal and albedo are accumulated in the
@@ -75,17 +75,23 @@ impl Settings {
 /// Adaptive sampling (`[render] adaptive = { min_spp, max_spp, threshold,
 /// confidence }`).
 ///
-/// A pixel takes samples in batches of `min_spp` (sample indices continue
-/// across batches, so the sampler's sequence stays valid; for `sobol` make
-/// `min_spp` a power of two). After each batch, with `n` samples of
-/// luminance `Y = 0.2126 R + 0.7152 G + 0.0722 B`, running mean `μ` and
-/// unbiased variance `s²` (Welford), it stops when the relative error of
-/// the mean at the confidence level is below the threshold,
+/// The image is rendered in rounds. The first gives every pixel `min_spp`
+/// samples; each further round doubles the samples of every pixel still
+/// active (`min_spp`, `2·min_spp`, `4·min_spp`, …, capped at `max_spp`;
+/// sample indices continue, so the sampler's sequence stays valid, and with
+/// a power-of-two `min_spp` every count is a power of two, as `sobol`
+/// wants). After a round, with `n` samples of luminance
+/// `Y = 0.2126 R + 0.7152 G + 0.0722 B`, running mean `μ` and unbiased
+/// variance `s²` (Welford), a pixel's relative error at the confidence
+/// level is
 ///
-/// `z · sqrt(s² / n) / max(μ, ADAPTIVE_FLOOR) < threshold`,
+/// `e = z · sqrt(s² / n) / max(μ, ADAPTIVE_FLOOR)`,
 ///
-/// with `z = Φ⁻¹((1 + confidence) / 2)` (1.96 for 0.95), or when
-/// `n = max_spp`. The decision depends only on the pixel's own samples.
+/// with `z = Φ⁻¹((1 + confidence) / 2)` (1.96 for 0.95). A pixel stops
+/// when `e` of every pixel of its 3×3 neighbourhood is below the
+/// threshold, or at `max_spp`. Pooling over the neighbourhood keeps a pixel
+/// whose first samples happened to miss a small bright feature (a bokeh
+/// highlight its neighbours see) from stopping early with a biased value.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Adaptive {
     /// Samples of the first batch, and batch size (≥ 2; default 16).
@@ -123,16 +129,18 @@ impl Adaptive {
         normal_quantile(0.5 * (1.0 + self.confidence as f64))
     }
 
-    /// Whether a pixel with `n` samples, luminance mean `mean` and sum of
-    /// squared deviations `m2` has converged.
+    /// The relative error of a pixel mean at the confidence level,
+    /// `z · sqrt(s² / n) / max(μ, ADAPTIVE_FLOOR)`, for `n` samples of
+    /// luminance mean `mean` and sum of squared deviations `m2`
+    /// (`s² = m2 / (n − 1)`); infinite for `n < 2`.
     #[inline]
-    fn converged(&self, z: f64, n: u32, mean: f64, m2: f64) -> bool {
+    pub fn rel_error(&self, z: f64, n: u32, mean: f64, m2: f64) -> f64 {
         if n < 2 {
-            return false;
+            return f64::INFINITY;
         }
         let n = n as f64;
-        let se = (m2 / (n - 1.0) / n).sqrt();
-        z * se < self.threshold as f64 * mean.max(ADAPTIVE_FLOOR)
+        let se = (m2.max(0.0) / (n - 1.0) / n).sqrt();
+        z * se / mean.max(ADAPTIVE_FLOOR)
     }
 }
 
@@ -255,8 +263,10 @@ impl Rendered {
     }
 }
 
-/// Progress reporting hook: called with (tiles done, tiles total); a
-/// render with the `focus` AOV counts its tiles twice.
+/// Progress reporting hook: called with (tiles done, tiles total). Every
+/// round of adaptive sampling counts all tiles (those with no pixel left
+/// to sample at once), and a render with the `focus` AOV counts its tiles
+/// twice.
 pub type Progress<'a> = &'a (dyn Fn(u64, u64) + Sync);
 
 /// Renders the scene. `progress` is called as tiles finish.
@@ -278,7 +288,7 @@ pub fn render(
     let n_tiles = (w.div_ceil(TILE) * h.div_ceil(TILE)) as u64;
     let ticker = Ticker {
         done: AtomicU64::new(0),
-        total: n_tiles * if want_focus { 2 } else { 1 },
+        total: n_tiles * round_targets(settings).len() as u64 * if want_focus { 2 } else { 1 },
         progress,
     };
     let start = Instant::now();
@@ -347,6 +357,15 @@ struct Ticker<'a> {
     progress: Option<Progress<'a>>,
 }
 
+impl Ticker<'_> {
+    fn add(&self, tiles: u64) {
+        let d = self.done.fetch_add(tiles, Ordering::Relaxed) + tiles;
+        if let Some(p) = self.progress {
+            p(d.min(self.total), self.total);
+        }
+    }
+}
+
 /// One pass over the image with one camera.
 struct Pass {
     pixels: Vec<Vec3>,
@@ -357,16 +376,72 @@ struct Pass {
     rays: u64,
 }
 
-/// What one pixel of a pass gives.
-#[derive(Clone, Copy)]
-struct PixelOut {
-    rgb: Vec3,
+/// Running state of one pixel across the rounds of a pass.
+#[derive(Clone, Copy, Default)]
+struct PixelAcc {
+    /// Sum of the weighted sample radiances.
+    sum: Vec3,
+    /// Sums of first-hit normal and albedo (when asked for).
     normal: Vec3,
     albedo: Vec3,
-    spp: u32,
+    /// Welford running mean and sum of squared deviations of luminance.
+    mean: f64,
+    m2: f64,
+    /// Samples taken.
+    n: u32,
 }
 
-/// Renders all tiles with `camera` on the current rayon pool.
+/// Sample counts after each round of a pass: `[spp]` without adaptive
+/// sampling; with it `min_spp, 2·min_spp, 4·min_spp, …, max_spp`.
+fn round_targets(settings: &Settings) -> Vec<u32> {
+    match settings.adaptive {
+        None => vec![settings.spp],
+        Some(a) => {
+            let mut t = vec![a.min_spp];
+            while *t.last().unwrap() < a.max_spp {
+                let next = t.last().unwrap().saturating_mul(2).min(a.max_spp);
+                t.push(next);
+            }
+            t
+        }
+    }
+}
+
+/// Which pixels go on after a round: those below `max_spp` whose pooled
+/// error, the largest [`Adaptive::rel_error`] over the pixel and its eight
+/// neighbours, is at or above the threshold.
+fn still_active(acc: &[PixelAcc], w: u32, h: u32, a: &Adaptive) -> Vec<bool> {
+    let z = a.z();
+    let err: Vec<f64> = acc
+        .iter()
+        .map(|p| a.rel_error(z, p.n, p.mean, p.m2))
+        .collect();
+    let (w, h) = (w as usize, h as usize);
+    // Separable 3×3 maximum: rows, then columns.
+    let mut rows = vec![0.0f64; err.len()];
+    for y in 0..h {
+        for x in 0..w {
+            let r = &err[y * w + x.saturating_sub(1)..=y * w + (x + 1).min(w - 1)];
+            rows[y * w + x] = r.iter().copied().fold(0.0, f64::max);
+        }
+    }
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let pooled = (y.saturating_sub(1)..=(y + 1).min(h - 1))
+                .map(|yy| rows[yy * w + x])
+                .fold(0.0, f64::max);
+            acc[i].n < a.max_spp && pooled >= a.threshold as f64
+        })
+        .collect()
+}
+
+/// Renders all tiles with `camera` on the current rayon pool, in rounds
+/// ([`round_targets`]): every round brings each active pixel to the
+/// round's sample count; after a round the adaptive test
+/// ([`still_active`]) decides which pixels go on. Decisions are made on
+/// the whole image between rounds, so they do not depend on the order in
+/// which tiles finish or on the thread count.
 fn render_pass(
     scene: &Scene,
     camera: &Camera,
@@ -377,135 +452,122 @@ fn render_pass(
     let (w, h) = (settings.width, settings.height);
     let tiles_x = w.div_ceil(TILE);
     let tiles_y = h.div_ceil(TILE);
-    let sampler = Sampler::new(settings.sampler, settings.max_spp(), settings.seed);
-    let tiles: Vec<(Vec<PixelOut>, u64)> = (0..tiles_x * tiles_y)
-        .into_par_iter()
-        .map(|t| {
-            let (tx, ty) = (t % tiles_x, t / tiles_x);
-            let out = render_tile(
-                scene,
-                camera,
-                settings,
-                &sampler,
-                want_hits,
-                tx * TILE,
-                ty * TILE,
-            );
-            let d = ticker.done.fetch_add(1, Ordering::Relaxed) + 1;
-            if let Some(p) = ticker.progress {
-                p(d, ticker.total);
-            }
-            out
-        })
-        .collect();
+    let n_tiles = tiles_x * tiles_y;
+    let targets = round_targets(settings);
+    let sampler =
+        Sampler::new(settings.sampler, settings.max_spp(), settings.seed).with_rounds(&targets);
     let n = (w * h) as usize;
-    let mut pass = Pass {
-        pixels: vec![Vec3::ZERO; n],
+    let mut acc = vec![PixelAcc::default(); n];
+    let mut active = vec![true; n];
+    let mut rays = 0u64;
+    for (round, &target) in targets.iter().enumerate() {
+        let tile_pixels = |t: u32| {
+            let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
+            let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+            (y0..y1).flat_map(move |y| (x0..x1).map(move |x| (x, y, (y * w + x) as usize)))
+        };
+        let work: Vec<u32> = (0..n_tiles)
+            .filter(|&t| tile_pixels(t).any(|(_, _, k)| active[k]))
+            .collect();
+        // Per tile: the updated pixels (image index, state) and its rays.
+        let results: Vec<(Vec<(usize, PixelAcc)>, u64)> = work
+            .par_iter()
+            .map(|&t| {
+                let mut tile_rays = 0u64;
+                let out = tile_pixels(t)
+                    .filter(|&(_, _, k)| active[k])
+                    .map(|(x, y, k)| {
+                        let mut p = acc[k];
+                        tile_rays += sample_pixel(
+                            scene, camera, settings, &sampler, want_hits, x, y, target, &mut p,
+                        );
+                        (k, p)
+                    })
+                    .collect();
+                ticker.add(1);
+                (out, tile_rays)
+            })
+            .collect();
+        for (out, r) in results {
+            rays += r;
+            for (k, p) in out {
+                acc[k] = p;
+            }
+        }
+        // Tiles of rounds that are not run still count for the progress.
+        ticker.add(n_tiles as u64 - work.len() as u64);
+        match settings.adaptive {
+            Some(a) if round + 1 < targets.len() => {
+                active = still_active(&acc, w, h, &a);
+                if !active.contains(&true) {
+                    ticker.add(n_tiles as u64 * (targets.len() - round - 1) as u64);
+                    break;
+                }
+            }
+            _ => {}
+        }
+    }
+    let avg = |v: Vec3, p: &PixelAcc| v / p.n.max(1) as f32;
+    Pass {
+        pixels: acc.iter().map(|p| avg(p.sum, p)).collect(),
         normal: if want_hits {
-            vec![Vec3::ZERO; n]
+            acc.iter().map(|p| avg(p.normal, p)).collect()
         } else {
             Vec::new()
         },
         albedo: if want_hits {
-            vec![Vec3::ZERO; n]
+            acc.iter().map(|p| avg(p.albedo, p)).collect()
         } else {
             Vec::new()
         },
-        spp: vec![0; n],
-        rays: 0,
-    };
-    for (t, (tile, r)) in tiles.into_iter().enumerate() {
-        pass.rays += r;
-        let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
-        let tw = TILE.min(w - x0);
-        for (i, c) in tile.into_iter().enumerate() {
-            let (x, y) = (x0 + i as u32 % tw, y0 + i as u32 / tw);
-            let k = (y * w + x) as usize;
-            pass.pixels[k] = c.rgb;
-            pass.spp[k] = c.spp;
-            if want_hits {
-                pass.normal[k] = c.normal;
-                pass.albedo[k] = c.albedo;
-            }
-        }
+        spp: acc.iter().map(|p| p.n).collect(),
+        rays,
     }
-    pass
 }
 
-/// Renders the tile with top-left pixel `(x0, y0)`; returns its pixels
-/// (row-major within the tile) and the number of rays traced.
-fn render_tile(
+/// Takes samples `p.n .. target` of pixel `(x, y)` into `p`; returns the
+/// rays traced. Sample indices continue across rounds, so a pixel's
+/// samples are those of a uniform render, summed in the same order.
+#[allow(clippy::too_many_arguments)]
+fn sample_pixel(
     scene: &Scene,
     camera: &Camera,
     settings: &Settings,
     sampler: &Sampler,
     want_hits: bool,
-    x0: u32,
-    y0: u32,
-) -> (Vec<PixelOut>, u64) {
-    let x1 = (x0 + TILE).min(settings.width);
-    let y1 = (y0 + TILE).min(settings.height);
-    let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+    x: u32,
+    y: u32,
+    target: u32,
+    p: &mut PixelAcc,
+) -> u64 {
     let mut rays = 0u64;
-    // Without adaptive sampling: one batch of `spp` samples.
-    let (first, batch, max) = match settings.adaptive {
-        Some(a) => (a.min_spp, a.min_spp, a.max_spp),
-        None => (settings.spp, settings.spp, settings.spp),
-    };
-    let z = settings.adaptive.map_or(0.0, |a| a.z());
-    for y in y0..y1 {
-        for x in x0..x1 {
-            let mut sum = Vec3::ZERO;
-            let (mut normal, mut albedo) = (Vec3::ZERO, Vec3::ZERO);
-            // Welford running mean and squared deviations of luminance.
-            let (mut mean, mut m2) = (0.0f64, 0.0f64);
-            let mut n = 0u32;
-            let mut end = first;
-            loop {
-                for i in n..end {
-                    let mut s = sampler.start(x, y, i);
-                    let offset = settings.filter.sample(s.pixel_2d());
-                    let film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + offset;
-                    let lens = s.lens_2d();
-                    let (ray, cam_weight) = camera.generate_ray_weighted(film, lens);
-                    let ps = integrator::trace(scene, ray, &mut s, settings.max_depth);
-                    rays += ps.rays as u64;
-                    // A non-finite sample (numerical accident) must not
-                    // poison the pixel.
-                    let c = if ps.radiance.is_finite() {
-                        ps.radiance * cam_weight
-                    } else {
-                        Vec3::ZERO
-                    };
-                    sum += c;
-                    let d = luminance(c) as f64 - mean;
-                    mean += d / (i + 1) as f64;
-                    m2 += d * (luminance(c) as f64 - mean);
-                    if want_hits && let Some(hit) = ps.first_hit {
-                        normal += hit.normal;
-                        albedo += hit.albedo;
-                    }
-                }
-                n = end;
-                if n >= max
-                    || settings
-                        .adaptive
-                        .is_some_and(|a| a.converged(z, n, mean, m2))
-                {
-                    break;
-                }
-                end = (n + batch).min(max);
-            }
-            let inv = 1.0 / n as f32;
-            out.push(PixelOut {
-                rgb: sum / n as f32,
-                normal: normal * inv,
-                albedo: albedo * inv,
-                spp: n,
-            });
+    for i in p.n..target {
+        let mut s = sampler.start(x, y, i);
+        let offset = settings.filter.sample(s.pixel_2d());
+        let film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + offset;
+        let lens = s.lens_2d();
+        let (ray, cam_weight) = camera.generate_ray_weighted(film, lens);
+        let ps = integrator::trace(scene, ray, &mut s, settings.max_depth);
+        rays += ps.rays as u64;
+        // A non-finite sample (numerical accident) must not poison the
+        // pixel.
+        let c = if ps.radiance.is_finite() {
+            ps.radiance * cam_weight
+        } else {
+            Vec3::ZERO
+        };
+        p.sum += c;
+        let y_lum = luminance(c) as f64;
+        let d = y_lum - p.mean;
+        p.mean += d / (i + 1) as f64;
+        p.m2 += d * (y_lum - p.mean);
+        if want_hits && let Some(hit) = ps.first_hit {
+            p.normal += hit.normal;
+            p.albedo += hit.albedo;
         }
     }
-    (out, rays)
+    p.n = p.n.max(target);
+    rays
 }
 
 #[cfg(test)]
@@ -642,7 +704,13 @@ irradiance = 3
         // Batches continue the sample indices: a pixel that ran to max_spp
         // took exactly the samples of a uniform max_spp render, summed in
         // the same order.
-        let l = load(&SPLIT.replace("threshold = 0.05", "threshold = 1e-4"));
+        // (Sequences only: `stratified` stratifies each adaptive round on
+        // its own, see `Sampler::with_rounds`.)
+        let l = load(
+            &SPLIT
+                .replace("threshold = 0.05", "threshold = 1e-4")
+                .replace("max_depth = 2", "max_depth = 2\nsampler = \"sobol\""),
+        );
         let adaptive = render(&l.scene, &l.settings, None).unwrap();
         let mut uniform = l.settings.clone();
         uniform.adaptive = None;

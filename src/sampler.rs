@@ -155,6 +155,10 @@ pub struct Sampler {
     pub seed: u64,
     /// Stratification grid (columns, rows), `cols·rows = spp`.
     grid: (u32, u32),
+    /// `stratified` / `uniform` under adaptive sampling: the rounds, each
+    /// `(first index, count, grid)`, each stratified on its own (see
+    /// [`Sampler::with_rounds`]); empty = one stratification of `spp`.
+    rounds: Vec<(u32, u32, (u32, u32))>,
     /// `zsobol`: log₂ of spp rounded up to a power of 2.
     log2_spp: u32,
 }
@@ -167,8 +171,54 @@ impl Sampler {
             spp,
             seed,
             grid: grid_dims(spp),
+            rounds: Vec::new(),
             log2_spp: spp.next_power_of_two().trailing_zeros(),
         }
+    }
+
+    /// For adaptive sampling: the sample counts a pixel can stop at,
+    /// ascending (`targets`, the last = `spp`). `stratified` and `uniform`
+    /// then stratify each round, the samples `targets[j-1] .. targets[j]`,
+    /// on its own grid ([`grid_dims`] of its count; the first round keeps
+    /// the cell permutation of a plain render), so a pixel that stops
+    /// after any round has whole strata: one stratification of all `spp`
+    /// samples would leave a pixel that stops at `spp / 8` with an eighth
+    /// of the cells, which is no better than independent samples. The
+    /// other samplers are sequences already and ignore this.
+    pub fn with_rounds(mut self, targets: &[u32]) -> Self {
+        let mut start = 0;
+        self.rounds = targets
+            .iter()
+            .filter_map(|&t| {
+                let t = t.min(self.spp);
+                (t > start).then(|| {
+                    let r = (start, t - start, grid_dims(t - start));
+                    start = t;
+                    r
+                })
+            })
+            .collect();
+        if self.rounds.len() <= 1 {
+            self.rounds.clear();
+        }
+        self
+    }
+
+    /// The stratification sample `index` belongs to: (index within it,
+    /// its count, its grid, a salt for its cell permutations: 0 for the
+    /// first).
+    #[inline]
+    fn stratum_set(&self, index: u32) -> (u32, u32, (u32, u32), u64) {
+        if self.rounds.is_empty() {
+            return (index % self.spp, self.spp, self.grid, 0);
+        }
+        let j = self
+            .rounds
+            .partition_point(|&(start, _, _)| start <= index)
+            .saturating_sub(1);
+        let (start, count, grid) = self.rounds[j];
+        let salt = if start == 0 { 0 } else { mix64(start as u64) };
+        ((index - start) % count, count, grid, salt)
     }
 
     /// The stratification grid (columns, rows).
@@ -245,8 +295,8 @@ impl SampleStream<'_> {
         match s.kind {
             SamplerKind::Independent => self.random(d, self.index),
             SamplerKind::Stratified | SamplerKind::Uniform => {
-                let n = s.spp;
-                let cell = permute(self.index % n, n, self.dim_hash(d) as u32);
+                let (local, n, _, salt) = s.stratum_set(self.index);
+                let cell = permute(local, n, (self.dim_hash(d) ^ salt) as u32);
                 let j = if s.kind == SamplerKind::Uniform {
                     0.5
                 } else {
@@ -333,13 +383,12 @@ impl SampleStream<'_> {
     /// the pixel, the lens and the integrator's pairs.
     fn grid_2d(&self, d: u32) -> Vec2 {
         let s = self.sampler;
-        let (cols, rows) = s.grid;
-        let n = cols * rows;
+        let (local, n, (cols, rows), salt) = s.stratum_set(self.index);
         // The seed must be hashed *after* combining pixel and dimension:
         // `(pixel_hash ^ c_d) as u32` gives the pixel and lens pairs seeds
         // that differ by a constant xor, which correlates the pixel and lens
         // cells (through `permute`'s final offset) and biases the estimate.
-        let cell = permute(self.index % n, n, self.dim_hash(d) as u32);
+        let cell = permute(local, n, (self.dim_hash(d) ^ salt) as u32);
         let (cx, cy) = (cell % cols, cell / cols);
         let (jx, jy) = if s.kind == SamplerKind::Uniform {
             (0.5, 0.5)
@@ -609,6 +658,42 @@ mod tests {
             }
             assert!(pix.iter().all(|&c| c == 1), "{pix:?}");
             assert!(lens.iter().all(|&c| c == 1), "{lens:?}");
+        }
+    }
+
+    #[test]
+    fn stratified_rounds_are_each_stratified() {
+        // Adaptive rounds 16, 32, 64, 100: samples 0..16, 16..32, 32..64 and
+        // 64..100 each put one sample in every cell of their own grid, for
+        // the pixel, the lens and an integrator pair and 1D value.
+        let targets = [16u32, 32, 64, 100];
+        let s = Sampler::new(SamplerKind::Stratified, 100, 3).with_rounds(&targets);
+        let plain = Sampler::new(SamplerKind::Stratified, 16, 3);
+        let mut start = 0;
+        for &end in &targets {
+            let n = end - start;
+            let (cols, rows) = grid_dims(n);
+            let mut counts = vec![vec![0u32; n as usize]; 4];
+            for i in start..end {
+                let mut st = s.start(5, 9, i);
+                let pts = [st.pixel_2d(), st.lens_2d(), st.get_2d()];
+                for (k, v) in pts.iter().enumerate() {
+                    let c =
+                        (v.x * cols as f32) as usize + (v.y * rows as f32) as usize * cols as usize;
+                    counts[k][c] += 1;
+                }
+                counts[3][(st.get_1d() * n as f32) as usize] += 1;
+                if end == 16 {
+                    // The first round is exactly a plain 16-sample render.
+                    let mut p = plain.start(5, 9, i);
+                    assert_eq!(pts[0], p.pixel_2d());
+                    assert_eq!(pts[1], p.lens_2d());
+                }
+            }
+            for c in &counts {
+                assert!(c.iter().all(|&k| k == 1), "round {start}..{end}: {c:?}");
+            }
+            start = end;
         }
     }
 

@@ -9,7 +9,7 @@
 //! ```
 //!
 //! For each seed it renders the uniform image at `UNIFORM_SPP` with the
-//! `sobol` sampler if there is one (else `stratified`), then searches the
+//! `sobol` sampler (the adaptive render uses the same), then searches the
 //! adaptive threshold (bisection) for the largest sample count not above
 //! the uniform one, and compares relative MSE ([`render::relative_mse`])
 //! against the reference (independent sampler, so it shares no pattern or
@@ -26,7 +26,19 @@ use std::path::Path;
 
 const WIDTH: i64 = 160;
 const HEIGHT: i64 = 120;
+/// Defaults of the figures the docs report; each can be changed with an
+/// environment variable (`ADAPTIVE_UNIFORM_SPP`, `ADAPTIVE_MIN_SPP`,
+/// `ADAPTIVE_MAX_SPP`, `ADAPTIVE_SAMPLER`) to measure other settings.
 const UNIFORM_SPP: u32 = 32;
+const MIN_SPP: u32 = 16;
+const MAX_SPP: u32 = 128;
+
+fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
 const REFERENCE_SPP: u32 = 2048;
 
 fn render_with(scene: &Scene, s: &Settings) -> Rendered {
@@ -59,7 +71,13 @@ fn adaptive_vs_uniform_at_equal_samples() {
     let loaded = load_scene_file(&path, &overrides).unwrap_or_else(|e| panic!("{e}"));
     let scene = &loaded.scene;
     let base = loaded.settings.clone();
-    let sampler = SamplerKind::from_name("sobol").unwrap_or(SamplerKind::Stratified);
+    let uniform_spp: u32 = env_or("ADAPTIVE_UNIFORM_SPP", UNIFORM_SPP);
+    let (min_spp, max_spp) = (
+        env_or("ADAPTIVE_MIN_SPP", MIN_SPP),
+        env_or("ADAPTIVE_MAX_SPP", MAX_SPP),
+    );
+    let sampler_name: String = env_or("ADAPTIVE_SAMPLER", "sobol".to_string());
+    let sampler = SamplerKind::from_name(&sampler_name).expect("sampler name");
 
     let mut reference_settings = base.clone();
     reference_settings.adaptive = None;
@@ -70,7 +88,7 @@ fn adaptive_vs_uniform_at_equal_samples() {
 
     let w = WIDTH as usize;
     println!(
-        "scene {} at {WIDTH}x{HEIGHT}, reference {REFERENCE_SPP} spp, sampler {}",
+        "scene {} at {WIDTH}x{HEIGHT}, reference {REFERENCE_SPP} spp, sampler {}, adaptive min {min_spp} max {max_spp}",
         path.display(),
         sampler.name()
     );
@@ -78,7 +96,7 @@ fn adaptive_vs_uniform_at_equal_samples() {
     for seed in [1u64, 2] {
         let mut uniform = base.clone();
         uniform.adaptive = None;
-        uniform.spp = UNIFORM_SPP;
+        uniform.spp = uniform_spp;
         uniform.sampler = sampler;
         uniform.seed = seed;
         let u = render_with(scene, &uniform);
@@ -89,20 +107,20 @@ fn adaptive_vs_uniform_at_equal_samples() {
         let adaptive_settings = |threshold: f32| {
             let mut s = uniform.clone();
             s.adaptive = Some(Adaptive {
-                min_spp: 16,
-                max_spp: 128,
+                min_spp,
+                max_spp,
                 threshold,
                 confidence: 0.95,
             });
-            s.spp = 128;
+            s.spp = max_spp;
             s
         };
-        let (mut lo, mut hi) = (1e-3f32.ln(), 1.0f32.ln());
+        let (mut lo, mut hi) = (1e-3f32.ln(), 1e3f32.ln());
         let mut best: Option<Rendered> = None;
-        for _ in 0..14 {
+        for _ in 0..18 {
             let mid = 0.5 * (lo + hi);
             let r = render_with(scene, &adaptive_settings(mid.exp()));
-            if r.mean_spp() <= UNIFORM_SPP as f64 {
+            if r.mean_spp() <= uniform_spp as f64 {
                 hi = mid;
                 best = Some(r);
             } else {
@@ -118,7 +136,7 @@ fn adaptive_vs_uniform_at_equal_samples() {
             / (a.spp.len() / 2) as f64;
         let mean_right = 2.0 * a.mean_spp() - mean_left;
         println!(
-            "seed {seed}: uniform {UNIFORM_SPP} spp relMSE {e_u:.5} (left {:.5}, right {:.5}); adaptive threshold {:.4}, mean {:.2} spp (left {mean_left:.1}, right {mean_right:.1}) relMSE {e_a:.5} (left {:.5}, right {:.5}); adaptive/uniform = {:.3}",
+            "seed {seed}: uniform {uniform_spp} spp relMSE {e_u:.5} (left {:.5}, right {:.5}); adaptive threshold {:.4}, mean {:.2} spp (left {mean_left:.1}, right {mean_right:.1}) relMSE {e_a:.5} (left {:.5}, right {:.5}); adaptive/uniform = {:.3}",
             rel_mse_cols(&u.pixels, &reference, 0, w / 2),
             rel_mse_cols(&u.pixels, &reference, w / 2, w),
             hi.exp(),
@@ -127,7 +145,7 @@ fn adaptive_vs_uniform_at_equal_samples() {
             rel_mse_cols(&a.pixels, &reference, w / 2, w),
             e_a / e_u
         );
-        assert!(a.mean_spp() <= UNIFORM_SPP as f64);
+        assert!(a.mean_spp() <= uniform_spp as f64);
         ratios.push(e_a / e_u);
     }
     let mean_ratio = ratios.iter().sum::<f64>() / ratios.len() as f64;
