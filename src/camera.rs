@@ -519,6 +519,63 @@ impl Camera {
         }
     }
 
+    /// Lens light sampling ([`crate::integrator::connect_lens`]): the
+    /// focal point of film position `film`, world space, the point `P`
+    /// that the ray from every lens point passes through (see
+    /// [`Camera::generate_ray_weighted`]). `None` without a thin-lens
+    /// aperture at the eye (pinhole, image-plane model) and where a tilted
+    /// plane of focus is at infinity for this film position.
+    pub fn lens_focal_point(&self, film: Vec2) -> Option<Vec3> {
+        let Lens::Thin { focus_distance, .. } = &self.lens else {
+            return None;
+        };
+        let q = self.film_to_plane(film);
+        let p = if self.tilt_g == Vec2::ZERO {
+            q * *focus_distance
+        } else {
+            let gq = self.tilt_g.dot(q.truncate()) + q.z / *focus_distance;
+            if gq > 1e-12 {
+                q / gq
+            } else {
+                return None;
+            }
+        };
+        Some(self.frame.to_world_point(p))
+    }
+
+    /// Thin lens: for a lens point `l` (camera space, in the plane z = 0,
+    /// world units), the density with which [`Camera::generate_ray_weighted`]
+    /// picks it, per world-unit² of lens area,
+    /// `pdf = aperture_pdf(a) / (aperture_radius²·aspect)` with `a` its unit
+    /// aperture point, and the weight its ray carries (aperture tint ×
+    /// exposure, 0 where the cat's-eye stop blocks it). `None` outside the
+    /// aperture or for another lens model.
+    pub fn lens_pdf_weight(&self, film: Vec2, l: Vec2) -> Option<(f32, Vec3)> {
+        let Lens::Thin {
+            aperture_radius,
+            aperture,
+            ..
+        } = &self.lens
+        else {
+            return None;
+        };
+        let o = &self.options;
+        // Unit lens radii, after the anamorphic squeeze (as in
+        // `generate_ray_weighted`), then the aperture's own coordinates.
+        let a = l / *aperture_radius;
+        let (pdf, mut weight) = aperture.pdf_weight(Vec2::new(a.x / o.aspect, a.y))?;
+        if o.exposure != 1.0 {
+            weight *= o.exposure;
+        }
+        if o.cat_eye > 0.0 {
+            let c2 = -o.cat_eye * self.inv_half_diag * self.film_to_plane(film).truncate();
+            if (a - c2).length_squared() > 1.0 {
+                weight = Vec3::ZERO;
+            }
+        }
+        Some((pdf / (aperture_radius * aperture_radius * o.aspect), weight))
+    }
+
     /// The image-plane model's ray, built literally as the write-up does
     /// (camera space, eye `e` at the origin, image plane at `z = d`):
     ///

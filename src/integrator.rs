@@ -66,8 +66,28 @@ struct LightSample {
     shadow_t: f32,
 }
 
-/// Estimates the radiance arriving along `ray`.
-pub fn trace(scene: &Scene, ray: Ray, s: &mut SampleStream, max_depth: i32) -> PathSample {
+/// Lens light sampling ([`connect_lens`]) for one camera sample: what the
+/// first vertex of the lens-sampled path needs to weigh the emission it
+/// sees against the connection's estimate of it.
+#[derive(Clone, Copy, Debug)]
+pub struct LensMis {
+    /// The film position's focal point ([`crate::camera::Camera::lens_focal_point`]), world space.
+    pub focal_point: Vec3,
+    /// Density with which the camera picked the ray's lens point, per
+    /// world-unit² of lens area ([`crate::camera::Camera::lens_pdf_weight`]).
+    pub lens_pdf: f32,
+}
+
+/// Estimates the radiance arriving along `ray`. For a camera ray of a
+/// render with lens light sampling, `lens` weighs emission seen directly
+/// (the power heuristic against [`connect_lens`]).
+pub fn trace(
+    scene: &Scene,
+    ray: Ray,
+    s: &mut SampleStream,
+    max_depth: i32,
+    lens: Option<&LensMis>,
+) -> PathSample {
     let mut radiance = Vec3::ZERO;
     let mut beta = Vec3::ONE;
     let mut ray = ray;
@@ -110,7 +130,21 @@ pub fn trace(scene: &Scene, ray: Ray, s: &mut SampleStream, max_depth: i32) -> P
         if let Material::Emissive { radiance: tex } = material {
             if front {
                 let le = scene.texture(*tex, &tc);
-                let w = if specular {
+                let w = if depth == 1 {
+                    // Seen from the lens: weighed against lens light
+                    // sampling when it is on.
+                    lens.map_or(1.0, |lm| {
+                        let p_conn = lens_connection_pdf(
+                            scene,
+                            lm.focal_point,
+                            ray.o,
+                            hit.p,
+                            hit.ng,
+                            hit.shape,
+                        );
+                        power_heuristic(lm.lens_pdf, p_conn)
+                    })
+                } else if specular {
                     1.0
                 } else {
                     let li = scene.shape_light[hit.shape as usize].unwrap_or(0);
@@ -248,6 +282,126 @@ pub fn trace(scene: &Scene, ray: Ray, s: &mut SampleStream, max_depth: i32) -> P
         first_hit,
         rays,
     }
+}
+
+/// Lens light sampling: the density, per world-unit² of lens area, with
+/// which [`connect_lens`] picks the lens point `lens_point` whose ray
+/// through the focal point `focal` first meets emitter `shape` at `q`
+/// (geometric normal `n`); 0 if it cannot.
+///
+/// `connect_lens` samples `q` on the shape by area (`1/area`, after picking
+/// the light with [`Scene::lens_select`]) and maps it to the lens by the
+/// central projection through `focal`, whose Jacobian follows from equal
+/// solid angles at `focal`: `cos θ_q dA_q / |q−P|² = cos θ_l dA_l / |l−P|²`,
+/// so `pdf_lens = pmf · (1/area) · |q−P|² cos θ_l / (|l−P|² cos θ_q)`, with
+/// `θ_l` the angle of the line to the view axis and `θ_q` to `n`.
+pub fn lens_connection_pdf(
+    scene: &Scene,
+    focal: Vec3,
+    lens_point: Vec3,
+    q: Vec3,
+    n: Vec3,
+    shape: u32,
+) -> f32 {
+    let (Some(sel), Some(li)) = (&scene.lens_select, scene.shape_light[shape as usize]) else {
+        return 0.0;
+    };
+    let pmf = sel.pmf(li as usize);
+    let area = scene.primitives.shape_area(shape);
+    let (dq, dl) = (q - focal, lens_point - focal);
+    let (d2q, d2l) = (dq.length_squared(), dl.length_squared());
+    if pmf <= 0.0 || area <= 0.0 || d2l <= 0.0 {
+        return 0.0;
+    }
+    let dir = dl / d2l.sqrt();
+    let cos_l = dir.dot(scene.camera.frame.forward).abs();
+    let cos_q = n.dot(dir).abs();
+    if cos_q <= 1e-7 {
+        return 0.0;
+    }
+    pmf / area * d2q * cos_l / (d2l * cos_q)
+}
+
+/// Lens light sampling ("next-event estimation" of the lens): a second
+/// estimate of the emission a camera sample sees directly, for the small
+/// bright lights whose bokeh discs lens sampling fills slowly (each pixel
+/// of the disc sees the light through a small part of the aperture).
+///
+/// For the film position with focal point `focal` it picks an area light
+/// ([`Scene::lens_select`], with `u.x`, remapped) and a point `q` on it by
+/// area (`u`), finds the lens point `l` on the line from `q` through
+/// `focal` (the only lens point whose ray reaches `q` through this pixel),
+/// and if `l` lies in the aperture traces the camera ray from `l`; if that
+/// ray's first hit is `q` on the front face, the estimate is
+/// `weight(l) · Lₑ · pdf_lens(l) / pdf_conn(l)` times the power-heuristic
+/// weight of the connection, `pdf_conn² / (pdf_conn² + pdf_lens²)`, where
+/// `pdf_lens` is the camera's own lens density and `pdf_conn` is
+/// [`lens_connection_pdf`]. The lens-sampled path weighs the emission it
+/// sees at its first vertex with the complementary weight (see [`trace`]),
+/// so the sum is unbiased. Returns the weighted radiance (camera weight
+/// included) and the rays traced.
+pub fn connect_lens(
+    scene: &Scene,
+    camera: &crate::camera::Camera,
+    film: glam::Vec2,
+    focal: Vec3,
+    u: glam::Vec2,
+) -> (Vec3, u32) {
+    let none = (Vec3::ZERO, 0);
+    let Some(sel) = &scene.lens_select else {
+        return none;
+    };
+    let (li, pmf, ux) = sel.sample_discrete(u.x);
+    let Light::Area { shape, radiance } = &scene.lights[li] else {
+        return none;
+    };
+    if pmf <= 0.0 {
+        return none;
+    }
+    let ss = scene
+        .primitives
+        .sample_shape(*shape, glam::Vec2::new(ux, u.y));
+    if ss.pdf_area <= 0.0 {
+        return none;
+    }
+    // Camera space: the lens is the plane z = 0; l = q + t·(P − q).
+    let qc = camera.frame.to_camera_point(ss.p);
+    let pc = camera.frame.to_camera_point(focal);
+    if qc.z <= 0.0 || (qc.z - pc.z).abs() <= 1e-6 * qc.z.max(pc.z) {
+        return none;
+    }
+    let t = qc.z / (qc.z - pc.z);
+    let l = qc + t * (pc - qc);
+    let Some((lens_pdf, weight)) = camera.lens_pdf_weight(film, l.truncate()) else {
+        return none;
+    };
+    if lens_pdf <= 0.0 || weight == Vec3::ZERO {
+        return none;
+    }
+    let o = camera.frame.to_world_point(Vec3::new(l.x, l.y, 0.0));
+    let ray = Ray {
+        o,
+        d: (focal - o).normalize(),
+    };
+    let dist = (ss.p - o).length();
+    let Some(hit) = scene.primitives.intersect(&ray, f32::INFINITY) else {
+        return (Vec3::ZERO, 1);
+    };
+    if hit.shape != *shape || (hit.t - dist).abs() > 1e-3 * dist || hit.ng.dot(-ray.d) <= 0.0 {
+        return (Vec3::ZERO, 1);
+    }
+    let p_conn = lens_connection_pdf(scene, focal, o, hit.p, hit.ng, hit.shape);
+    if p_conn <= 0.0 {
+        return (Vec3::ZERO, 1);
+    }
+    let tc = TexCoord {
+        uv: hit.uv,
+        p_world: hit.p,
+        p_object: hit.p_object,
+    };
+    let le = scene.texture(*radiance, &tc);
+    let w = power_heuristic(p_conn, lens_pdf);
+    (weight * le * (lens_pdf * w / p_conn), 1)
 }
 
 /// True if a ray can pick up emission: an environment light or an

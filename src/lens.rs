@@ -80,6 +80,28 @@ impl Aperture {
         }
     }
 
+    /// The inverse view of [`Aperture::sample_weighted`]: the density of
+    /// its points at unit lens point `a`, per unit area of unit lens
+    /// coordinates, and the weight a ray through `a` carries; `None` outside
+    /// the aperture. Uniform shapes have density `1/unit_area`; an image
+    /// has its importance density there.
+    pub fn pdf_weight(&self, a: Vec2) -> Option<(f32, Vec3)> {
+        let inside = match self {
+            Aperture::Circle => a.length_squared() <= 1.0,
+            Aperture::Square => a.x.abs().max(a.y.abs()) <= FRAC_1_SQRT_2,
+            Aperture::Polygon { blades, rotation } => {
+                warp::inside_rounded_polygon(a, *blades, *rotation, 0.0)
+            }
+            Aperture::Rounded {
+                blades,
+                rotation,
+                roundness,
+            } => warp::inside_rounded_polygon(a, *blades, *rotation, *roundness),
+            Aperture::Image(img) => return img.pdf_weight(a),
+        };
+        inside.then(|| (1.0 / self.unit_area(), Vec3::ONE))
+    }
+
     /// Area of the unit-circumradius aperture (π for the circle); for an
     /// image, its open area ([`ImageAperture::open_area`]).
     pub fn unit_area(&self) -> f32 {
@@ -220,6 +242,27 @@ impl ImageAperture {
         (lens, self.tint[j * self.width as usize + i])
     }
 
+    /// Density of [`ImageAperture::sample`] at unit lens point `a` (per unit
+    /// area of unit lens coordinates) and the ray weight of the pixel
+    /// there; `None` outside the image or on a black pixel.
+    pub fn pdf_weight(&self, a: Vec2) -> Option<(f32, Vec3)> {
+        let x = a.x / self.scale + self.centroid.x;
+        let y = self.centroid.y - a.y / self.scale;
+        let (w, h) = (self.width as f32, self.height as f32);
+        if !(x >= 0.0 && y >= 0.0 && x < w && y < h) {
+            return None;
+        }
+        let pdf = self.dist.pdf(Vec2::new(x / w, y / h));
+        if pdf <= 0.0 {
+            return None;
+        }
+        let (i, j) = (x as usize, y as usize);
+        Some((
+            pdf / (w * h * self.scale * self.scale),
+            self.tint[j * self.width as usize + i],
+        ))
+    }
+
     /// The default exposure factor `open_area/π`: the mask's light relative
     /// to the open unit circle.
     pub fn exposure(&self) -> f32 {
@@ -237,6 +280,49 @@ impl ImageAperture {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `pdf_weight` is the inverse view of the samplers: every sampled
+    /// point is inside with density 1/area, and the inside test covers the
+    /// stated area (a 1000×1000 grid over [−1, 1]², within 0.5%).
+    #[test]
+    fn pdf_weight_matches_the_samplers() {
+        for ap in [
+            Aperture::Circle,
+            Aperture::Square,
+            Aperture::Polygon {
+                blades: 6,
+                rotation: 0.3,
+            },
+            Aperture::Rounded {
+                blades: 5,
+                rotation: -0.2,
+                roundness: 0.4,
+            },
+        ] {
+            for k in 0..500 {
+                let u = Vec2::new((k as f32 * 0.618_034).fract(), (k as f32 + 0.5) / 500.0);
+                let (pdf, w) = ap
+                    .pdf_weight(ap.sample(u) * 0.9999)
+                    .unwrap_or_else(|| panic!("{ap:?}: sample {u} outside"));
+                assert!((pdf * ap.unit_area() - 1.0).abs() < 1e-5 && w == Vec3::ONE);
+            }
+            let n = 1000;
+            let inside = (0..n * n)
+                .filter(|i| {
+                    let a = Vec2::new(
+                        -1.0 + 2.0 * ((i % n) as f32 + 0.5) / n as f32,
+                        -1.0 + 2.0 * ((i / n) as f32 + 0.5) / n as f32,
+                    );
+                    ap.pdf_weight(a).is_some()
+                })
+                .count();
+            let area = 4.0 * inside as f32 / (n * n) as f32;
+            assert!(
+                (area / ap.unit_area() - 1.0).abs() < 0.005,
+                "{ap:?}: {area}"
+            );
+        }
+    }
 
     #[test]
     fn shapes_stay_inside_unit_circle() {

@@ -125,6 +125,11 @@ struct OverrideArgs {
     /// Thin-lens f-number (aperture radius = focal length / (2N)).
     #[arg(long, allow_negative_numbers = true)]
     f_number: Option<f64>,
+    /// Lens light sampling: connect the lens to the area lights for
+    /// cleaner bokeh of small bright lights (true, default) or lens
+    /// sampling alone (false).
+    #[arg(long, value_name = "true|false")]
+    lens_light_sampling: Option<bool>,
     /// Autofocus on the surface seen through pixel X,Y.
     #[arg(long, value_name = "X,Y", value_parser = parse_pixel, allow_negative_numbers = true)]
     focus_at: Option<[f64; 2]>,
@@ -155,6 +160,7 @@ impl OverrideArgs {
             aperture_pixels: self.aperture_pixels,
             image_plane_distance: self.image_plane_distance,
             jitter: self.jitter,
+            lens_light_sampling: self.lens_light_sampling,
             // Set by `render --aov`.
             aovs: None,
         }

@@ -46,6 +46,11 @@ pub struct Settings {
     pub aovs: Vec<Aov>,
     /// Adaptive sampling (`[render] adaptive`); `None` = `spp` everywhere.
     pub adaptive: Option<Adaptive>,
+    /// Lens light sampling (`[render] lens_light_sampling`, default on):
+    /// each camera sample of a thin lens also connects the lens to a point
+    /// on an area light ([`integrator::connect_lens`]), combined with lens
+    /// sampling by multiple importance sampling.
+    pub lens_light_sampling: bool,
 }
 
 impl Default for Settings {
@@ -61,6 +66,7 @@ impl Default for Settings {
             sampler: SamplerKind::Stratified,
             aovs: Vec::new(),
             adaptive: None,
+            lens_light_sampling: true,
         }
     }
 }
@@ -547,12 +553,32 @@ fn sample_pixel(
         let film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + offset;
         let lens = s.lens_2d();
         let (ray, cam_weight) = camera.generate_ray_weighted(film, lens);
-        let ps = integrator::trace(scene, ray, &mut s, settings.max_depth);
+        // Lens light sampling takes the two dimensions after the lens.
+        let connect = if settings.lens_light_sampling && scene.lens_select.is_some() {
+            camera.lens_focal_point(film).and_then(|focal_point| {
+                let l = camera.frame.to_camera_point(ray.o).truncate();
+                let (lens_pdf, _) = camera.lens_pdf_weight(film, l)?;
+                (lens_pdf > 0.0).then_some(integrator::LensMis {
+                    focal_point,
+                    lens_pdf,
+                })
+            })
+        } else {
+            None
+        };
+        let u_connect = connect.map(|_| s.get_2d());
+        let ps = integrator::trace(scene, ray, &mut s, settings.max_depth, connect.as_ref());
         rays += ps.rays as u64;
+        let mut radiance = ps.radiance * cam_weight;
+        if let (Some(lm), Some(u)) = (connect, u_connect) {
+            let (c, r) = integrator::connect_lens(scene, camera, film, lm.focal_point, u);
+            radiance += c;
+            rays += r as u64;
+        }
         // A non-finite sample (numerical accident) must not poison the
         // pixel.
-        let c = if ps.radiance.is_finite() {
-            ps.radiance * cam_weight
+        let c = if radiance.is_finite() {
+            radiance
         } else {
             Vec3::ZERO
         };

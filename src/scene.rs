@@ -32,6 +32,12 @@ pub struct Scene {
     pub light_select: Distribution1D,
     /// For each shape, the index of its area light (emissive shapes).
     pub shape_light: Vec<Option<u32>>,
+    /// Lens light sampling ([`crate::integrator::connect_lens`]): a
+    /// distribution over [`Scene::lights`] that picks area lights in front
+    /// of the camera in proportion to the luminance of their radiance (the
+    /// small bright ones are what lens sampling finds badly); `None` when
+    /// there is no such light.
+    pub lens_select: Option<Distribution1D>,
     /// Index of the environment light, if any.
     pub environment: Option<u32>,
     /// Centre and radius of the scene's bounding sphere, world units.
@@ -80,6 +86,7 @@ impl Scene {
             lights,
             light_select: Distribution1D::new(&[]),
             shape_light,
+            lens_select: None,
             environment,
             world_center,
             world_radius,
@@ -96,6 +103,31 @@ impl Scene {
             })
             .collect();
         scene.light_select = Distribution1D::new(&selection_weights(&importance));
+        let lens_weights: Vec<f32> = scene
+            .lights
+            .iter()
+            .map(|l| match l {
+                Light::Area { shape, radiance } => {
+                    let ss = scene.primitives.sample_shape(*shape, Vec2::splat(0.5));
+                    let tc = TexCoord {
+                        uv: Vec2::ZERO,
+                        p_world: ss.p,
+                        p_object: ss.p,
+                    };
+                    let le = luminance(scene.texture(*radiance, &tc));
+                    let front = scene.camera.depth(ss.p) > 0.0;
+                    if le.is_finite() && le > 0.0 && front && ss.pdf_area > 0.0 {
+                        le
+                    } else {
+                        0.0
+                    }
+                }
+                _ => 0.0,
+            })
+            .collect();
+        if lens_weights.iter().any(|&w| w > 0.0) {
+            scene.lens_select = Some(Distribution1D::new(&lens_weights));
+        }
         scene
     }
 

@@ -91,6 +91,8 @@ pub struct Overrides {
     pub image_plane_distance: Option<f64>,
     /// `--jitter`: image-plane grid jittered or uniform.
     pub jitter: Option<bool>,
+    /// `--lens-light-sampling`.
+    pub lens_light_sampling: Option<bool>,
 }
 
 /// A scene ready to render, with its settings.
@@ -178,6 +180,12 @@ fn apply_overrides(d: &mut SceneDescription, o: &Overrides) -> Vec<(String, &'st
     set!(o.seed, d.render.seed, "render.seed", "--seed");
     set!(o.threads, d.render.threads, "render.threads", "--threads");
     set!(o.sampler, d.render.sampler, "render.sampler", "--sampler");
+    set!(
+        o.lens_light_sampling,
+        d.render.lens_light_sampling,
+        "render.lens_light_sampling",
+        "--lens-light-sampling"
+    );
     set!(o.width, d.film.width, "film.width", "--width");
     set!(o.height, d.film.height, "film.height", "--height");
     set!(o.aovs, d.film.aovs, "film.aovs", "--aov");
@@ -726,6 +734,9 @@ impl Ctx {
             })?;
         }
         s.aovs = self.aovs(&film.key("aovs"), d.film.aovs.as_deref())?;
+        if let Some(on) = d.render.lens_light_sampling {
+            s.lens_light_sampling = on;
+        }
         if let Some(a) = &d.render.adaptive {
             let adaptive = self.adaptive(&render.key("adaptive"), a)?;
             if d.render.spp.is_some() {

@@ -187,6 +187,20 @@ pub fn square_to_rounded_polygon(u: Vec2, n: u32, rotation: f32, roundness: f32)
     Vec2::new((r * angle.cos()) as f32, (r * angle.sin()) as f32)
 }
 
+/// Whether unit lens point `a` lies in the rounded polygon of
+/// [`square_to_rounded_polygon`] (`roundness` 0: the straight polygon of
+/// [`square_to_polygon`]): with `ψ` the angle of `a` from the mid-line of
+/// its wedge, `|a|² ≤ (1−k)·cos²α / cos²ψ + k`, `α = π/n`.
+pub fn inside_rounded_polygon(a: Vec2, n: u32, rotation: f32, roundness: f32) -> bool {
+    let alpha = std::f32::consts::PI / n as f32;
+    let theta0 = std::f32::consts::FRAC_PI_2 + rotation;
+    let t = (a.y.atan2(a.x) - theta0).rem_euclid(2.0 * alpha);
+    let psi = t - alpha;
+    let k = roundness.clamp(0.0, 1.0);
+    let c = alpha.cos() / psi.cos();
+    a.length_squared() <= (1.0 - k) * c * c + k
+}
+
 /// Area of the rounded polygon of [`square_to_rounded_polygon`] (unit
 /// circumradius): `n·[(1−k)·sin α·cos α + k·α]`, `α = π/n`; the straight
 /// polygon's area at `k = 0`, π at `k = 1`.

@@ -609,30 +609,58 @@ material = "light"
         &scene("cat_eye = 1.6"),
         Path::new("."),
     )));
-    // The intersection of two unit disks at distance 1: RMS extents along
-    // and across the line of centres, by a fine grid.
-    let (mut n, mut sa, mut sb) = (0.0, 0.0, 0.0);
-    let g = 400;
-    for i in 0..g {
-        for j in 0..g {
-            let (a, b) = (
-                -1.0 + 2.0 * (i as f64 + 0.5) / g as f64,
-                -1.0 + 2.0 * (j as f64 + 0.5) / g as f64,
-            );
-            if a * a + b * b <= 1.0 && (a + 1.0) * (a + 1.0) + b * b <= 1.0 {
-                n += 1.0;
-                sa += (a + 0.5) * (a + 0.5);
-                sb += b * b;
+    // Predicted image: film point (x, y) sees the light's centre through
+    // the unit lens point l = ((x − cx), −(y − cy))/rb (rb = A(1/s − 1/z)/ppp
+    // px, the blob's radius; upright, as `image_bokeh_matches_the_image_as_seen`
+    // shows), which passes if |l| ≤ 1 and the second stop, centred at
+    // c₂ = −cat_eye·(x − 32, 32 − y)/45.25 for *that* film point, holds it:
+    // |l − c₂| ≤ 1. Seen through the light's own disk (0.7 px) and the
+    // pixel (6×6 sub-samples, 24 points on the light's disk) and measured
+    // the same way as the renders.
+    let rb = 0.08 * (1.0 - 1.0 / z) / ppp;
+    let (cx, cy) = (32.0 + 20.0, 32.0 - 20.0);
+    let half_diag = (2.0f64 * 32.0 * 32.0).sqrt();
+    let disk: Vec<(f64, f64)> = (0..24)
+        .map(|k| {
+            let (r, a) = (0.7 * ((k as f64 + 0.5) / 24.0).sqrt(), k as f64 * 2.399_963);
+            (r * a.cos(), r * a.sin())
+        })
+        .collect();
+    let inside = |x: f64, y: f64, lx: f64, ly: f64| {
+        let (l0, l1) = ((lx - cx) / rb, -(ly - cy) / rb);
+        let (c0, c1) = (-1.6 * (x - 32.0) / half_diag, -1.6 * (32.0 - y) / half_diag);
+        l0 * l0 + l1 * l1 <= 1.0 && (l0 - c0).powi(2) + (l1 - c1).powi(2) <= 1.0
+    };
+    let mut predicted = Rendered {
+        width: 64,
+        height: 64,
+        pixels: vec![Vec3::ZERO; 64 * 64],
+        spp: vec![1; 64 * 64],
+        layers: Vec::new(),
+        stats: Default::default(),
+    };
+    for (i, p) in predicted.pixels.iter_mut().enumerate() {
+        let (px, py) = ((i % 64) as f64, (i / 64) as f64);
+        let mut hits = 0usize;
+        for sy in 0..6 {
+            for sx in 0..6 {
+                let (x, y) = (px + (sx as f64 + 0.5) / 6.0, py + (sy as f64 + 0.5) / 6.0);
+                hits += disk
+                    .iter()
+                    .filter(|d| inside(x, y, x + d.0, y + d.1))
+                    .count();
             }
         }
+        *p = Vec3::splat(hits as f32 / (36 * disk.len()) as f32);
     }
-    let want = (sa / n).sqrt() / (sb / n).sqrt();
+    let (rp, tp) = extents(&predicted);
+    let want = rp / tp;
     let (ratio0, ratio1) = (r0 / t0, r1 / t1);
     eprintln!(
         "cat's eye: radial/tangential RMS extent {ratio1:.3} (predicted {want:.3}), without cat_eye {ratio0:.3}"
     );
     assert!((ratio0 - 1.0).abs() < 0.05, "{ratio0}");
-    assert!((ratio1 - want).abs() < 0.06, "{ratio1} vs {want}");
+    assert!((ratio1 - want).abs() < 0.03, "{ratio1} vs {want}");
 }
 
 #[test]
@@ -699,4 +727,73 @@ fn lens_keys_are_validated_with_their_key_and_position() {
     // Errors point at the line and column of the key.
     let e = err("f_number = 2\ncat_eye = -1");
     assert!(e.starts_with("s.toml:14:1:"), "{e}");
+}
+
+/// Lens light sampling (`[render] lens_light_sampling`, on by default)
+/// against lens sampling alone, for every aperture kind.
+///
+/// Flux (unbiasedness): the bokeh of a light of 4 px radius at 64 spp with
+/// it agrees with a 1024-spp render without it within 2%, and for the
+/// circle with the analytic flux of the pinhole image within 1%.
+/// Noise: for a light of 1 px radius (each blob pixel sees it through
+/// about 0.2% of the aperture, which lens sampling finds with a few of its
+/// 64 rays) the relative MSE at 64 spp against a 1024-spp render falls by
+/// at least 4×.
+#[test]
+fn lens_light_sampling_keeps_bokeh_flux_and_cuts_its_noise() {
+    let dir = temp_dir("lls");
+    image_io::write_output(
+        &dir.join("mask.png"),
+        &OutputImage {
+            rgb: mask(),
+            layers: Vec::new(),
+            metadata: Vec::new(),
+        },
+    )
+    .unwrap();
+    let flux = |r: &Rendered| r.pixels.iter().map(|c| c.x as f64).sum::<f64>();
+    let rel_mse = |a: &Rendered, b: &Rendered| render::relative_mse(&a.pixels, &b.pixels);
+    for lens in [
+        "",
+        "aperture = { blades = 6, rotation_deg = 10 }",
+        "aperture = { blades = 5, roundness = 0.5 }",
+        "aperture = \"square\"",
+        "aspect = 0.6",
+        "cat_eye = 0.8",
+        "aperture = { image = \"mask.png\" }",
+    ] {
+        let with = |sphere_px: f64, spp: u32, on: bool| {
+            let (text, _) = bokeh_scene(lens, sphere_px);
+            let t = text.replace(
+                "spp = 1024",
+                &format!("spp = {spp}\nlens_light_sampling = {on}"),
+            );
+            render_scene(&load(&t, &dir))
+        };
+        let (f_on, f_ref) = (flux(&with(4.0, 64, true)), flux(&with(4.0, 1024, false)));
+        let reference = with(1.0, 1024, true);
+        let (on, off) = (with(1.0, 64, true), with(1.0, 64, false));
+        let (e_on, e_off) = (rel_mse(&on, &reference), rel_mse(&off, &reference));
+        eprintln!(
+            "{lens:42} flux on/off {:.4}; relMSE at 64 spp: on {e_on:.3e} off {e_off:.3e} (ratio {:.2e})",
+            f_on / f_ref,
+            e_on / e_off
+        );
+        assert!(
+            (f_on / f_ref - 1.0).abs() < 0.02,
+            "{lens}: {}",
+            f_on / f_ref
+        );
+        if lens.is_empty() {
+            // Analytic: the bokeh's flux is the pinhole image's, a disk of
+            // radius tan(asin(R/z))/ppp pixels of radiance 1.
+            let ppp = 2.0 * (30f64.to_radians() / 2.0).tan() / 64.0;
+            let rho = (1.0f64 * ppp).asin().tan() / ppp;
+            let want = PI * rho * rho;
+            let got = flux(&on);
+            eprintln!("circle, 1 px light: flux {got:.4}, analytic {want:.4}");
+            assert!((got / want - 1.0).abs() < 0.01, "{got} vs {want}");
+        }
+        assert!(e_on < 0.25 * e_off, "{lens}: {e_on} vs {e_off}");
+    }
 }

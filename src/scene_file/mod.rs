@@ -112,6 +112,9 @@ pub struct RenderDesc {
     pub sampler: Option<String>,
     /// Adaptive sampling; see [`crate::render::Adaptive`].
     pub adaptive: Option<AdaptiveDesc>,
+    /// Lens light sampling (default true); see
+    /// [`crate::integrator::connect_lens`].
+    pub lens_light_sampling: Option<bool>,
 }
 
 /// `[render] adaptive = { min_spp, max_spp, threshold, confidence }`.
