@@ -331,8 +331,8 @@ pub fn lens_connection_pdf(
 /// ([`Scene::lens_select`], with `u.x`, remapped) and a point `q` on it by
 /// area (`u`), finds the lens point `l` on the line from `q` through
 /// `focal` (the only lens point whose ray reaches `q` through this pixel),
-/// and if `l` lies in the aperture traces the camera ray from `l`; if that
-/// ray's first hit is `q` on the front face, the estimate is
+/// and if `l` lies in the aperture, `q`'s front face looks at `l` and
+/// nothing lies between them (a shadow ray), the estimate is
 /// `weight(l) · Lₑ · pdf_lens(l) / pdf_conn(l)` times the power-heuristic
 /// weight of the connection, `pdf_conn² / (pdf_conn² + pdf_lens²)`, where
 /// `pdf_lens` is the camera's own lens density and `pdf_conn` is
@@ -379,25 +379,29 @@ pub fn connect_lens(
         return none;
     }
     let o = camera.frame.to_world_point(Vec3::new(l.x, l.y, 0.0));
-    let ray = Ray {
-        o,
-        d: (focal - o).normalize(),
-    };
-    let dist = (ss.p - o).length();
-    let Some(hit) = scene.primitives.intersect(&ray, f32::INFINITY) else {
-        return (Vec3::ZERO, 1);
-    };
-    if hit.shape != *shape || (hit.t - dist).abs() > 1e-3 * dist || hit.ng.dot(-ray.d) <= 0.0 {
-        return (Vec3::ZERO, 1);
+    let d = (focal - o).normalize();
+    // One-sided emitters: the front face must face the lens point (this
+    // also skips the far half of a sphere without a ray).
+    if ss.n.dot(-d) <= 0.0 {
+        return none;
     }
-    let p_conn = lens_connection_pdf(scene, focal, o, hit.p, hit.ng, hit.shape);
+    let p_conn = lens_connection_pdf(scene, focal, o, ss.p, ss.n, *shape);
     if p_conn <= 0.0 {
+        return none;
+    }
+    // The first hit from the lens point must be `q`: nothing in between
+    // (any-hit test, cheaper than a closest hit).
+    let dist = (ss.p - o).length();
+    if scene
+        .primitives
+        .occluded(&Ray { o, d }, dist * (1.0 - 1e-4))
+    {
         return (Vec3::ZERO, 1);
     }
     let tc = TexCoord {
-        uv: hit.uv,
-        p_world: hit.p,
-        p_object: hit.p_object,
+        uv: glam::Vec2::ZERO,
+        p_world: ss.p,
+        p_object: ss.p,
     };
     let le = scene.texture(*radiance, &tc);
     let w = power_heuristic(p_conn, lens_pdf);
