@@ -303,6 +303,10 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     metadata.push(("dofray:seed".into(), settings.seed.to_string()));
     metadata.push(("dofray:sampler".into(), settings.sampler.name().into()));
     metadata.push(("dofray:filter".into(), settings.filter.name().into()));
+    metadata.push((
+        "dofray:lens_light_sampling".into(),
+        settings.lens_light_sampling.to_string(),
+    ));
     metadata.extend(aov::metadata(&settings, &rendered));
     let mean_spp = rendered.mean_spp();
     let image = OutputImage {

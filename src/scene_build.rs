@@ -142,8 +142,12 @@ pub fn load_scene_str(
     let locator = Locator::new(text);
     let mut desc = scene_file::parse(text).map_err(|e| SceneError {
         file: file.to_path_buf(),
-        position: e.span.map(|s| locator.line_col(s.start)),
-        key: None,
+        position: e.span.clone().map(|s| locator.line_col(s.start)),
+        // Type errors come with a position only: name the key there.
+        key: e
+            .span
+            .and_then(|s| locator.key_at(s.start))
+            .map(|k| k.to_string()),
         message: e.message,
     })?;
     let overridden = apply_overrides(&mut desc, overrides);

@@ -255,7 +255,7 @@ const BAD: &[(&str, &str, &[&str])] = &[
     (
         "wrong type",
         "[film]\nwidth = 'big'\n",
-        &["bad.toml:2:", "invalid type"],
+        &["bad.toml:2:", "film.width", "invalid type"],
     ),
     (
         "missing mesh",

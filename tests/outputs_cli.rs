@@ -303,3 +303,62 @@ fn bad_aov_and_adaptive_settings() {
         assert!(!d.join("x.exr").exists());
     }
 }
+
+/// `[render] lens_light_sampling` and `--lens-light-sampling`: both reach
+/// the render (an emissive sphere's bokeh differs between on and off, the
+/// flag overrides the file) and the EXR header records the setting; a
+/// value of the wrong type is an error naming the key and its line.
+#[test]
+fn lens_light_sampling_from_file_and_flag() {
+    let d = temp_dir("lls");
+    let text = SCENE.replace(
+        "[[lights]]",
+        "[materials.bulb]\ntype = \"emissive\"\nradiance = 20\n[[shapes]]\ntype = \"sphere\"\ncenter = [-1.5, 1, 1]\nradius = 0.05\nmaterial = \"bulb\"\n[[lights]]",
+    );
+    let off_text = text.replace(
+        "max_depth = 2",
+        "max_depth = 2\nlens_light_sampling = false",
+    );
+    let (on_scene, off_scene) = (d.join("on.toml"), d.join("off.toml"));
+    std::fs::write(&on_scene, &text).unwrap();
+    std::fs::write(&off_scene, &off_text).unwrap();
+    let render = |scene: &Path, args: &[&str], name: &str| {
+        let out = d.join(name);
+        run(args, scene, &out);
+        image_io::read_exr_layers(&out).unwrap()
+    };
+    let on = render(&on_scene, &[], "on.exr");
+    let off = render(&off_scene, &[], "off.exr");
+    let flag_off = render(
+        &on_scene,
+        &["--lens-light-sampling", "false"],
+        "flag_off.exr",
+    );
+    let flag_on = render(
+        &off_scene,
+        &["--lens-light-sampling", "true"],
+        "flag_on.exr",
+    );
+    assert_eq!(meta(&on, "dofray:lens_light_sampling"), "true");
+    assert_eq!(meta(&off, "dofray:lens_light_sampling"), "false");
+    assert_ne!(on.rgb.pixels, off.rgb.pixels);
+    assert_eq!(flag_off.rgb.pixels, off.rgb.pixels);
+    assert_eq!(flag_on.rgb.pixels, on.rgb.pixels);
+
+    let bad = d.join("bad.toml");
+    std::fs::write(
+        &bad,
+        text.replace(
+            "max_depth = 2",
+            "max_depth = 2\nlens_light_sampling = \"yes\"",
+        ),
+    )
+    .unwrap();
+    let r = bin().arg("check").arg(&bad).output().unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("lens_light_sampling") && err.contains("bad.toml:8"),
+        "{err}"
+    );
+}

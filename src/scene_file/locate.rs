@@ -135,6 +135,50 @@ impl Locator {
         best
     }
 
+    /// The path of the innermost key whose key or value covers byte
+    /// `offset` (for errors the parser reports by position only, such as a
+    /// value of the wrong type); `None` outside any key or if the text is
+    /// not valid TOML.
+    pub fn key_at(&self, offset: usize) -> Option<KeyPath> {
+        fn covers(s: Option<std::ops::Range<usize>>, offset: usize) -> bool {
+            s.is_some_and(|s| s.start <= offset && offset < s.end.max(s.start + 1))
+        }
+        fn walk(item: &toml_edit::Item, offset: usize, path: &mut Vec<Segment>) -> bool {
+            if let Some(t) = item.as_table_like() {
+                for (k, v) in t.iter() {
+                    let key_span = t.get_key_value(k).and_then(|(key, _)| key.span());
+                    path.push(Segment::Key(k.to_string()));
+                    if walk(v, offset, path) || covers(key_span, offset) || covers(v.span(), offset)
+                    {
+                        return true;
+                    }
+                    path.pop();
+                }
+            } else if let Some(a) = item.as_array() {
+                for (i, v) in a.iter().enumerate() {
+                    path.push(Segment::Index(i));
+                    if covers(v.span(), offset) {
+                        return true;
+                    }
+                    path.pop();
+                }
+            } else if let Some(a) = item.as_array_of_tables() {
+                for (i, t) in a.iter().enumerate() {
+                    path.push(Segment::Index(i));
+                    let item = toml_edit::Item::Table(t.clone());
+                    if walk(&item, offset, path) {
+                        return true;
+                    }
+                    path.pop();
+                }
+            }
+            false
+        }
+        let doc = self.doc.as_ref()?;
+        let mut path = Vec::new();
+        walk(doc.as_item(), offset, &mut path).then_some(KeyPath(path))
+    }
+
     /// 1-based (line, column) of `path`, if found.
     pub fn locate(&self, path: &KeyPath) -> Option<(usize, usize)> {
         self.span(path).map(|s| self.line_col(s.start))
@@ -183,5 +227,20 @@ mod tests {
         let (line, _) = l.locate(&KeyPath::parse("shapes[1].center")).unwrap();
         assert!(line == 7 || line == 8, "{line}");
         assert_eq!(l.keys(&KeyPath::parse("shapes[1]")), vec!["type", "radius"]);
+    }
+
+    #[test]
+    fn key_at_names_the_key_of_a_position() {
+        let text = "[film]\nwidth = 3\n[camera]\nposition = [0, 'a', 0]\n[[shapes]]\ntype = 'sphere'\n[[shapes]]\nradius = 'big'\n";
+        let l = Locator::new(text);
+        let at = |needle: &str| {
+            let off = text.find(needle).unwrap();
+            l.key_at(off).map(|k| k.to_string())
+        };
+        assert_eq!(at("3").as_deref(), Some("film.width"));
+        assert_eq!(at("width").as_deref(), Some("film.width"));
+        assert_eq!(at("'a'").as_deref(), Some("camera.position[1]"));
+        assert_eq!(at("'big'").as_deref(), Some("shapes[1].radius"));
+        assert_eq!(l.key_at(text.len() + 5).map(|k| k.to_string()), None);
     }
 }
