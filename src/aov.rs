@@ -5,7 +5,7 @@
 //! | --- | --- | --- |
 //! | `depth` | `depth.Z` | planar depth: view-axis z of the surface, world units |
 //! | `distance` | `distance` | radial distance from the lens centre, world units |
-//! | `coc` | `coc` | signed circle-of-confusion diameter, pixels ([`Camera::coc_pixels`]) |
+//! | `coc` | `coc` | signed circle-of-confusion diameter, pixels ([`Camera::coc_pixels_at`]: exact with tilt) |
 //! | `focus` | `focus.R`, `focus.G`, `focus.B` | all-in-focus (pinhole) render of the same view |
 //! | `normal` | `normal.X`, `normal.Y`, `normal.Z` | mean world-space shading normal of the camera samples' first hits |
 //! | `albedo` | `albedo.R`, `albedo.G`, `albedo.B` | mean reflectance of the camera samples' first hits |
@@ -162,7 +162,7 @@ pub fn centre_sample(scene: &Scene, x: u32, y: u32) -> CentreSample {
             CentreSample {
                 depth,
                 distance: hit.t,
-                coc: cam.coc_pixels(depth),
+                coc: cam.coc_pixels_at(cam.frame.to_camera_point(hit.p)),
             }
         }
         None => CentreSample {

@@ -812,6 +812,53 @@ impl Camera {
             }
         }
     }
+
+    /// Signed circle-of-confusion diameter in pixels of the camera-space
+    /// point `p` (world units), for the aperture's circumscribed circle.
+    ///
+    /// Untilted lenses: [`Camera::coc_pixels`] of its depth. A tilted lens
+    /// (plane of focus `g·X = 1`, see [`Camera::generate_ray_weighted`]):
+    /// the ray from lens point `l` through `p` meets the plane of focus at
+    /// `P = l + t(p − l)`, `t = (1 − g·l)/(g·(p − l))`, and is recorded at
+    /// film position `P/P.z` (z = 1 plane units); the blur is the image of
+    /// the aperture's circle, whose diameter is taken as the largest
+    /// distance between the images of 64 opposite pairs of rim points.
+    /// Negative in front of the plane of focus (`g·p < 1`). This is exact
+    /// for tilt; `coc_pixels` alone would use the untilted plane.
+    pub fn coc_pixels_at(&self, p: Vec3) -> f32 {
+        let Lens::Thin {
+            aperture_radius,
+            focus_distance,
+            ..
+        } = &self.lens
+        else {
+            return self.coc_pixels(p.z);
+        };
+        if self.tilt_g == Vec2::ZERO || !p.is_finite() || p.z <= 0.0 {
+            return self.coc_pixels(p.z);
+        }
+        let g = Vec3::new(self.tilt_g.x, self.tilt_g.y, 1.0 / *focus_distance);
+        let image = |a: f32| -> Option<Vec2> {
+            let l = Vec3::new(a.cos(), a.sin(), 0.0) * *aperture_radius;
+            let gd = g.dot(p - l);
+            if gd.abs() < 1e-12 {
+                return None;
+            }
+            let t = (1.0 - g.dot(l)) / gd;
+            let pp = l + t * (p - l);
+            (pp.z > 0.0).then(|| pp.truncate() / pp.z)
+        };
+        const N: usize = 64;
+        let mut d = 0.0f32;
+        for k in 0..N {
+            let a = std::f32::consts::PI * k as f32 / N as f32;
+            if let (Some(q0), Some(q1)) = (image(a), image(a + std::f32::consts::PI)) {
+                d = d.max((q0 - q1).length());
+            }
+        }
+        let px = d / self.plane_per_pixel;
+        if g.dot(p) < 1.0 { -px } else { px }
+    }
 }
 
 fn fmt_vec(v: Vec3) -> String {
@@ -997,6 +1044,72 @@ mod tests {
         let target = cam.frame.to_world_point(Vec3::new(0.3, -0.2, 3.0));
         c2.focus_through(target).unwrap();
         assert!(max_miss(&c2, target) < 1e-5);
+    }
+
+    #[test]
+    fn tilted_coc_is_zero_on_the_plane_of_focus_and_signed_off_it() {
+        let tilt = Vec2::new(6f32.to_radians(), 3f32.to_radians());
+        let s = 2.0;
+        let cam = photographic(
+            LensOptions {
+                tilt,
+                ..Default::default()
+            },
+            s,
+        );
+        let f = cam.sensor.focal_length();
+        let n = Vec2::new(tilt.x.cos() * tilt.y.sin(), -tilt.x.sin());
+        let g = Vec3::new(n.x / f, n.y / f, 1.0 / s);
+        let Lens::Thin {
+            aperture_radius, ..
+        } = cam.lens
+        else {
+            unreachable!()
+        };
+        let mut tested = 0;
+        for (fx, fy) in [
+            (20.0, 20.0),
+            (150.0, 100.0),
+            (280.0, 180.0),
+            (280.0, 20.0),
+            (20.0, 180.0),
+        ] {
+            let q = cam.film_to_plane(Vec2::new(fx, fy));
+            // Where the chief ray never meets the tilted plane (g·q ≤ 0)
+            // that film position is focused at infinity: skip it.
+            if g.dot(q) <= 0.05 {
+                continue;
+            }
+            tested += 1;
+            let on = q / g.dot(q);
+            assert!(
+                cam.coc_pixels_at(on).abs() < 1e-2,
+                "{} at {on}",
+                cam.coc_pixels_at(on)
+            );
+            for (scale, sign) in [(1.3f32, 1.0f32), (0.7, -1.0)] {
+                let p = on * scale;
+                let c = cam.coc_pixels_at(p);
+                assert!(c * sign > 0.5, "{c} at {p}");
+                // The film position the formula gives for a rim point is
+                // where that lens point's ray through the focal point of
+                // the film position passes through `p`.
+                let l = Vec3::new(aperture_radius, 0.0, 0.0);
+                let t = (1.0 - g.dot(l)) / g.dot(p - l);
+                let pp = l + t * (p - l);
+                let film_q = pp / pp.z;
+                let focal = film_q / g.dot(film_q);
+                let (v, w) = (focal - l, p - l);
+                assert!(v.cross(w).length() < 1e-4 * v.length() * w.length());
+            }
+        }
+        assert!(tested >= 3, "{tested}");
+        // Untilted: the depth formula.
+        let plain = photographic(LensOptions::default(), s);
+        for z in [0.5f32, 1.5, 2.0, 5.0] {
+            let p = Vec3::new(0.1, -0.2, z);
+            assert!((plain.coc_pixels_at(p) - plain.coc_pixels(z)).abs() < 1e-4);
+        }
     }
 
     #[test]
