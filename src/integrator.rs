@@ -148,9 +148,14 @@ pub fn trace(
                     1.0
                 } else {
                     let li = scene.shape_light[hit.shape as usize].unwrap_or(0);
-                    let cos_l = hit.ng.dot(wo);
-                    let pdf_light = scene.light_select.pmf(li as usize) * hit.t * hit.t
-                        / (cos_l * scene.primitives.shape_area(hit.shape));
+                    let pmf = scene.light_select.pmf(li as usize);
+                    let pdf_light = match sphere_cone(scene, hit.shape, ray.o) {
+                        Some(cone) => pmf * cone.pdf,
+                        None => {
+                            let cos_l = hit.ng.dot(wo);
+                            pmf * hit.t * hit.t / (cos_l * scene.primitives.shape_area(hit.shape))
+                        }
+                    };
                     power_heuristic(prev_pdf, pdf_light)
                 };
                 radiance += beta * le * w;
@@ -408,6 +413,86 @@ pub fn connect_lens(
     (weight * le * (lens_pdf * w / p_conn), 1)
 }
 
+/// The cone of directions under which a sphere light is seen from a point
+/// outside it (half-angle `θ_max`, `cos θ_max = sqrt(1 − r²/d²)`).
+struct SphereCone {
+    center: Vec3,
+    radius: f32,
+    /// Distance from the point to the centre, world units.
+    dist: f32,
+    /// Uniform density over the cone, 1/sr: `1 / (2π (1 − cos θ_max))`,
+    /// with `1 − cos θ_max = (r²/d²)/(1 + cos θ_max)` (no cancellation for
+    /// small, far lights).
+    pdf: f32,
+}
+
+/// The cone of sphere light `shape` seen from `p`; `None` if the shape is
+/// not a single sphere or `p` is inside it (then it is sampled by area).
+fn sphere_cone(scene: &Scene, shape: u32, p: Vec3) -> Option<SphereCone> {
+    let (center, radius) = scene.primitives.shape_sphere(shape)?;
+    let dist = (center - p).length();
+    if dist.is_nan() || dist <= radius * 1.0001 {
+        return None;
+    }
+    let sin2 = (radius / dist) * (radius / dist);
+    let cos_max = (1.0 - sin2).max(0.0).sqrt();
+    let one_minus = sin2 / (1.0 + cos_max);
+    Some(SphereCone {
+        center,
+        radius,
+        dist,
+        pdf: 1.0 / (2.0 * std::f32::consts::PI * one_minus),
+    })
+}
+
+/// Samples a sphere light uniformly over the cone it subtends at `p`
+/// (pbrt's sphere sampling): every sample lands on the visible cap, where
+/// area sampling wastes the far half and weighs the rest by cos/r².
+/// `cos θ = 1 − u.x (1 − cos θ_max)`, `φ = 2π u.y`, and the point is the
+/// nearer intersection of that direction with the sphere.
+fn sample_sphere_cone(
+    scene: &Scene,
+    cone: &SphereCone,
+    radiance: crate::material::TextureId,
+    p: Vec3,
+    ng: Vec3,
+    pmf: f32,
+    u: glam::Vec2,
+) -> Option<LightSample> {
+    let axis = (cone.center - p) / cone.dist;
+    let one_minus = 1.0 / (2.0 * std::f32::consts::PI * cone.pdf);
+    let cos_t = 1.0 - u.x * one_minus;
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let phi = 2.0 * std::f32::consts::PI * u.y;
+    let frame = crate::geometry::Frame::from_normal(axis);
+    let wi = frame
+        .to_world(Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t))
+        .normalize();
+    // Nearer root of |p + t·wi − c| = r; at the rim the discriminant is
+    // ~0 (clamped).
+    let b = wi.dot(cone.center - p);
+    let disc = (cone.radius * cone.radius - (cone.dist * cone.dist - b * b)).max(0.0);
+    let t = b - disc.sqrt();
+    if t.is_nan() || t <= 0.0 {
+        return None;
+    }
+    let q = p + wi * t;
+    let tc = TexCoord {
+        uv: glam::Vec2::ZERO,
+        p_world: q,
+        p_object: q,
+    };
+    let (shadow, shadow_t) = spawn_ray_to(p, ng, q);
+    Some(LightSample {
+        wi,
+        li: scene.texture(radiance, &tc),
+        pdf: pmf * cone.pdf,
+        delta: false,
+        shadow,
+        shadow_t,
+    })
+}
+
 /// True if a ray can pick up emission: an environment light or an
 /// emissive material (a handful of materials: cheap per sample).
 #[inline]
@@ -466,6 +551,9 @@ fn sample_light(
             })
         }
         Light::Area { shape, radiance } => {
+            if let Some(cone) = sphere_cone(scene, *shape, p) {
+                return sample_sphere_cone(scene, &cone, *radiance, p, ng, pmf, u);
+            }
             let ss = scene.primitives.sample_shape(*shape, u);
             let to = ss.p - p;
             let d2 = to.length_squared();

@@ -849,6 +849,19 @@ impl Primitives {
         self.shape(shape).map_or(0.0, |e| e.area)
     }
 
+    /// Centre and radius (world units) of `shape` if it is one sphere (for
+    /// solid-angle sampling of sphere lights); `None` otherwise.
+    pub fn shape_sphere(&self, shape: u32) -> Option<(Vec3, f32)> {
+        let e = self.shape(shape)?;
+        match e.parts.as_slice() {
+            [Part::Sphere(i)] => {
+                let s = &self.d.spheres[*i as usize];
+                Some((s.center, s.radius))
+            }
+            _ => None,
+        }
+    }
+
     /// A point uniformly distributed by area on `shape`; `u` in [0,1)².
     ///
     /// The part of the shape (one `add_*` call) is chosen by area with

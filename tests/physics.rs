@@ -429,3 +429,71 @@ map = "sky.pfm"
         "background sees L = 2"
     );
 }
+
+/// A Lambertian plane of albedo ρ under a sphere light of radius R and
+/// radiance L, wholly above the horizon of every point seen: the
+/// irradiance at a point at distance D from the centre, at angle θ from
+/// the normal, is `E = π L (R/D)² cos θ`, so the radiance leaving it is
+/// `ρ L (R/D)² cos θ`. Direct lighting only (next-event estimation of the
+/// sphere over the cone it subtends, combined by MIS with BSDF samples
+/// that hit it), 64 spp: every pixel within 1%, the mean within 0.2%.
+#[test]
+fn sphere_light_on_lambertian_plane() {
+    let (rho, radiance, r, h) = (0.5f32, 4.0f32, 0.5f32, 2.0f32);
+    let scene = format!(
+        r#"
+[film]
+width = 24
+height = 24
+[render]
+spp = 64
+max_depth = 2
+sampler = "sobol"
+[camera]
+position = [4, 1.5, 0]
+look_at = [0, 0, 0]
+fov = 12
+[materials.white]
+type = "diffuse"
+albedo = {rho}
+[materials.bulb]
+type = "emissive"
+radiance = {radiance}
+[[shapes]]
+type = "quad"
+corner = [-10, 0, 10]
+edge_u = [20, 0, 0]
+edge_v = [0, 0, -20]
+material = "white"
+[[shapes]]
+type = "sphere"
+center = [0, {h}, 0]
+radius = {r}
+material = "bulb"
+"#
+    );
+    let l = load(&scene);
+    let img = render::render(&l.scene, &l.settings, None).unwrap();
+    let cam = &l.scene.camera;
+    let (mut worst, mut sum_got, mut sum_want, mut n) = (0.0f32, 0.0f64, 0.0f64, 0);
+    for (i, px) in img.pixels.iter().enumerate() {
+        let (x, y) = ((i % 24) as f32 + 0.5, (i / 24) as f32 + 0.5);
+        let ray = cam.chief_ray(glam::Vec2::new(x, y));
+        let t = -ray.o.y / ray.d.y;
+        let p = ray.o + ray.d * t;
+        let to_c = glam::Vec3::new(0.0, h, 0.0) - p;
+        let d = to_c.length();
+        let want = rho * radiance * (r / d) * (r / d) * (to_c.y / d);
+        let got = lum(*px);
+        worst = worst.max((got / want - 1.0).abs());
+        sum_got += got as f64;
+        sum_want += want as f64;
+        n += 1;
+    }
+    let mean_err = (sum_got / sum_want - 1.0).abs();
+    eprintln!(
+        "sphere light on a plane: {n} pixels, worst {worst:.4}, mean ratio error {mean_err:.5}"
+    );
+    assert!(worst < 0.01, "{worst}");
+    assert!(mean_err < 0.002, "{mean_err}");
+}
