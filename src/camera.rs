@@ -543,6 +543,18 @@ impl Camera {
         Some(self.frame.to_world_point(p))
     }
 
+    /// Radius of the circle around the lens centre that holds the whole
+    /// aperture, world units: `aperture_radius·max(aspect, 1)` for a thin
+    /// lens, 0 otherwise.
+    pub fn lens_reach(&self) -> f32 {
+        match &self.lens {
+            Lens::Thin {
+                aperture_radius, ..
+            } => aperture_radius * self.options.aspect.max(1.0),
+            _ => 0.0,
+        }
+    }
+
     /// Thin lens: for a lens point `l` (camera space, in the plane z = 0,
     /// world units), the density with which [`Camera::generate_ray_weighted`]
     /// picks it, per world-unit² of lens area,

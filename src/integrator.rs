@@ -289,16 +289,80 @@ pub fn trace(
     }
 }
 
+/// Lens light sampling culls the lights per film position when there are
+/// at most this many lens lights (otherwise it picks among all by weight).
+pub const LENS_CULL_MAX: usize = 64;
+
+/// The selection weights of the lens lights for the film position with
+/// focal point `focal` (world space): each light's weight if the aperture
+/// can see it through `focal`, 0 otherwise; returns their sum. With more
+/// than [`LENS_CULL_MAX`] lights, returns 0 and fills nothing (the caller
+/// uses [`Scene::lens_select`]).
+///
+/// The test is conservative (a light it keeps may still miss): the
+/// light's bounding sphere (centre `c`, radius `r`) seen from `focal` is a
+/// cone of half-angle `α = asin(r/|c − P|)` around the line from `c`
+/// through `P`; that line meets the lens plane at `l_c`, and the cone's
+/// footprint lies within `|l_c − P|·sin α / cos(θ + α)` of it (law of
+/// sines; `θ` the line's angle to the view axis). The light is kept if that
+/// disc reaches the aperture's circumscribed circle (radius
+/// `aperture_radius·max(aspect, 1)`), or if `P` is inside the sphere or the
+/// cone is too wide to bound. A light dropped here can only be found by
+/// lens sampling, whose MIS weight is then 1: culling changes the noise,
+/// never the mean.
+fn lens_cull(scene: &Scene, focal: Vec3, out: &mut [f32; LENS_CULL_MAX]) -> f32 {
+    let n = scene.lens_lights.len();
+    if n > LENS_CULL_MAX {
+        return 0.0;
+    }
+    let cam = &scene.camera;
+    let reach = cam.lens_reach();
+    let pc = cam.frame.to_camera_point(focal);
+    let mut total = 0.0;
+    for (k, ll) in scene.lens_lights.iter().enumerate() {
+        let cc = cam.frame.to_camera_point(ll.center);
+        let to_c = cc - pc;
+        let d = to_c.length();
+        let keep = if d <= ll.radius || (cc.z - pc.z).abs() <= 1e-6 * (cc.z.abs() + pc.z.abs()) {
+            true
+        } else {
+            let t = cc.z / (cc.z - pc.z);
+            let lc = cc + t * (pc - cc);
+            let dl = (lc - pc).length();
+            let (sin_a, cos_t) = (ll.radius / d, pc.z.abs() / dl.max(1e-30));
+            let cos_a = (1.0 - sin_a * sin_a).max(0.0).sqrt();
+            let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+            let cos_ta = cos_t * cos_a - sin_t * sin_a;
+            cos_ta <= 0.05 || lc.truncate().length() <= reach + dl * sin_a / cos_ta
+        };
+        out[k] = if keep { ll.weight } else { 0.0 };
+        total += out[k];
+    }
+    total
+}
+
+/// The probability that lens light sampling picks lens light `k` for the
+/// film position with focal point `focal` ([`lens_cull`], or the
+/// scene-wide selection beyond [`LENS_CULL_MAX`] lights).
+fn lens_pmf(scene: &Scene, focal: Vec3, k: usize) -> f32 {
+    let mut w = [0.0f32; LENS_CULL_MAX];
+    if scene.lens_lights.len() > LENS_CULL_MAX {
+        return scene.lens_select.as_ref().map_or(0.0, |s| s.pmf(k));
+    }
+    let total = lens_cull(scene, focal, &mut w);
+    if total > 0.0 { w[k] / total } else { 0.0 }
+}
+
 /// Lens light sampling: the density, per world-unit² of lens area, with
 /// which [`connect_lens`] picks the lens point `lens_point` whose ray
 /// through the focal point `focal` first meets emitter `shape` at `q`
 /// (geometric normal `n`); 0 if it cannot.
 ///
-/// `connect_lens` samples `q` on the shape by area (`1/area`, after picking
-/// the light with [`Scene::lens_select`]) and maps it to the lens by the
-/// central projection through `focal`, whose Jacobian follows from equal
-/// solid angles at `focal`: `cos θ_q dA_q / |q−P|² = cos θ_l dA_l / |l−P|²`,
-/// so `pdf_lens = pmf · (1/area) · |q−P|² cos θ_l / (|l−P|² cos θ_q)`, with
+/// `connect_lens` picks the light (`pmf`, [`lens_pmf`]), samples `q` on the
+/// shape by area (`1/area`) and maps it to the lens by the central
+/// projection through `focal`, whose Jacobian follows from equal solid
+/// angles at `focal`: `cos θ_q dA_q / |q−P|² = cos θ_l dA_l / |l−P|²`, so
+/// `pdf_lens = pmf · (1/area) · |q−P|² cos θ_l / (|l−P|² cos θ_q)`, with
 /// `θ_l` the angle of the line to the view axis and `θ_q` to `n`.
 pub fn lens_connection_pdf(
     scene: &Scene,
@@ -308,10 +372,13 @@ pub fn lens_connection_pdf(
     n: Vec3,
     shape: u32,
 ) -> f32 {
-    let (Some(sel), Some(li)) = (&scene.lens_select, scene.shape_light[shape as usize]) else {
+    let Some(li) = scene.shape_light[shape as usize] else {
         return 0.0;
     };
-    let pmf = sel.pmf(li as usize);
+    let Some(k) = scene.lens_light_of[li as usize] else {
+        return 0.0;
+    };
+    let pmf = lens_pmf(scene, focal, k as usize);
     let area = scene.primitives.shape_area(shape);
     let (dq, dl) = (q - focal, lens_point - focal);
     let (d2q, d2l) = (dq.length_squared(), dl.length_squared());
@@ -333,8 +400,8 @@ pub fn lens_connection_pdf(
 /// of the disc sees the light through a small part of the aperture).
 ///
 /// For the film position with focal point `focal` it picks an area light
-/// ([`Scene::lens_select`], with `u.x`, remapped) and a point `q` on it by
-/// area (`u`), finds the lens point `l` on the line from `q` through
+/// that the aperture can see through `focal` ([`lens_cull`], by weight,
+/// with `u.x`, remapped) and a point `q` on it by area (`u`), finds the lens point `l` on the line from `q` through
 /// `focal` (the only lens point whose ray reaches `q` through this pixel),
 /// and if `l` lies in the aperture, `q`'s front face looks at `l` and
 /// nothing lies between them (a shadow ray), the estimate is
@@ -353,16 +420,41 @@ pub fn connect_lens(
     u: glam::Vec2,
 ) -> (Vec3, u32) {
     let none = (Vec3::ZERO, 0);
-    let Some(sel) = &scene.lens_select else {
+    // Pick a lens light: among those the aperture can see through `focal`
+    // (or all, beyond LENS_CULL_MAX), by weight, with `u.x` remapped.
+    let (k, ux) = if scene.lens_lights.len() > LENS_CULL_MAX {
+        let Some(sel) = &scene.lens_select else {
+            return none;
+        };
+        let (k, _, ux) = sel.sample_discrete(u.x);
+        (k, ux)
+    } else {
+        let mut w = [0.0f32; LENS_CULL_MAX];
+        let total = lens_cull(scene, focal, &mut w);
+        if total <= 0.0 {
+            return none;
+        }
+        let target = u.x * total;
+        let mut acc = 0.0;
+        let mut pick = None;
+        for (k, &wk) in w[..scene.lens_lights.len()].iter().enumerate() {
+            if wk > 0.0 {
+                pick = Some((k, ((target - acc) / wk).clamp(0.0, 1.0 - f32::EPSILON)));
+                if target < acc + wk {
+                    break;
+                }
+                acc += wk;
+            }
+        }
+        let Some(p) = pick else {
+            return none;
+        };
+        p
+    };
+    let ll = &scene.lens_lights[k];
+    let Light::Area { shape, radiance } = &scene.lights[ll.light as usize] else {
         return none;
     };
-    let (li, pmf, ux) = sel.sample_discrete(u.x);
-    let Light::Area { shape, radiance } = &scene.lights[li] else {
-        return none;
-    };
-    if pmf <= 0.0 {
-        return none;
-    }
     let ss = scene
         .primitives
         .sample_shape(*shape, glam::Vec2::new(ux, u.y));
@@ -597,5 +689,95 @@ fn sample_light(
                 shadow_t: f32::INFINITY,
             })
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene_build::load_scene_text;
+
+    /// The per-film-position cull of lens lights is conservative: wherever
+    /// the line from a lens point through a film position's focal point
+    /// meets a light's bounding sphere in front of the lens, that light is
+    /// kept (a grid of film positions × a grid of lens points, five lights
+    /// in and out of the frame, in front of and behind the plane of focus,
+    /// with an anamorphic aperture).
+    #[test]
+    fn lens_cull_keeps_every_light_the_aperture_can_see() {
+        let mut text = String::from(
+            r#"
+[film]
+width = 40
+height = 30
+[camera]
+position = [0, 0, 0]
+look_at = [0, 0, -1]
+fov = 40
+[camera.lens]
+aperture_radius = 0.3
+focus_distance = 3
+aspect = 1.5
+[materials.e]
+type = "emissive"
+radiance = 5
+"#,
+        );
+        for c in [
+            "[0, 0, -8]",
+            "[2, 1, -5]",
+            "[-1, -0.5, -1.5]",
+            "[6, 0, -2]",
+            "[0.3, 0.2, -3]",
+        ] {
+            text += &format!(
+                "[[shapes]]\ntype = \"sphere\"\ncenter = {c}\nradius = 0.25\nmaterial = \"e\"\n"
+            );
+        }
+        let l = load_scene_text(&text).unwrap();
+        let scene = &l.scene;
+        let cam = &scene.camera;
+        assert_eq!(scene.lens_lights.len(), 5);
+        let reach = cam.lens_reach();
+        let (mut kept, mut seen) = (0usize, 0usize);
+        for fy in 0..15 {
+            for fx in 0..20 {
+                let film = glam::Vec2::new(fx as f32 * 2.0 + 0.5, fy as f32 * 2.0 + 0.5);
+                let focal = cam.lens_focal_point(film).unwrap();
+                let mut w = [0.0f32; LENS_CULL_MAX];
+                lens_cull(scene, focal, &mut w);
+                let pc = cam.frame.to_camera_point(focal);
+                for (k, ll) in scene.lens_lights.iter().enumerate() {
+                    let cc = cam.frame.to_camera_point(ll.center);
+                    // Does some lens point's line through P meet the sphere?
+                    let mut hit = false;
+                    for j in 0..15 {
+                        for i in 0..15 {
+                            // Points of the elliptical aperture.
+                            let a = glam::Vec2::new(i as f32 / 7.0 - 1.0, j as f32 / 7.0 - 1.0);
+                            if a.length() > 1.0 {
+                                continue;
+                            }
+                            let lp = glam::Vec3::new(a.x * reach, a.y * reach / 1.5, 0.0);
+                            let d = (pc - lp).normalize();
+                            let t = d.dot(cc - lp);
+                            let miss = (cc - lp - d * t).length();
+                            hit |= t > 0.0 && miss <= ll.radius;
+                        }
+                    }
+                    if hit {
+                        seen += 1;
+                        assert!(w[k] > 0.0, "light {k} culled at film {film}");
+                    }
+                    kept += (w[k] > 0.0) as usize;
+                }
+            }
+        }
+        // It does cull: far fewer kept than all (5 per film position).
+        eprintln!(
+            "lens cull: {seen} visible pairs, {kept} kept of {}",
+            300 * 5
+        );
+        assert!(seen > 50 && kept < 300 * 5 / 2, "{seen} {kept}");
     }
 }

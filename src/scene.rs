@@ -19,6 +19,20 @@ pub struct ShapeInfo {
     pub material: u32,
 }
 
+/// An area light that lens light sampling may pick.
+#[derive(Clone, Copy, Debug)]
+pub struct LensLight {
+    /// Index into [`Scene::lights`].
+    pub light: u32,
+    /// The emissive shape.
+    pub shape: u32,
+    /// Bounding sphere of the shape: centre and radius, world units.
+    pub center: Vec3,
+    pub radius: f32,
+    /// Selection weight (> 0): luminance of the radiance.
+    pub weight: f32,
+}
+
 /// A renderable scene.
 pub struct Scene {
     pub camera: Camera,
@@ -32,11 +46,16 @@ pub struct Scene {
     pub light_select: Distribution1D,
     /// For each shape, the index of its area light (emissive shapes).
     pub shape_light: Vec<Option<u32>>,
-    /// Lens light sampling ([`crate::integrator::connect_lens`]): a
-    /// distribution over [`Scene::lights`] that picks area lights in front
-    /// of the camera in proportion to the luminance of their radiance (the
-    /// small bright ones are what lens sampling finds badly); `None` when
-    /// there is no such light.
+    /// Lens light sampling ([`crate::integrator::connect_lens`]): the area
+    /// lights it may pick (those in front of the camera), each with its
+    /// bounding sphere and its selection weight, the luminance of its
+    /// radiance (the small bright ones are what lens sampling finds badly).
+    pub lens_lights: Vec<LensLight>,
+    /// For each light, its index in [`Scene::lens_lights`].
+    pub lens_light_of: Vec<Option<u32>>,
+    /// The selection over all of [`Scene::lens_lights`] by weight, used
+    /// when there are more than [`crate::integrator::LENS_CULL_MAX`] of them
+    /// (fewer are culled per film position); `None` without lens lights.
     pub lens_select: Option<Distribution1D>,
     /// Index of the environment light, if any.
     pub environment: Option<u32>,
@@ -86,6 +105,8 @@ impl Scene {
             lights,
             light_select: Distribution1D::new(&[]),
             shape_light,
+            lens_lights: Vec::new(),
+            lens_light_of: Vec::new(),
             lens_select: None,
             environment,
             world_center,
@@ -103,31 +124,42 @@ impl Scene {
             })
             .collect();
         scene.light_select = Distribution1D::new(&selection_weights(&importance));
-        let lens_weights: Vec<f32> = scene
-            .lights
-            .iter()
-            .map(|l| match l {
-                Light::Area { shape, radiance } => {
-                    let ss = scene.primitives.sample_shape(*shape, Vec2::splat(0.5));
-                    let tc = TexCoord {
-                        uv: Vec2::ZERO,
-                        p_world: ss.p,
-                        p_object: ss.p,
-                    };
-                    let le = luminance(scene.texture(*radiance, &tc));
-                    let front = scene.camera.depth(ss.p) > 0.0;
-                    if le.is_finite() && le > 0.0 && front && ss.pdf_area > 0.0 {
-                        le
-                    } else {
-                        0.0
-                    }
-                }
-                _ => 0.0,
-            })
-            .collect();
-        if lens_weights.iter().any(|&w| w > 0.0) {
-            scene.lens_select = Some(Distribution1D::new(&lens_weights));
+        let mut lens_lights = Vec::new();
+        let mut lens_light_of = vec![None; scene.lights.len()];
+        for (i, l) in scene.lights.iter().enumerate() {
+            let Light::Area { shape, radiance } = l else {
+                continue;
+            };
+            let ss = scene.primitives.sample_shape(*shape, Vec2::splat(0.5));
+            let tc = TexCoord {
+                uv: Vec2::ZERO,
+                p_world: ss.p,
+                p_object: ss.p,
+            };
+            let weight = luminance(scene.texture(*radiance, &tc));
+            let b = scene.primitives.shape_bounds(*shape);
+            if b.is_empty() || ss.pdf_area <= 0.0 || !(weight.is_finite() && weight > 0.0) {
+                continue;
+            }
+            let (center, radius) = (b.center(), 0.5 * b.extent().length());
+            if scene.camera.depth(center) + radius <= 0.0 {
+                continue;
+            }
+            lens_light_of[i] = Some(lens_lights.len() as u32);
+            lens_lights.push(LensLight {
+                light: i as u32,
+                shape: *shape,
+                center,
+                radius,
+                weight,
+            });
         }
+        if !lens_lights.is_empty() {
+            let w: Vec<f32> = lens_lights.iter().map(|l| l.weight).collect();
+            scene.lens_select = Some(Distribution1D::new(&w));
+        }
+        scene.lens_lights = lens_lights;
+        scene.lens_light_of = lens_light_of;
         scene
     }
 

@@ -797,3 +797,43 @@ fn lens_light_sampling_keeps_bokeh_flux_and_cuts_its_noise() {
         assert!(e_on < 0.25 * e_off, "{lens}: {e_on} vs {e_off}");
     }
 }
+
+/// Lens light sampling with several lights: the light is picked among
+/// those the aperture can see through each film position's focal point;
+/// the flux of each light's bokeh still matches lens sampling alone.
+#[test]
+fn lens_light_sampling_with_several_lights_keeps_each_bokeh_flux() {
+    let (text, _) = bokeh_scene("", 4.0);
+    // Three lights: left, centre (the original), right; the side ones at
+    // other depths, one in front of the plane of focus.
+    let extra = "[[shapes]]\ntype = \"sphere\"\ncenter = [-2.2, 0.5, -7]\nradius = 0.25\nmaterial = \"light\"\n[[shapes]]\ntype = \"sphere\"\ncenter = [0.22, -0.1, -0.6]\nradius = 0.012\nmaterial = \"light\"\n";
+    let text = format!("{text}{extra}");
+    let dir = temp_dir("lls-many");
+    let with = |spp: u32, on: bool| {
+        let t = text.replace(
+            "spp = 1024",
+            &format!("spp = {spp}\nlens_light_sampling = {on}"),
+        );
+        render_scene(&load(&t, &dir))
+    };
+    let (on, off) = (with(64, true), with(1024, false));
+    // Flux in the left, middle and right thirds of the frame.
+    let thirds = |r: &Rendered| {
+        let mut f = [0.0f64; 3];
+        for (i, c) in r.pixels.iter().enumerate() {
+            f[((i % 64) * 3 / 64).min(2)] += c.x as f64;
+        }
+        f
+    };
+    let (a, b) = (thirds(&on), thirds(&off));
+    eprintln!("several lights: flux by third, on {a:?}, off {b:?}");
+    for k in 0..3 {
+        assert!(b[k] > 0.5, "third {k} is dark: {b:?}");
+        assert!(
+            (a[k] / b[k] - 1.0).abs() < 0.03,
+            "third {k}: {} vs {}",
+            a[k],
+            b[k]
+        );
+    }
+}
