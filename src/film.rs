@@ -56,12 +56,51 @@ impl Filter {
 
 /// Inverse-CDF sample of a normal distribution N(0, σ²) truncated to
 /// [−r, r]: `x = σ√2·erfinv(2·(Φ(−r) + u·(Φ(r) − Φ(−r))) − 1)`.
+///
+/// Single precision on the per-sample path (Giles' f32 approximation,
+/// [`erfinv_f32`]: offsets within 1e-5 px of the f64 inversion, tested);
+/// the f64 [`erfinv`] with Newton steps cost about a sixth of the demo's
+/// render time.
+#[inline]
 pub fn sample_truncated_gaussian(u: f32, sigma: f32, radius: f32) -> f32 {
-    let a = erf((radius / (sigma * std::f32::consts::SQRT_2)) as f64);
+    let a = erf((radius / (sigma * std::f32::consts::SQRT_2)) as f64) as f32;
     // erf range [-a, a] maps to [-r, r].
-    let e = -a + 2.0 * a * u as f64;
-    let x = sigma as f64 * std::f64::consts::SQRT_2 * erfinv(e);
-    (x as f32).clamp(-radius, radius)
+    let e = -a + 2.0 * a * u;
+    let x = sigma * std::f32::consts::SQRT_2 * erfinv_f32(e);
+    x.clamp(-radius, radius)
+}
+
+/// The inverse error function on (−1, 1) in single precision: Giles (2010),
+/// "Approximating the erfinv function", relative error about 1e-7 in the
+/// central branch used by pixel filters.
+#[inline]
+pub fn erfinv_f32(y: f32) -> f32 {
+    let y = y.clamp(-1.0 + f32::EPSILON, 1.0 - f32::EPSILON);
+    let w = -((1.0 - y) * (1.0 + y)).ln();
+    let p = if w < 5.0 {
+        let w = w - 2.5;
+        let mut p = 2.810_226_4e-08f32;
+        p = 3.432_739_4e-07 + p * w;
+        p = -3.523_387_7e-06 + p * w;
+        p = -4.391_506_5e-06 + p * w;
+        p = 0.000_218_580_87 + p * w;
+        p = -0.001_253_725 + p * w;
+        p = -0.004_177_681_6 + p * w;
+        p = 0.246_640_73 + p * w;
+        1.501_409_4 + p * w
+    } else {
+        let w = w.sqrt() - 3.0;
+        let mut p = -0.000_200_214_26f32;
+        p = 0.000_100_950_56 + p * w;
+        p = 0.001_349_343_2 + p * w;
+        p = -0.003_673_428_4 + p * w;
+        p = 0.005_739_507_7 + p * w;
+        p = -0.007_622_461_3 + p * w;
+        p = 0.009_438_870_5 + p * w;
+        p = 1.001_674 + p * w;
+        2.832_976_8 + p * w
+    };
+    p * y
 }
 
 /// The error function, |error| < 1.2e-7 (Numerical Recipes `erfc`
@@ -123,6 +162,19 @@ pub fn erfinv(y: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fast_gaussian_offsets_match_the_f64_inversion() {
+        for k in 0..=1000 {
+            let u = (k as f32 / 1000.0).min(1.0 - f32::EPSILON);
+            let (sigma, radius) = (0.5f32, 1.5f32);
+            let a = erf((radius / (sigma * std::f32::consts::SQRT_2)) as f64);
+            let e = -a + 2.0 * a * u as f64;
+            let exact = (sigma as f64 * std::f64::consts::SQRT_2 * erfinv(e)) as f32;
+            let fast = sample_truncated_gaussian(u, sigma, radius);
+            assert!((fast - exact.clamp(-radius, radius)).abs() < 1e-5, "{u}: {fast} vs {exact}");
+        }
+    }
 
     #[test]
     fn erfinv_inverts_erf() {

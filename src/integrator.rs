@@ -70,12 +70,14 @@ struct LightSample {
 /// first vertex of the lens-sampled path needs to weigh the emission it
 /// sees against the connection's estimate of it.
 #[derive(Clone, Copy, Debug)]
-pub struct LensMis {
+pub struct LensMis<'a> {
     /// The film position's focal point ([`crate::camera::Camera::lens_focal_point`]), world space.
     pub focal_point: Vec3,
     /// Density with which the camera picked the ray's lens point, per
     /// world-unit² of lens area ([`crate::camera::Camera::lens_pdf_weight`]).
     pub lens_pdf: f32,
+    /// The pixel's choice of lens lights.
+    pub choice: &'a LensChoice,
 }
 
 /// Estimates the radiance arriving along `ray`. For a camera ray of a
@@ -86,7 +88,7 @@ pub fn trace(
     ray: Ray,
     s: &mut SampleStream,
     max_depth: i32,
-    lens: Option<&LensMis>,
+    lens: Option<&LensMis<'_>>,
 ) -> PathSample {
     let mut radiance = Vec3::ZERO;
     let mut beta = Vec3::ONE;
@@ -136,6 +138,7 @@ pub fn trace(
                     lens.map_or(1.0, |lm| {
                         let p_conn = lens_connection_pdf(
                             scene,
+                            lm.choice,
                             lm.focal_point,
                             ray.o,
                             hit.p,
@@ -293,37 +296,34 @@ pub fn trace(
 /// at most this many lens lights (otherwise it picks among all by weight).
 pub const LENS_CULL_MAX: usize = 64;
 
-/// The selection weights of the lens lights for the film position with
-/// focal point `focal` (world space): each light's weight if the aperture
-/// can see it through `focal`, 0 otherwise; returns their sum. With more
-/// than [`LENS_CULL_MAX`] lights, returns 0 and fills nothing (the caller
-/// uses [`Scene::lens_select`]).
+/// The selection weights of the lens lights for the film positions whose
+/// focal points lie within `slack` (world units) of `focal` (world space):
+/// each light's weight if the aperture can see it through such a point, 0
+/// otherwise; returns their sum. Only for at most [`LENS_CULL_MAX`] lights.
 ///
-/// The test is conservative (a light it keeps may still miss): the
-/// light's bounding sphere (centre `c`, radius `r`) seen from `focal` is a
-/// cone of half-angle `α = asin(r/|c − P|)` around the line from `c`
-/// through `P`; that line meets the lens plane at `l_c`, and the cone's
+/// The test (a light it keeps may still miss): the light's bounding
+/// sphere (centre `c`, radius `r`) seen from `focal` is a cone of
+/// half-angle `α = asin(r/|c − P|)` around the line from `c` through `P`;
+/// that line meets the lens plane at `l_c = c + t(P − c)`, and the cone's
 /// footprint lies within `|l_c − P|·sin α / cos(θ + α)` of it (law of
-/// sines; `θ` the line's angle to the view axis). The light is kept if that
-/// disc reaches the aperture's circumscribed circle (radius
+/// sines; `θ` the line's angle to the view axis); moving `P` by `slack`
+/// moves `l_c` by at most `|t|·slack`. The light is kept if that disc
+/// reaches the aperture's circumscribed circle (radius
 /// `aperture_radius·max(aspect, 1)`), or if `P` is inside the sphere or the
 /// cone is too wide to bound. A light dropped here can only be found by
 /// lens sampling, whose MIS weight is then 1: culling changes the noise,
 /// never the mean.
-fn lens_cull(scene: &Scene, focal: Vec3, out: &mut [f32; LENS_CULL_MAX]) -> f32 {
-    let n = scene.lens_lights.len();
-    if n > LENS_CULL_MAX {
-        return 0.0;
-    }
+fn lens_cull(scene: &Scene, focal: Vec3, slack: f32, out: &mut [f32; LENS_CULL_MAX]) -> f32 {
     let cam = &scene.camera;
     let reach = cam.lens_reach();
     let pc = cam.frame.to_camera_point(focal);
     let mut total = 0.0;
-    for (k, ll) in scene.lens_lights.iter().enumerate() {
-        let cc = cam.frame.to_camera_point(ll.center);
-        let to_c = cc - pc;
-        let d = to_c.length();
-        let keep = if d <= ll.radius || (cc.z - pc.z).abs() <= 1e-6 * (cc.z.abs() + pc.z.abs()) {
+    for (k, ll) in scene.lens_lights.iter().take(LENS_CULL_MAX).enumerate() {
+        let cc = ll.center_camera;
+        let d = (cc - pc).length();
+        let keep = if d <= ll.radius + slack
+            || (cc.z - pc.z).abs() <= 1e-6 * (cc.z.abs() + pc.z.abs())
+        {
             true
         } else {
             let t = cc.z / (cc.z - pc.z);
@@ -333,7 +333,8 @@ fn lens_cull(scene: &Scene, focal: Vec3, out: &mut [f32; LENS_CULL_MAX]) -> f32 
             let cos_a = (1.0 - sin_a * sin_a).max(0.0).sqrt();
             let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
             let cos_ta = cos_t * cos_a - sin_t * sin_a;
-            cos_ta <= 0.05 || lc.truncate().length() <= reach + dl * sin_a / cos_ta
+            cos_ta <= 0.05
+                || lc.truncate().length() <= reach + dl * sin_a / cos_ta + t.abs() * slack
         };
         out[k] = if keep { ll.weight } else { 0.0 };
         total += out[k];
@@ -341,16 +342,76 @@ fn lens_cull(scene: &Scene, focal: Vec3, out: &mut [f32; LENS_CULL_MAX]) -> f32 
     total
 }
 
-/// The probability that lens light sampling picks lens light `k` for the
-/// film position with focal point `focal` ([`lens_cull`], or the
-/// scene-wide selection beyond [`LENS_CULL_MAX`] lights).
-fn lens_pmf(scene: &Scene, focal: Vec3, k: usize) -> f32 {
-    let mut w = [0.0f32; LENS_CULL_MAX];
-    if scene.lens_lights.len() > LENS_CULL_MAX {
-        return scene.lens_select.as_ref().map_or(0.0, |s| s.pmf(k));
+/// Lens light sampling's choice of lights for one pixel: the selection
+/// weights of [`Scene::lens_lights`], culled once per pixel ([`lens_cull`],
+/// for the focal points of all film positions of the pixel's filter
+/// footprint), or all of them by weight beyond [`LENS_CULL_MAX`] lights.
+/// The same choice serves the connection and the MIS weight of the
+/// lens-sampled path, so they agree.
+#[derive(Clone, Debug)]
+pub struct LensChoice {
+    weights: [f32; LENS_CULL_MAX],
+    total: f32,
+    /// More than `LENS_CULL_MAX` lights: [`Scene::lens_select`] is used.
+    all: bool,
+}
+
+impl LensChoice {
+    /// For the pixel whose centre's focal point is `focal` and whose film
+    /// positions have focal points within `slack` (world units) of it.
+    pub fn for_pixel(scene: &Scene, focal: Vec3, slack: f32) -> Self {
+        let mut c = LensChoice {
+            weights: [0.0; LENS_CULL_MAX],
+            total: 0.0,
+            all: scene.lens_lights.len() > LENS_CULL_MAX,
+        };
+        if c.all {
+            c.total = 1.0;
+        } else {
+            c.total = lens_cull(scene, focal, slack, &mut c.weights);
+        }
+        c
     }
-    let total = lens_cull(scene, focal, &mut w);
-    if total > 0.0 { w[k] / total } else { 0.0 }
+
+    /// Whether any light can be picked.
+    pub fn is_empty(&self) -> bool {
+        self.total <= 0.0
+    }
+
+    /// Probability of picking lens light `k`.
+    fn pmf(&self, scene: &Scene, k: usize) -> f32 {
+        if self.all {
+            scene.lens_select.as_ref().map_or(0.0, |s| s.pmf(k))
+        } else if self.total > 0.0 {
+            self.weights[k] / self.total
+        } else {
+            0.0
+        }
+    }
+
+    /// Picks a lens light with `u` ∈ [0,1): `(k, u remapped to [0,1))`.
+    fn pick(&self, scene: &Scene, u: f32) -> Option<(usize, f32)> {
+        if self.all {
+            let (k, _, ux) = scene.lens_select.as_ref()?.sample_discrete(u);
+            return Some((k, ux));
+        }
+        if self.total <= 0.0 {
+            return None;
+        }
+        let target = u * self.total;
+        let mut acc = 0.0;
+        let mut pick = None;
+        for (k, &wk) in self.weights[..scene.lens_lights.len()].iter().enumerate() {
+            if wk > 0.0 {
+                pick = Some((k, ((target - acc) / wk).clamp(0.0, 1.0 - f32::EPSILON)));
+                if target < acc + wk {
+                    break;
+                }
+                acc += wk;
+            }
+        }
+        pick
+    }
 }
 
 /// Lens light sampling: the density, per world-unit² of lens area, with
@@ -358,14 +419,16 @@ fn lens_pmf(scene: &Scene, focal: Vec3, k: usize) -> f32 {
 /// through the focal point `focal` first meets emitter `shape` at `q`
 /// (geometric normal `n`); 0 if it cannot.
 ///
-/// `connect_lens` picks the light (`pmf`, [`lens_pmf`]), samples `q` on the
+/// `connect_lens` picks the light (`pmf`, [`LensChoice`]), samples `q` on the
 /// shape by area (`1/area`) and maps it to the lens by the central
 /// projection through `focal`, whose Jacobian follows from equal solid
 /// angles at `focal`: `cos θ_q dA_q / |q−P|² = cos θ_l dA_l / |l−P|²`, so
 /// `pdf_lens = pmf · (1/area) · |q−P|² cos θ_l / (|l−P|² cos θ_q)`, with
 /// `θ_l` the angle of the line to the view axis and `θ_q` to `n`.
+#[allow(clippy::too_many_arguments)]
 pub fn lens_connection_pdf(
     scene: &Scene,
+    choice: &LensChoice,
     focal: Vec3,
     lens_point: Vec3,
     q: Vec3,
@@ -378,7 +441,7 @@ pub fn lens_connection_pdf(
     let Some(k) = scene.lens_light_of[li as usize] else {
         return 0.0;
     };
-    let pmf = lens_pmf(scene, focal, k as usize);
+    let pmf = choice.pmf(scene, k as usize);
     let area = scene.primitives.shape_area(shape);
     let (dq, dl) = (q - focal, lens_point - focal);
     let (d2q, d2l) = (dq.length_squared(), dl.length_squared());
@@ -400,8 +463,8 @@ pub fn lens_connection_pdf(
 /// of the disc sees the light through a small part of the aperture).
 ///
 /// For the film position with focal point `focal` it picks an area light
-/// that the aperture can see through `focal` ([`lens_cull`], by weight,
-/// with `u.x`, remapped) and a point `q` on it by area (`u`), finds the lens point `l` on the line from `q` through
+/// that the aperture can see through `focal` (the pixel's [`LensChoice`],
+/// by weight, with `u.x`, remapped) and a point `q` on it by area (`u`), finds the lens point `l` on the line from `q` through
 /// `focal` (the only lens point whose ray reaches `q` through this pixel),
 /// and if `l` lies in the aperture, `q`'s front face looks at `l` and
 /// nothing lies between them (a shadow ray), the estimate is
@@ -415,41 +478,14 @@ pub fn lens_connection_pdf(
 pub fn connect_lens(
     scene: &Scene,
     camera: &crate::camera::Camera,
+    choice: &LensChoice,
     film: glam::Vec2,
     focal: Vec3,
     u: glam::Vec2,
 ) -> (Vec3, u32) {
     let none = (Vec3::ZERO, 0);
-    // Pick a lens light: among those the aperture can see through `focal`
-    // (or all, beyond LENS_CULL_MAX), by weight, with `u.x` remapped.
-    let (k, ux) = if scene.lens_lights.len() > LENS_CULL_MAX {
-        let Some(sel) = &scene.lens_select else {
-            return none;
-        };
-        let (k, _, ux) = sel.sample_discrete(u.x);
-        (k, ux)
-    } else {
-        let mut w = [0.0f32; LENS_CULL_MAX];
-        let total = lens_cull(scene, focal, &mut w);
-        if total <= 0.0 {
-            return none;
-        }
-        let target = u.x * total;
-        let mut acc = 0.0;
-        let mut pick = None;
-        for (k, &wk) in w[..scene.lens_lights.len()].iter().enumerate() {
-            if wk > 0.0 {
-                pick = Some((k, ((target - acc) / wk).clamp(0.0, 1.0 - f32::EPSILON)));
-                if target < acc + wk {
-                    break;
-                }
-                acc += wk;
-            }
-        }
-        let Some(p) = pick else {
-            return none;
-        };
-        p
+    let Some((k, ux)) = choice.pick(scene, u.x) else {
+        return none;
     };
     let ll = &scene.lens_lights[k];
     let Light::Area { shape, radiance } = &scene.lights[ll.light as usize] else {
@@ -482,7 +518,7 @@ pub fn connect_lens(
     if ss.n.dot(-d) <= 0.0 {
         return none;
     }
-    let p_conn = lens_connection_pdf(scene, focal, o, ss.p, ss.n, *shape);
+    let p_conn = lens_connection_pdf(scene, choice, focal, o, ss.p, ss.n, *shape);
     if p_conn <= 0.0 {
         return none;
     }
@@ -745,7 +781,7 @@ radiance = 5
                 let film = glam::Vec2::new(fx as f32 * 2.0 + 0.5, fy as f32 * 2.0 + 0.5);
                 let focal = cam.lens_focal_point(film).unwrap();
                 let mut w = [0.0f32; LENS_CULL_MAX];
-                lens_cull(scene, focal, &mut w);
+                lens_cull(scene, focal, 0.0, &mut w);
                 let pc = cam.frame.to_camera_point(focal);
                 for (k, ll) in scene.lens_lights.iter().enumerate() {
                     let cc = cam.frame.to_camera_point(ll.center);

@@ -432,6 +432,9 @@ struct ConvergeArgs {
     /// integral, no light-transport noise).
     #[arg(long, allow_negative_numbers = true)]
     max_depth: Option<i32>,
+    /// Override the scene's lens light sampling (docs/camera.md).
+    #[arg(long, value_name = "true|false")]
+    lens_light_sampling: Option<bool>,
     /// The error the plot shows: relmse, trimmed (relMSE without the worst
     /// 0.1% of pixels) or rmse.
     #[arg(long, default_value = "relmse")]
@@ -493,6 +496,9 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
     };
     if let Some(d) = args.max_depth {
         settings.max_depth = d;
+    }
+    if let Some(on) = args.lens_light_sampling {
+        settings.lens_light_sampling = on;
     }
     for &k in &samplers {
         for &n in &spps {
@@ -592,11 +598,12 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
         }
     };
     println!(
-        "{} at {}x{}, max_depth {}, seed {}, {} run(s) per entry, relMSE epsilon {}, trimmed = without the worst {}% of pixels:\n",
+        "{} at {}x{}, max_depth {}, lens light sampling {}, seed {}, {} run(s) per entry, relMSE epsilon {}, trimmed = without the worst {}% of pixels:\n",
         stem,
         settings.width,
         settings.height,
         settings.max_depth,
+        if settings.lens_light_sampling { "on" } else { "off" },
         settings.seed,
         cfg.runs,
         converge::REL_MSE_EPSILON,

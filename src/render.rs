@@ -531,6 +531,34 @@ fn render_pass(
     }
 }
 
+/// Lens light sampling's choice of lights for the pixel with centre
+/// `centre` (film coordinates), or `None` when it is off, the camera has
+/// no thin-lens aperture there, or no light can be seen through the focal
+/// points of the pixel's filter footprint (whose spread, from the centre's
+/// focal point to those of the footprint's corners, is the cull's slack).
+fn lens_choice(
+    scene: &Scene,
+    camera: &Camera,
+    settings: &Settings,
+    centre: Vec2,
+) -> Option<integrator::LensChoice> {
+    if !settings.lens_light_sampling || scene.lens_lights.is_empty() {
+        return None;
+    }
+    let focal = camera.lens_focal_point(centre)?;
+    let r = settings.filter.radius();
+    let mut slack = 0.0f32;
+    for (dx, dy) in [(-r, -r), (r, -r), (-r, r), (r, r)] {
+        match camera.lens_focal_point(centre + Vec2::new(dx, dy)) {
+            Some(p) => slack = slack.max((p - focal).length()),
+            // Part of the footprint is focused at infinity: no bound.
+            None => slack = f32::INFINITY,
+        }
+    }
+    let choice = integrator::LensChoice::for_pixel(scene, focal, slack);
+    (!choice.is_empty()).then_some(choice)
+}
+
 /// Takes samples `p.n .. target` of pixel `(x, y)` into `p`; returns the
 /// rays traced. Sample indices continue across rounds, so a pixel's
 /// samples are those of a uniform render, summed in the same order.
@@ -547,31 +575,33 @@ fn sample_pixel(
     p: &mut PixelAcc,
 ) -> u64 {
     let mut rays = 0u64;
+    let centre = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+    let choice = lens_choice(scene, camera, settings, centre);
     for i in p.n..target {
         let mut s = sampler.start(x, y, i);
         let offset = settings.filter.sample(s.pixel_2d());
         let film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + offset;
         let lens = s.lens_2d();
         let (ray, cam_weight) = camera.generate_ray_weighted(film, lens);
-        // Lens light sampling takes the two dimensions after the lens.
-        let connect = if settings.lens_light_sampling && scene.lens_select.is_some() {
-            camera.lens_focal_point(film).and_then(|focal_point| {
-                let l = camera.frame.to_camera_point(ray.o).truncate();
-                let (lens_pdf, _) = camera.lens_pdf_weight(film, l)?;
-                (lens_pdf > 0.0).then_some(integrator::LensMis {
-                    focal_point,
-                    lens_pdf,
-                })
+        // Lens light sampling takes the two dimensions after the lens (in
+        // every sample of a pixel, or in none).
+        let u_connect = choice.as_ref().map(|_| s.get_2d());
+        let connect = choice.as_ref().and_then(|choice| {
+            let focal_point = camera.lens_focal_point(film)?;
+            let l = camera.frame.to_camera_point(ray.o).truncate();
+            let (lens_pdf, _) = camera.lens_pdf_weight(film, l)?;
+            (lens_pdf > 0.0).then_some(integrator::LensMis {
+                focal_point,
+                lens_pdf,
+                choice,
             })
-        } else {
-            None
-        };
-        let u_connect = connect.map(|_| s.get_2d());
+        });
         let ps = integrator::trace(scene, ray, &mut s, settings.max_depth, connect.as_ref());
         rays += ps.rays as u64;
         let mut radiance = ps.radiance * cam_weight;
         if let (Some(lm), Some(u)) = (connect, u_connect) {
-            let (c, r) = integrator::connect_lens(scene, camera, film, lm.focal_point, u);
+            let (c, r) =
+                integrator::connect_lens(scene, camera, lm.choice, film, lm.focal_point, u);
             radiance += c;
             rays += r as u64;
         }

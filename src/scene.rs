@@ -29,6 +29,8 @@ pub struct LensLight {
     /// Bounding sphere of the shape: centre and radius, world units.
     pub center: Vec3,
     pub radius: f32,
+    /// The centre in the scene camera's space.
+    pub center_camera: Vec3,
     /// Selection weight (> 0): luminance of the radiance.
     pub weight: f32,
 }
@@ -151,6 +153,7 @@ impl Scene {
                 shape: *shape,
                 center,
                 radius,
+                center_camera: scene.camera.frame.to_camera_point(center),
                 weight,
             });
         }
