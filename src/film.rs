@@ -172,7 +172,10 @@ mod tests {
             let e = -a + 2.0 * a * u as f64;
             let exact = (sigma as f64 * std::f64::consts::SQRT_2 * erfinv(e)) as f32;
             let fast = sample_truncated_gaussian(u, sigma, radius);
-            assert!((fast - exact.clamp(-radius, radius)).abs() < 1e-5, "{u}: {fast} vs {exact}");
+            assert!(
+                (fast - exact.clamp(-radius, radius)).abs() < 1e-5,
+                "{u}: {fast} vs {exact}"
+            );
         }
     }
 

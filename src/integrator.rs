@@ -321,21 +321,20 @@ fn lens_cull(scene: &Scene, focal: Vec3, slack: f32, out: &mut [f32; LENS_CULL_M
     for (k, ll) in scene.lens_lights.iter().take(LENS_CULL_MAX).enumerate() {
         let cc = ll.center_camera;
         let d = (cc - pc).length();
-        let keep = if d <= ll.radius + slack
-            || (cc.z - pc.z).abs() <= 1e-6 * (cc.z.abs() + pc.z.abs())
-        {
-            true
-        } else {
-            let t = cc.z / (cc.z - pc.z);
-            let lc = cc + t * (pc - cc);
-            let dl = (lc - pc).length();
-            let (sin_a, cos_t) = (ll.radius / d, pc.z.abs() / dl.max(1e-30));
-            let cos_a = (1.0 - sin_a * sin_a).max(0.0).sqrt();
-            let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
-            let cos_ta = cos_t * cos_a - sin_t * sin_a;
-            cos_ta <= 0.05
-                || lc.truncate().length() <= reach + dl * sin_a / cos_ta + t.abs() * slack
-        };
+        let keep =
+            if d <= ll.radius + slack || (cc.z - pc.z).abs() <= 1e-6 * (cc.z.abs() + pc.z.abs()) {
+                true
+            } else {
+                let t = cc.z / (cc.z - pc.z);
+                let lc = cc + t * (pc - cc);
+                let dl = (lc - pc).length();
+                let (sin_a, cos_t) = (ll.radius / d, pc.z.abs() / dl.max(1e-30));
+                let cos_a = (1.0 - sin_a * sin_a).max(0.0).sqrt();
+                let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+                let cos_ta = cos_t * cos_a - sin_t * sin_a;
+                cos_ta <= 0.05
+                    || lc.truncate().length() <= reach + dl * sin_a / cos_ta + t.abs() * slack
+            };
         out[k] = if keep { ll.weight } else { 0.0 };
         total += out[k];
     }

@@ -603,7 +603,11 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
         settings.width,
         settings.height,
         settings.max_depth,
-        if settings.lens_light_sampling { "on" } else { "off" },
+        if settings.lens_light_sampling {
+            "on"
+        } else {
+            "off"
+        },
         settings.seed,
         cfg.runs,
         converge::REL_MSE_EPSILON,
