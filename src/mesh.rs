@@ -1096,7 +1096,9 @@ mod tests {
     }
 
     proptest::proptest! {
-        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(200))]
+        // 256 cases by default; soaked with PROPTEST_CASES=300000 (release,
+        // 49 s): no panic.
+        #![proptest_config(proptest::prelude::ProptestConfig::default())]
         /// Random byte edits of valid files never panic.
         #[test]
         fn corrupted_bytes_never_panic(
