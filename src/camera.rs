@@ -544,13 +544,15 @@ impl Camera {
     }
 
     /// Radius of the circle around the lens centre that holds the whole
-    /// aperture, world units: `aperture_radius·max(aspect, 1)` for a thin
-    /// lens, 0 otherwise.
+    /// aperture, world units: `aperture_radius·max(aspect, 1)·`
+    /// [`Aperture::max_radius`] for a thin lens, 0 otherwise.
     pub fn lens_reach(&self) -> f32 {
         match &self.lens {
             Lens::Thin {
-                aperture_radius, ..
-            } => aperture_radius * self.options.aspect.max(1.0),
+                aperture_radius,
+                aperture,
+                ..
+            } => aperture_radius * self.options.aspect.max(1.0) * aperture.max_radius(),
             _ => 0.0,
         }
     }
@@ -832,11 +834,13 @@ impl Camera {
     /// (plane of focus `g·X = 1`, see [`Camera::generate_ray_weighted`]):
     /// the ray from lens point `l` through `p` meets the plane of focus at
     /// `P = l + t(p − l)`, `t = (1 − g·l)/(g·(p − l))`, and is recorded at
-    /// film position `P/P.z` (z = 1 plane units); the blur is the image of
-    /// the aperture's circle, whose diameter is taken as the largest
-    /// distance between the images of 64 opposite pairs of rim points.
-    /// Negative in front of the plane of focus (`g·p < 1`). This is exact
-    /// for tilt; `coc_pixels` alone would use the untilted plane.
+    /// film position `P/P.z` (z = 1 plane units); where the film position
+    /// is focused at infinity (`g·q ≤ 0`: parallel rays) the ray's film
+    /// position is `(p − l)/(p − l).z`. The blur is the image of the
+    /// aperture's circle; its diameter is taken as the largest distance
+    /// between the images of 64 rim points. Negative in front of the plane
+    /// of focus (`g·p < 1`). This is exact for tilt; `coc_pixels` alone
+    /// would use the untilted plane.
     pub fn coc_pixels_at(&self, p: Vec3) -> f32 {
         let Lens::Thin {
             aperture_radius,
@@ -850,22 +854,36 @@ impl Camera {
             return self.coc_pixels(p.z);
         }
         let g = Vec3::new(self.tilt_g.x, self.tilt_g.y, 1.0 / *focus_distance);
+        // Film position (z = 1 plane units) where the ray from rim point
+        // `l` through `p` is recorded: through the tilted plane where the
+        // film position meets it, or, where it is focused at infinity
+        // (g·q ≤ 0, rays parallel to q), along `p − l` itself.
         let image = |a: f32| -> Option<Vec2> {
             let l = Vec3::new(a.cos(), a.sin(), 0.0) * *aperture_radius;
             let gd = g.dot(p - l);
-            if gd.abs() < 1e-12 {
-                return None;
+            if gd.abs() > 1e-12 {
+                let t = (1.0 - g.dot(l)) / gd;
+                let pp = l + t * (p - l);
+                if t > 0.0 && pp.z > 0.0 {
+                    let q = pp / pp.z;
+                    if g.dot(q) > 1e-12 {
+                        return Some(q.truncate());
+                    }
+                }
             }
-            let t = (1.0 - g.dot(l)) / gd;
-            let pp = l + t * (p - l);
-            (pp.z > 0.0).then(|| pp.truncate() / pp.z)
+            let v = p - l;
+            let q = v / v.z;
+            (v.z > 0.0 && g.dot(q) <= 1e-12).then(|| q.truncate())
         };
         const N: usize = 64;
+        let pts: Vec<Vec2> = (0..N)
+            .filter_map(|k| image(std::f32::consts::TAU * k as f32 / N as f32))
+            .collect();
+        // The blur's diameter: the largest distance between rim images.
         let mut d = 0.0f32;
-        for k in 0..N {
-            let a = std::f32::consts::PI * k as f32 / N as f32;
-            if let (Some(q0), Some(q1)) = (image(a), image(a + std::f32::consts::PI)) {
-                d = d.max((q0 - q1).length());
+        for (i, a) in pts.iter().enumerate() {
+            for b in &pts[i + 1..] {
+                d = d.max((*a - *b).length());
             }
         }
         let px = d / self.plane_per_pixel;
@@ -1116,6 +1134,18 @@ mod tests {
             }
         }
         assert!(tested >= 3, "{tested}");
+        // Where a film position is focused at infinity (g·q ≤ 0) the rays
+        // are parallel: a point at depth z there blurs over 2A/z plane
+        // units, in front of the (infinitely far) focus.
+        let q = (0..300)
+            .flat_map(|x| (0..200).map(move |y| (x, y)))
+            .map(|(x, y)| cam.film_to_plane(Vec2::new(x as f32 + 0.5, y as f32 + 0.5)))
+            .find(|q| g.dot(*q) < -0.05)
+            .expect("a film position focused at infinity");
+        let p = q * 3.0;
+        let want = 2.0 * aperture_radius / p.z / cam.plane_per_pixel;
+        let got = cam.coc_pixels_at(p);
+        assert!((got + want).abs() < 0.01 * want, "{got} vs -{want}");
         // Untilted: the depth formula.
         let plain = photographic(LensOptions::default(), s);
         for z in [0.5f32, 1.5, 2.0, 5.0] {

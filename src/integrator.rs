@@ -46,8 +46,13 @@ const RR_START_DEPTH: i32 = 3;
 /// Power heuristic with β = 2.
 #[inline]
 fn power_heuristic(a: f32, b: f32) -> f32 {
-    let (a2, b2) = (a * a, b * b);
-    if a2 + b2 == 0.0 { 0.0 } else { a2 / (a2 + b2) }
+    // As 1/(1 + (b/a)²): no inf/inf for huge densities (tiny apertures or
+    // emitters); b/a = inf gives 0.
+    if a <= 0.0 {
+        return 0.0;
+    }
+    let r = b / a;
+    1.0 / (1.0 + r * r)
 }
 
 /// A light sample seen from a shading point.
@@ -576,7 +581,8 @@ fn sphere_cone(scene: &Scene, shape: u32, p: Vec3) -> Option<SphereCone> {
 /// (pbrt's sphere sampling): every sample lands on the visible cap, where
 /// area sampling wastes the far half and weighs the rest by cos/r².
 /// `cos θ = 1 − u.x (1 − cos θ_max)`, `φ = 2π u.y`, and the point is the
-/// nearer intersection of that direction with the sphere.
+/// one of the sphere seen in that direction (found from the angle at the
+/// centre, exactly on the surface).
 fn sample_sphere_cone(
     scene: &Scene,
     cone: &SphereCone,
@@ -586,24 +592,32 @@ fn sample_sphere_cone(
     pmf: f32,
     u: glam::Vec2,
 ) -> Option<LightSample> {
+    // pbrt-v4's construction, in a form without cancellation: with
+    // x = u.x·(1 − cos θ_max), cos θ = 1 − x, sin²θ = x(2 − x); the angle α
+    // at the centre between the point and the direction to `p` follows
+    // from cos α = sin²θ/sin θ_max + cos θ·sqrt(1 − sin²θ/sin²θ_max), and
+    // the point is c + r·n exactly on the surface (so its own sphere never
+    // blocks the shadow ray, however small and far the light).
     let axis = (cone.center - p) / cone.dist;
     let one_minus = 1.0 / (2.0 * std::f32::consts::PI * cone.pdf);
-    let cos_t = 1.0 - u.x * one_minus;
-    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let x = u.x * one_minus;
+    let cos_t = 1.0 - x;
+    let sin2_t = x * (2.0 - x);
+    let sin_max = cone.radius / cone.dist;
+    let cos_a = sin2_t / sin_max + cos_t * (1.0 - sin2_t / (sin_max * sin_max)).max(0.0).sqrt();
+    let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
     let phi = 2.0 * std::f32::consts::PI * u.y;
     let frame = crate::geometry::Frame::from_normal(axis);
-    let wi = frame
-        .to_world(Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t))
+    let n = -frame
+        .to_world(Vec3::new(sin_a * phi.cos(), sin_a * phi.sin(), cos_a))
         .normalize();
-    // Nearer root of |p + t·wi − c| = r; at the rim the discriminant is
-    // ~0 (clamped).
-    let b = wi.dot(cone.center - p);
-    let disc = (cone.radius * cone.radius - (cone.dist * cone.dist - b * b)).max(0.0);
-    let t = b - disc.sqrt();
-    if t.is_nan() || t <= 0.0 {
+    let q = cone.center + n * cone.radius;
+    let to_q = q - p;
+    let dq = to_q.length();
+    if dq.is_nan() || dq <= 0.0 {
         return None;
     }
-    let q = p + wi * t;
+    let wi = to_q / dq;
     let tc = TexCoord {
         uv: glam::Vec2::ZERO,
         p_world: q,

@@ -102,6 +102,16 @@ impl Aperture {
         inside.then(|| (1.0 / self.unit_area(), Vec3::ONE))
     }
 
+    /// Radius of a circle about the lens centre holding the aperture, unit
+    /// lens coordinates: 1 for the shapes (their corners lie on the unit
+    /// circle), the farthest open pixel corner for an image.
+    pub fn max_radius(&self) -> f32 {
+        match self {
+            Aperture::Image(img) => img.max_radius,
+            _ => 1.0,
+        }
+    }
+
     /// Area of the unit-circumradius aperture (π for the circle); for an
     /// image, its open area ([`ImageAperture::open_area`]).
     pub fn unit_area(&self) -> f32 {
@@ -182,6 +192,9 @@ pub struct ImageAperture {
     pub open_area: f32,
     /// True if some pixel is not grey (rays carry an RGB weight).
     pub coloured: bool,
+    /// Largest distance from the centre of any open pixel's corner, unit
+    /// lens coordinates (the radius of a circle holding the aperture).
+    pub max_radius: f32,
 }
 
 impl ImageAperture {
@@ -217,7 +230,18 @@ impl ImageAperture {
         let coloured = pixels.iter().any(|c| {
             (c.x - c.y).abs() > 1e-6 * c.max_element() || (c.y - c.z).abs() > 1e-6 * c.max_element()
         });
+        let mut max_radius = 0.0f32;
+        for (i, &l) in lum.iter().enumerate() {
+            if l > 0.0 {
+                let (x, y) = ((i % w) as f32, (i / w) as f32);
+                for (cx, cy) in [(x, y), (x + 1.0, y), (x, y + 1.0), (x + 1.0, y + 1.0)] {
+                    let d = Vec2::new(cx - centroid.x, centroid.y - cy) * scale;
+                    max_radius = max_radius.max(d.length());
+                }
+            }
+        }
         Ok(Self {
+            max_radius,
             width: img.width,
             height: img.height,
             dist: Distribution2D::new(&lum, w, h),
@@ -280,6 +304,34 @@ impl ImageAperture {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// An image aperture's samples lie within its `max_radius` (used to
+    /// bound the aperture when culling lens lights), and `pdf_weight`
+    /// finds them inside with a positive density.
+    #[test]
+    fn image_aperture_samples_lie_within_max_radius() {
+        // An off-centre L shape in a 5×4 image.
+        let rows = ["#....", "#....", "#....", "###.."];
+        let pixels = rows
+            .iter()
+            .flat_map(|r| r.chars())
+            .map(|c| Vec3::splat(if c == '#' { 1.0 } else { 0.0 }))
+            .collect();
+        let img = ImageAperture::new(&RgbImage {
+            width: 5,
+            height: 4,
+            pixels,
+        })
+        .unwrap();
+        let ap = Aperture::Image(Arc::new(img));
+        assert!(ap.max_radius() > 0.5 && ap.max_radius() < 2.0);
+        for k in 0..400 {
+            let u = Vec2::new((k as f32 * 0.618_034).fract(), (k as f32 + 0.5) / 400.0);
+            let a = ap.sample(u);
+            assert!(a.length() <= ap.max_radius() * 1.0001, "{a}");
+            assert!(ap.pdf_weight(a).is_some_and(|(p, _)| p > 0.0), "{a}");
+        }
+    }
 
     /// `pdf_weight` is the inverse view of the samplers: every sampled
     /// point is inside with density 1/area, and the inside test covers the

@@ -183,9 +183,18 @@ impl Sampler {
     /// the cell permutation of a plain render), so a pixel that stops
     /// after any round has whole strata: one stratification of all `spp`
     /// samples would leave a pixel that stops at `spp / 8` with an eighth
-    /// of the cells, which is no better than independent samples. The
-    /// other samplers are sequences already and ignore this.
+    /// of the cells, which is no better than independent samples
+    /// (`uniform`, whose points are cell centres, merges the first two
+    /// rounds, which have the same count, so that it never repeats a
+    /// point). The other samplers are sequences already and ignore this.
     pub fn with_rounds(mut self, targets: &[u32]) -> Self {
+        // `uniform` uses cell centres: two rounds of the same count would
+        // repeat the same points, so its first two rounds share one grid.
+        let targets = if self.kind == SamplerKind::Uniform && targets.len() > 1 {
+            &targets[1..]
+        } else {
+            targets
+        };
         let mut start = 0;
         self.rounds = targets
             .iter()

@@ -436,10 +436,10 @@ map = "sky.pfm"
 /// the normal, is `E = π L (R/D)² cos θ`, so the radiance leaving it is
 /// `ρ L (R/D)² cos θ`. Direct lighting only (next-event estimation of the
 /// sphere over the cone it subtends, combined by MIS with BSDF samples
-/// that hit it), 64 spp: every pixel within 1%, the mean within 0.2%.
-#[test]
-fn sphere_light_on_lambertian_plane() {
-    let (rho, radiance, r, h) = (0.5f32, 4.0f32, 0.5f32, 2.0f32);
+/// that hit it), 64 spp. Returns (worst pixel relative error, error of the
+/// mean).
+fn sphere_light_on_plane(r: f32, h: f32, radiance: f32) -> (f32, f64) {
+    let rho = 0.5f32;
     let scene = format!(
         r#"
 [film]
@@ -475,7 +475,7 @@ material = "bulb"
     let l = load(&scene);
     let img = render::render(&l.scene, &l.settings, None).unwrap();
     let cam = &l.scene.camera;
-    let (mut worst, mut sum_got, mut sum_want, mut n) = (0.0f32, 0.0f64, 0.0f64, 0);
+    let (mut worst, mut sum_got, mut sum_want) = (0.0f32, 0.0f64, 0.0f64);
     for (i, px) in img.pixels.iter().enumerate() {
         let (x, y) = ((i % 24) as f32 + 0.5, (i / 24) as f32 + 0.5);
         let ray = cam.chief_ray(glam::Vec2::new(x, y));
@@ -488,12 +488,27 @@ material = "bulb"
         worst = worst.max((got / want - 1.0).abs());
         sum_got += got as f64;
         sum_want += want as f64;
-        n += 1;
     }
-    let mean_err = (sum_got / sum_want - 1.0).abs();
-    eprintln!(
-        "sphere light on a plane: {n} pixels, worst {worst:.4}, mean ratio error {mean_err:.5}"
-    );
+    (worst, (sum_got / sum_want - 1.0).abs())
+}
+
+/// A sphere light 4–6 radii away: every pixel within 1%, the mean within
+/// 0.2%.
+#[test]
+fn sphere_light_on_lambertian_plane() {
+    let (worst, mean_err) = sphere_light_on_plane(0.5, 2.0, 4.0);
+    eprintln!("sphere light on a plane: worst {worst:.4}, mean ratio error {mean_err:.5}");
+    assert!(worst < 0.01, "{worst}");
+    assert!(mean_err < 0.002, "{mean_err}");
+}
+
+/// A tiny, far sphere light (about 1000 radii away, where a sample point
+/// computed by intersecting the sampled direction with the sphere lands
+/// inside it and its own sphere blocks the shadow ray): same tolerances.
+#[test]
+fn tiny_far_sphere_light_on_lambertian_plane() {
+    let (worst, mean_err) = sphere_light_on_plane(0.01, 10.0, 1.0e6);
+    eprintln!("tiny far sphere light: worst {worst:.4}, mean ratio error {mean_err:.5}");
     assert!(worst < 0.01, "{worst}");
     assert!(mean_err < 0.002, "{mean_err}");
 }
