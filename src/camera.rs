@@ -876,14 +876,15 @@ impl Camera {
             (v.z > 0.0 && g.dot(q) <= 1e-12).then(|| q.truncate())
         };
         const N: usize = 64;
-        let pts: Vec<Vec2> = (0..N)
-            .filter_map(|k| image(std::f32::consts::TAU * k as f32 / N as f32))
-            .collect();
+        let pts: [Option<Vec2>; N] =
+            std::array::from_fn(|k| image(std::f32::consts::TAU * k as f32 / N as f32));
         // The blur's diameter: the largest distance between rim images.
         let mut d = 0.0f32;
         for (i, a) in pts.iter().enumerate() {
             for b in &pts[i + 1..] {
-                d = d.max((*a - *b).length());
+                if let (Some(a), Some(b)) = (a, b) {
+                    d = d.max((*a - *b).length());
+                }
             }
         }
         let px = d / self.plane_per_pixel;

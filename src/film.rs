@@ -122,36 +122,13 @@ pub fn erf(x: f64) -> f64 {
     if x >= 0.0 { 1.0 - r } else { r - 1.0 }
 }
 
-/// The inverse error function on (−1, 1): Giles' (2010) approximation
-/// refined by two Newton steps on [`erf`].
+/// The inverse error function on (−1, 1) in double precision: the f32
+/// approximation [`erfinv_f32`] refined by two Newton steps on [`erf`]
+/// (the reference the per-sample f32 path is tested against; accurate for
+/// `|y| ≤ 1 − 1e-7`, beyond which the f32 start is clamped).
 pub fn erfinv(y: f64) -> f64 {
     let y = y.clamp(-1.0 + 1e-15, 1.0 - 1e-15);
-    let w = -((1.0 - y) * (1.0 + y)).ln();
-    let mut x = if w < 5.0 {
-        let w = w - 2.5;
-        let mut p = 2.810_226_36e-08;
-        p = 3.432_739_39e-07 + p * w;
-        p = -3.523_387_7e-06 + p * w;
-        p = -4.391_506_54e-06 + p * w;
-        p = 0.000_218_580_87 + p * w;
-        p = -0.001_253_725_03 + p * w;
-        p = -0.004_177_681_64 + p * w;
-        p = 0.246_640_727 + p * w;
-        p = 1.501_409_41 + p * w;
-        p * y
-    } else {
-        let w = w.sqrt() - 3.0;
-        let mut p = -0.000_200_214_257;
-        p = 0.000_100_950_558 + p * w;
-        p = 0.001_349_343_22 + p * w;
-        p = -0.003_673_428_44 + p * w;
-        p = 0.005_739_507_73 + p * w;
-        p = -0.007_622_461_3 + p * w;
-        p = 0.009_438_870_47 + p * w;
-        p = 1.001_674_06 + p * w;
-        p = 2.832_976_82 + p * w;
-        p * y
-    };
+    let mut x = erfinv_f32(y as f32) as f64;
     for _ in 0..2 {
         let err = erf(x) - y;
         x -= err / (2.0 / std::f64::consts::PI.sqrt() * (-x * x).exp());

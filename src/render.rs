@@ -580,7 +580,7 @@ fn sample_pixel(
     for i in p.n..target {
         let mut s = sampler.start(x, y, i);
         let offset = settings.filter.sample(s.pixel_2d());
-        let film = Vec2::new(x as f32 + 0.5, y as f32 + 0.5) + offset;
+        let film = centre + offset;
         let lens = s.lens_2d();
         let (ray, cam_weight) = camera.generate_ray_weighted(film, lens);
         // Lens light sampling takes the two dimensions after the lens (in
