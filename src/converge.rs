@@ -401,10 +401,8 @@ pub fn make_plot(ms: &[Measurement], title: &str, metric: Metric) -> LogLogPlot 
 /// Parses a comma-separated list of sample counts (`1,2,4`), each
 /// `1..=max`.
 pub fn parse_spp_list(s: &str, max: u32) -> Result<Vec<u32>, String> {
-    let v: Result<Vec<u32>, String> = s
-        .split(',')
-        .map(|t| t.trim())
-        .filter(|t| !t.is_empty())
+    let v: Result<Vec<u32>, String> = list_items(s)?
+        .into_iter()
         .map(|t| match t.parse::<u32>() {
             Ok(n) if (1..=max).contains(&n) => Ok(n),
             _ => Err(format!(
@@ -419,12 +417,29 @@ pub fn parse_spp_list(s: &str, max: u32) -> Result<Vec<u32>, String> {
     Ok(v)
 }
 
+/// The items of a comma-separated list (`a,b,c`; spaces around items are
+/// ignored, one trailing comma is allowed). An empty item in the middle
+/// (`1,,2`) or a repeated item is an error; an empty string is no items.
+fn list_items(s: &str) -> Result<Vec<&str>, String> {
+    let mut items: Vec<&str> = s.split(',').map(|t| t.trim()).collect();
+    if items.last() == Some(&"") {
+        items.pop();
+    }
+    if items.iter().any(|t| t.is_empty()) {
+        return Err(format!("empty item in the list '{s}'"));
+    }
+    for (i, t) in items.iter().enumerate() {
+        if items[..i].contains(t) {
+            return Err(format!("'{t}' is listed twice in '{s}'"));
+        }
+    }
+    Ok(items)
+}
+
 /// Parses a comma-separated list of sampler names.
 pub fn parse_sampler_list(s: &str) -> Result<Vec<SamplerKind>, String> {
-    let v: Result<Vec<SamplerKind>, String> = s
-        .split(',')
-        .map(|t| t.trim())
-        .filter(|t| !t.is_empty())
+    let v: Result<Vec<SamplerKind>, String> = list_items(s)?
+        .into_iter()
         .map(|t| {
             SamplerKind::from_name(t).ok_or_else(|| {
                 format!(

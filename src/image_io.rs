@@ -85,9 +85,12 @@ pub enum ImageError {
     UnsupportedFormat { path: PathBuf },
 }
 
-/// Largest image accepted for reading or writing, in pixels (`2^28`, e.g.
-/// 16384 × 16384). Larger sizes in a file header are treated as corrupt.
-pub const MAX_PIXELS: u64 = 1 << 28;
+/// Largest image accepted for reading or writing, in pixels (`2^26`, e.g.
+/// 8192 × 8192 or a 16384 × 4096 environment map; the largest render is the
+/// same size). Decoded, such an image takes 0.8 GB (12 bytes per pixel);
+/// the limit keeps a small compressed file from claiming tens of GB.
+/// Larger sizes in a file header are refused.
+pub const MAX_PIXELS: u64 = 1 << 26;
 
 // ---------------------------------------------------------------------------
 // sRGB transfer functions
@@ -160,7 +163,7 @@ fn check_size(width: u64, height: u64) -> Result<(), String> {
     match width.checked_mul(height) {
         Some(n) if n <= MAX_PIXELS => Ok(()),
         _ => Err(format!(
-            "image size {width}×{height} exceeds the limit of 2^28 pixels"
+            "image size {width}×{height} exceeds the limit of 2^26 pixels (67 Mpixel)"
         )),
     }
 }
@@ -805,6 +808,41 @@ where
     E: Display,
     F: FnOnce(&mut BufWriter<File>) -> Result<(), E>,
 {
+    write_pending(path, write)?.commit()
+}
+
+/// A file written whole to its temporary name, not yet renamed over its
+/// target ([`write_pending`]); dropped without [`PendingFile::commit`], the
+/// temporary file is removed and the target left as it was.
+pub struct PendingFile {
+    guard: TempGuard,
+    target: PathBuf,
+    dir: PathBuf,
+}
+
+impl PendingFile {
+    /// Renames the temporary file over the target (atomic on one file
+    /// system) and fsyncs the folder (best effort).
+    pub fn commit(mut self) -> Result<(), ImageError> {
+        std::fs::rename(&self.guard.path, &self.target)
+            .map_err(|e| write_err(&self.target, e.to_string()))?;
+        self.guard.armed = false;
+        #[cfg(unix)]
+        if let Ok(dir) = File::open(&self.dir) {
+            let _ = dir.sync_all();
+        }
+        Ok(())
+    }
+}
+
+/// The first half of [`write_atomic`]: fills, flushes and fsyncs the
+/// temporary file, and hands it back uncommitted, so that several files can
+/// all be written before any of them replaces what the user had.
+pub fn write_pending<E, F>(path: &Path, write: F) -> Result<PendingFile, ImageError>
+where
+    E: Display,
+    F: FnOnce(&mut BufWriter<File>) -> Result<(), E>,
+{
     let file_name = path
         .file_name()
         .ok_or_else(|| write_err(path, "path has no file name"))?;
@@ -840,7 +878,7 @@ where
             }
         }
     };
-    let mut guard = TempGuard {
+    let guard = TempGuard {
         path: temp_path,
         armed: true,
     };
@@ -853,14 +891,11 @@ where
     file.sync_all()
         .map_err(|e| write_err(path, e.to_string()))?;
     drop(file);
-    std::fs::rename(&guard.path, path).map_err(|e| write_err(path, e.to_string()))?;
-    guard.armed = false;
-
-    #[cfg(unix)]
-    if let Ok(dir) = File::open(dir) {
-        let _ = dir.sync_all();
-    }
-    Ok(())
+    Ok(PendingFile {
+        guard,
+        target: path.to_path_buf(),
+        dir: dir.to_path_buf(),
+    })
 }
 
 /// Writes a render, format by extension (`.png`, `.exr`, `.pfm`),
@@ -882,6 +917,26 @@ where
 /// before anything is created on disk; the file itself is written with
 /// [`write_atomic`].
 pub fn write_output(path: &Path, image: &OutputImage) -> Result<(), ImageError> {
+    output_pending(path, image)?.commit()
+}
+
+/// Writes several outputs (a render and its AOV sidecar) whole or not at
+/// all: every file is encoded and written to its temporary name first; only
+/// when all succeeded are they renamed over their targets. An error while
+/// encoding or writing any of them leaves every target as it was.
+pub fn write_outputs(files: &[(PathBuf, OutputImage)]) -> Result<(), ImageError> {
+    let pending = files
+        .iter()
+        .map(|(path, image)| output_pending(path, image))
+        .collect::<Result<Vec<_>, _>>()?;
+    for p in pending {
+        p.commit()?;
+    }
+    Ok(())
+}
+
+/// [`write_output`] up to the rename.
+fn output_pending(path: &Path, image: &OutputImage) -> Result<PendingFile, ImageError> {
     let format = Format::from_extension(path).ok_or_else(|| ImageError::UnsupportedFormat {
         path: path.to_path_buf(),
     })?;
@@ -896,19 +951,87 @@ pub fn write_output(path: &Path, image: &OutputImage) -> Result<(), ImageError> 
                 .iter()
                 .flat_map(|p| [encode_srgb8(p.x), encode_srgb8(p.y), encode_srgb8(p.z)])
                 .collect();
-            write_atomic(path, |w| {
+            write_pending(path, |w| {
                 write_png(w, image.rgb.width, image.rgb.height, &data, &texts)
             })
         }
         Format::Exr => {
             let exr_image = build_exr(image).map_err(|m| write_err(path, m))?;
-            write_atomic(path, |w| {
+            let mut bytes = Cursor::new(Vec::new());
+            {
                 use exr::prelude::traits::*;
-                exr_image.write().to_buffered(&mut *w)
-            })
+                exr_image
+                    .write()
+                    .to_buffered(&mut bytes)
+                    .map_err(|e| write_err(path, e.to_string()))?;
+            }
+            let mut bytes = bytes.into_inner();
+            sort_exr_header(&mut bytes).map_err(|m| write_err(path, m))?;
+            write_pending(path, |w| w.write_all(&bytes))
         }
-        Format::Pfm => write_atomic(path, |w| write_pfm(w, &image.rgb)),
+        Format::Pfm => write_pending(path, |w| write_pfm(w, &image.rgb)),
     }
+}
+
+/// Puts the attributes of a single-part EXR header in name order, so that
+/// the same image gives the same bytes (the `exr` crate keeps custom
+/// attributes in a `HashMap` and writes them in its random order).
+///
+/// The header is `magic, version, {name\0 type\0 size:u32le value}*, \0`,
+/// then the offset table; reordering attributes keeps the header's length,
+/// so the absolute chunk offsets stay valid.
+fn sort_exr_header(bytes: &mut [u8]) -> Result<(), String> {
+    const MULTIPART: u32 = 1 << 12;
+    let bad = || "internal error: unexpected EXR header layout".to_string();
+    let version = u32::from_le_bytes(
+        bytes
+            .get(4..8)
+            .ok_or_else(bad)?
+            .try_into()
+            .map_err(|_| bad())?,
+    );
+    if version & MULTIPART != 0 {
+        return Ok(());
+    }
+    let cstr_end = |from: usize| -> Result<usize, String> {
+        bytes[from..]
+            .iter()
+            .position(|&b| b == 0)
+            .map(|i| from + i)
+            .ok_or_else(bad)
+    };
+    let mut attrs: Vec<(Vec<u8>, std::ops::Range<usize>)> = Vec::new();
+    let mut at = 8;
+    loop {
+        let name_end = cstr_end(at)?;
+        if name_end == at {
+            break;
+        }
+        let type_end = cstr_end(name_end + 1)?;
+        let size_at = type_end + 1;
+        let size = u32::from_le_bytes(
+            bytes
+                .get(size_at..size_at + 4)
+                .ok_or_else(bad)?
+                .try_into()
+                .map_err(|_| bad())?,
+        ) as usize;
+        let end = size_at + 4 + size;
+        if end > bytes.len() {
+            return Err(bad());
+        }
+        attrs.push((bytes[at..name_end].to_vec(), at..end));
+        at = end;
+    }
+    let header = 8..at;
+    let mut sorted = Vec::with_capacity(header.len());
+    let mut order: Vec<usize> = (0..attrs.len()).collect();
+    order.sort_by(|&a, &b| attrs[a].0.cmp(&attrs[b].0));
+    for i in order {
+        sorted.extend_from_slice(&bytes[attrs[i].1.clone()]);
+    }
+    bytes[header].copy_from_slice(&sorted);
+    Ok(())
 }
 
 fn validate_rgb(rgb: &RgbImage) -> Result<(), String> {
@@ -1146,8 +1269,8 @@ fn build_exr(image: &OutputImage) -> Result<ExrWriteImage, String> {
     Ok(exr::image::Image::from_layer(layer))
 }
 
-/// Checks, before a long render, that `path` has a supported extension and
-/// that its folder exists.
+/// Checks, before a long render, that `path` has a supported extension,
+/// is not a folder, and that its folder exists.
 pub fn check_output_path(path: &Path) -> Result<(), ImageError> {
     let ext = path
         .extension()
@@ -1156,6 +1279,13 @@ pub fn check_output_path(path: &Path) -> Result<(), ImageError> {
     if !matches!(ext.as_str(), "png" | "exr" | "pfm") {
         return Err(ImageError::UnsupportedFormat {
             path: path.to_path_buf(),
+        });
+    }
+    let text = path.as_os_str().to_string_lossy();
+    if path.is_dir() || text.ends_with('/') || text.ends_with(std::path::MAIN_SEPARATOR) {
+        return Err(ImageError::Write {
+            path: path.to_path_buf(),
+            message: "is a folder, not a file name".into(),
         });
     }
     let dir = match path.parent() {
@@ -1805,7 +1935,7 @@ mod tests {
 
         let path = dir.join("huge.pfm");
         std::fs::write(&path, b"PF\n100000 100000\n-1.0\n").unwrap();
-        assert_read_error(&path, "2^28");
+        assert_read_error(&path, "2^26");
 
         let path = dir.join("short.pfm");
         std::fs::write(&path, b"PF\n2 2\n-1.0\n0123456789").unwrap();
@@ -1825,7 +1955,7 @@ mod tests {
         }
         let path = dir.join("huge.png");
         std::fs::write(&path, &bytes).unwrap();
-        assert_read_error(&path, "2^28");
+        assert_read_error(&path, "2^26");
 
         // PNG whose header claims more data than the file can hold.
         let mut bytes = Vec::new();
@@ -1985,6 +2115,88 @@ mod tests {
         write_atomic(&dir.join("plot.txt"), |w| w.write_all(b"hello")).unwrap();
         assert_eq!(std::fs::read(dir.join("plot.txt")).unwrap(), b"hello");
         assert!(temp_leftovers(&dir).is_empty());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn write_outputs_writes_all_or_nothing() {
+        let dir = test_dir("outputs-all-or-nothing");
+        let (a, b) = (dir.join("a.png"), dir.join("a.aovs.exr"));
+        std::fs::write(&a, b"precious").unwrap();
+        // The second image cannot be written (an empty metadata key): the
+        // first must not replace what was there.
+        let mut bad = output(test_rgb(4, 3));
+        bad.metadata.push((String::new(), "x".into()));
+        let files = vec![(a.clone(), output(test_rgb(4, 3))), (b.clone(), bad)];
+        assert!(write_outputs(&files).is_err());
+        assert_eq!(std::fs::read(&a).unwrap(), b"precious");
+        assert!(!b.exists());
+        assert!(temp_leftovers(&dir).is_empty());
+        // Both good: both written.
+        let files = vec![
+            (a.clone(), output(test_rgb(4, 3))),
+            (b.clone(), output(test_rgb(4, 3))),
+        ];
+        write_outputs(&files).unwrap();
+        assert_eq!(load_image(&a).unwrap().width, 4);
+        assert_eq!(load_image(&b).unwrap().width, 4);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Attribute names of a single-part EXR header, in file order.
+    fn exr_attribute_names(bytes: &[u8]) -> Vec<String> {
+        let mut names = Vec::new();
+        let mut at = 8;
+        loop {
+            let end = at + bytes[at..].iter().position(|&b| b == 0).unwrap();
+            if end == at {
+                return names;
+            }
+            names.push(String::from_utf8_lossy(&bytes[at..end]).into_owned());
+            let type_end = end + 1 + bytes[end + 1..].iter().position(|&b| b == 0).unwrap();
+            let size = u32::from_le_bytes(bytes[type_end + 1..type_end + 5].try_into().unwrap());
+            at = type_end + 5 + size as usize;
+        }
+    }
+
+    #[test]
+    fn exr_bytes_are_the_same_for_the_same_image() {
+        // The exr crate keeps custom attributes in a HashMap (a random
+        // order per map); the header is sorted after writing.
+        let dir = test_dir("exr-deterministic");
+        let mut image = output(test_rgb(5, 4));
+        for k in 0..12 {
+            image
+                .metadata
+                .push((format!("dofray:key{k}"), format!("value {k}")));
+        }
+        image.layers.push(Layer {
+            name: "depth".into(),
+            channels: vec!["Z".into()],
+            data: vec![1.0; 20],
+        });
+        let files: Vec<PathBuf> = (0..4).map(|i| dir.join(format!("{i}.exr"))).collect();
+        for f in &files {
+            write_output(f, &image).unwrap();
+        }
+        let first = std::fs::read(&files[0]).unwrap();
+        for f in &files[1..] {
+            assert_eq!(std::fs::read(f).unwrap(), first, "{}", f.display());
+        }
+        let names = exr_attribute_names(&first);
+        assert!(names.len() > 12, "{names:?}");
+        let mut sorted = names.clone();
+        sorted.sort();
+        assert_eq!(names, sorted);
+        // And it still reads back, layers and metadata included.
+        let back = read_exr_layers(&files[0]).unwrap();
+        assert_eq!(back.rgb.pixels, image.rgb.pixels);
+        assert_eq!(back.layers.len(), 1);
+        assert!(
+            back.metadata
+                .iter()
+                .any(|(k, v)| k == "dofray:key7" && v == "value 7")
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -187,7 +187,7 @@ pub fn trace(
                 let f = if front { 1.0 } else { -1.0 };
                 (
                     Bsdf::Lambert {
-                        albedo: scene.texture(*albedo, &tc),
+                        albedo: scene.texture(*albedo, &tc).clamp(Vec3::ZERO, Vec3::ONE),
                     },
                     hit.ng * f,
                     hit.ns * f,
@@ -197,7 +197,9 @@ pub fn trace(
                 let f = if front { 1.0 } else { -1.0 };
                 (
                     Bsdf::Mirror {
-                        reflectance: scene.texture(*reflectance, &tc),
+                        reflectance: scene
+                            .texture(*reflectance, &tc)
+                            .clamp(Vec3::ZERO, Vec3::ONE),
                     },
                     hit.ng * f,
                     hit.ns * f,

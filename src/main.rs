@@ -251,6 +251,13 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     let LoadedScene {
         scene, settings, ..
     } = loaded;
+    if !settings.aovs.is_empty()
+        && !aov::is_exr(&output)
+        && let Err(e) = image_io::check_output_path(&aov::sidecar_path(&output))
+    {
+        eprintln!("error: {e} (the AOV layers of a non-EXR output go there)");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
     if !args.quiet
         && let Some(a) = settings.sampler.advice(settings.spp)
     {
@@ -319,11 +326,9 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
         metadata,
     };
     let files = aov::output_files(&output, image);
-    for (path, image) in &files {
-        if let Err(e) = image_io::write_output(path, image) {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_FAILURE);
-        }
+    if let Err(e) = image_io::write_outputs(&files) {
+        eprintln!("error: {e}");
+        return ExitCode::from(EXIT_FAILURE);
     }
     if !args.quiet {
         let st = rendered.stats;
@@ -476,6 +481,37 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
         eprintln!("error: --plot must name a .png file");
         return ExitCode::from(EXIT_BAD_INPUT);
     }
+    if let Err(e) = image_io::check_output_path(&plot_path) {
+        eprintln!("error: {e} (value given by --plot)");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    if args.runs == 0 {
+        eprintln!("error: --runs must be at least 1");
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    if let Some(d) = args.max_depth
+        && (d == 0 || !(-1..=scene_build::MAX_DEPTH).contains(&d))
+    {
+        eprintln!(
+            "error: --max-depth must be -1 (unlimited) or between 1 and {} (got {d})",
+            scene_build::MAX_DEPTH
+        );
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    if let Some(p) = &args.reference
+        && !matches!(
+            p.extension()
+                .map(|e| e.to_string_lossy().to_ascii_lowercase())
+                .as_deref(),
+            Some("exr" | "pfm")
+        )
+    {
+        eprintln!(
+            "error: reference '{}' must be a linear EXR or PFM image (an 8-bit PNG is tone-mapped and clipped)",
+            p.display()
+        );
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
     let overrides = Overrides {
         width: args.width,
         height: args.height,
@@ -500,6 +536,22 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
     if let Some(on) = args.lens_light_sampling {
         settings.lens_light_sampling = on;
     }
+    if settings.adaptive.take().is_some() {
+        eprintln!(
+            "note: the scene's adaptive sampling is off here: converge measures fixed sample counts"
+        );
+    }
+    if let dofray::camera::Lens::ImagePlane { .. } = scene.camera.lens
+        && let Some(k) = samplers.iter().find(|&&k| k != settings.sampler)
+    {
+        eprintln!(
+            "error: sampler \"{}\" conflicts with the image-plane lens, whose sampling pattern is its own grid (\"{}\" with jitter = {}); converge can measure only that one",
+            k.name(),
+            settings.sampler.name(),
+            settings.sampler == dofray::sampler::SamplerKind::Stratified
+        );
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
     for &k in &samplers {
         for &n in &spps {
             if let Some(a) = k.advice(n) {
@@ -510,6 +562,21 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
     let reference = match &args.reference {
         Some(p) => match image_io::load_image(p) {
             Ok(img) if (img.width, img.height) == (settings.width, settings.height) => {
+                if let Some(i) = img
+                    .pixels
+                    .iter()
+                    .position(|c| !c.is_finite() || c.min_element() < 0.0)
+                {
+                    let w = img.width as usize;
+                    eprintln!(
+                        "error: reference '{}': pixel ({}, {}) is {:?}; a reference must hold finite, non-negative radiance",
+                        p.display(),
+                        i % w,
+                        i / w,
+                        img.pixels[i].to_array()
+                    );
+                    return ExitCode::from(EXIT_BAD_INPUT);
+                }
                 println!("reference: {} ({}x{})", p.display(), img.width, img.height);
                 img.pixels
             }
@@ -578,7 +645,7 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
     let cfg = converge::ConvergeConfig {
         samplers,
         spps,
-        runs: args.runs.max(1),
+        runs: args.runs,
     };
     let mut log = |m: &converge::Measurement| {
         eprintln!(

@@ -34,6 +34,24 @@ pub const MAX_IMAGE_SIDE: i64 = 32_768;
 pub const MAX_IMAGE_PIXELS: i64 = 1 << 26;
 /// Largest accepted sample count per pixel.
 pub const MAX_SPP: i64 = 1 << 20;
+/// Largest distance of any geometry or camera point from the origin in any
+/// coordinate, world units.
+pub const MAX_WORLD_COORD: f32 = 1e15;
+/// Smallest vertical field of view, degrees (a 1.4 km focal length on a
+/// 24 mm film height).
+pub const MIN_FOV_DEG: f32 = 1e-3;
+/// Largest `max_depth` (path segments) other than -1 (unlimited).
+pub const MAX_DEPTH: i32 = 1024;
+
+/// A number for an error message: plain in [1e-4, 1e9), else in
+/// scientific notation (not 300 digits of 1e300).
+fn show(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e9).contains(&v.abs()) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
 
 /// A scene error: where (file, line, column, key) and what.
 #[derive(Debug, Clone, PartialEq)]
@@ -350,7 +368,14 @@ impl Ctx {
     fn err(&self, path: &KeyPath, message: impl Into<String>) -> SceneError {
         let key = path.to_string();
         let message = message.into();
-        if let Some((_, flag)) = self.overridden.iter().find(|(k, _)| *k == key) {
+        // An overridden key, or an element of one (`camera.lens.focus_at[0]`).
+        let overridden = self.overridden.iter().find(|(k, _)| {
+            key == *k
+                || key
+                    .strip_prefix(k.as_str())
+                    .is_some_and(|rest| rest.starts_with('['))
+        });
+        if let Some((_, flag)) = overridden {
             return SceneError {
                 file: self.file.clone(),
                 position: None,
@@ -371,7 +396,7 @@ impl Ctx {
             return Err(self.err(path, format!("must be a finite number (got {v})")));
         }
         if v.abs() > 1e30 {
-            return Err(self.err(path, format!("is out of range (got {v})")));
+            return Err(self.err(path, format!("is out of range (got {})", show(v))));
         }
         Ok(v as f32)
     }
@@ -382,6 +407,31 @@ impl Ctx {
             self.finite(&path.index(1), v[1])?,
             self.finite(&path.index(2), v[2])?,
         ))
+    }
+
+    /// Geometry must stay within [`MAX_WORLD_COORD`] of the origin: the
+    /// renderer computes in f32, where squared distances of larger scenes
+    /// overflow (a sphere of radius 1e20 simply vanished).
+    fn in_world(&self, path: &KeyPath, points: &[Vec3]) -> R<()> {
+        let reach = points
+            .iter()
+            .map(|p| {
+                if p.is_finite() {
+                    p.abs().max_element()
+                } else {
+                    f32::INFINITY
+                }
+            })
+            .fold(0.0f32, f32::max);
+        if reach > MAX_WORLD_COORD {
+            return Err(self.err(
+                path,
+                format!(
+                    "reaches {reach:e} world units from the origin; coordinates are limited to ±{MAX_WORLD_COORD:e} (the renderer computes in f32)"
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn positive(&self, path: &KeyPath, v: f64) -> R<f32> {
@@ -409,6 +459,28 @@ impl Ctx {
             return Err(self.err(path, "colour components must not be negative"));
         }
         Ok(v)
+    }
+
+    /// Albedo and reflectance are fractions of the light that arrives:
+    /// a constant above 1 would make the surface create energy (and an
+    /// unlimited-depth path diverge). Textures are clamped to [0, 1] where
+    /// the BSDF reads them.
+    fn at_most_one(&self, path: &KeyPath, c: &ColorOrTexture) -> R<()> {
+        let max = match c {
+            ColorOrTexture::Grey(g) => *g,
+            ColorOrTexture::Rgb(rgb) => rgb.iter().copied().fold(f64::MIN, f64::max),
+            ColorOrTexture::Texture(_) => return Ok(()),
+        };
+        if max > 1.0 {
+            return Err(self.err(
+                path,
+                format!(
+                    "must be at most 1 in every component: a surface cannot reflect more light than it receives (got {})",
+                    show(max)
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn required<'a, T>(&self, path: &KeyPath, v: &'a Option<T>, what: &str) -> R<&'a T> {
@@ -507,6 +579,7 @@ impl Ctx {
                 "diffuse" => {
                     self.only_keys(&path, kind, &["albedo"])?;
                     let a = m.albedo.clone().unwrap_or(ColorOrTexture::Grey(0.5));
+                    self.at_most_one(&path.key("albedo"), &a)?;
                     Material::Diffuse {
                         albedo: color_tex(&path.key("albedo"), &a, &mut textures)?,
                     }
@@ -514,6 +587,7 @@ impl Ctx {
                 "mirror" | "conductor" => {
                     self.only_keys(&path, kind, &["reflectance"])?;
                     let r = m.reflectance.clone().unwrap_or(ColorOrTexture::Grey(1.0));
+                    self.at_most_one(&path.key("reflectance"), &r)?;
                     Material::Conductor {
                         reflectance: color_tex(&path.key("reflectance"), &r, &mut textures)?,
                     }
@@ -569,6 +643,22 @@ impl Ctx {
         let mut shapes = Vec::new();
         for (i, s) in d.shapes.iter().enumerate() {
             let path = root.key("shapes").index(i);
+            // Names are how focus_on and `dofray info` refer to shapes:
+            // each must say which one.
+            if let Some(name) = &s.name {
+                if name.trim().is_empty() {
+                    return Err(self.err(&path.key("name"), "must not be empty"));
+                }
+                if let Some(j) = d.shapes[..i]
+                    .iter()
+                    .position(|o| o.name.as_deref() == Some(name.as_str()))
+                {
+                    return Err(self.err(
+                        &path.key("name"),
+                        format!("'{name}' is already the name of shapes[{j}]; shape names must be unique"),
+                    ));
+                }
+            }
             shapes.push(self.shape(&path, s, &mat_ids, d)?);
         }
         let mut lights = Vec::new();
@@ -586,8 +676,10 @@ impl Ctx {
                     self.only_keys(&path, kind, &["position", "intensity"])?;
                     let p = self.required(&path.key("position"), &l.position, "a point light")?;
                     let i = self.required(&path.key("intensity"), &l.intensity, "a point light")?;
+                    let position = self.vec3(&path.key("position"), *p)?;
+                    self.in_world(&path.key("position"), &[position])?;
                     LightPlan::Ready(Light::Point {
-                        position: self.vec3(&path.key("position"), *p)?,
+                        position,
                         intensity: self.color(&path.key("intensity"), i)?,
                     })
                 }
@@ -700,10 +792,10 @@ impl Ctx {
             s.spp = spp as u32;
         }
         if let Some(m) = d.render.max_depth {
-            if !(-1..=1024).contains(&m) || m == 0 {
+            if !(-1..=MAX_DEPTH as i64).contains(&m) || m == 0 {
                 return Err(self.err(
                     &render.key("max_depth"),
-                    format!("must be -1 (unlimited) or between 1 and 1024 (got {m})"),
+                    format!("must be -1 (unlimited) or between 1 and {MAX_DEPTH} (got {m})"),
                 ));
             }
             s.max_depth = m as i32;
@@ -829,21 +921,41 @@ impl Ctx {
         let position = self.vec3(&path.key("position"), c.position.unwrap_or([0.0, 0.0, 5.0]))?;
         let look_at = self.vec3(&path.key("look_at"), c.look_at.unwrap_or([0.0, 0.0, 0.0]))?;
         let up = self.vec3(&path.key("up"), c.up.unwrap_or([0.0, 1.0, 0.0]))?;
+        self.in_world(&path.key("position"), &[position])?;
+        self.in_world(&path.key("look_at"), &[look_at])?;
         let frame = CameraFrame::look_at(position, look_at, up).ok_or_else(|| {
-            self.err(
-                &path.key("look_at"),
-                "must differ from position, and the view direction must not be parallel to up",
-            )
+            if (look_at - position).length() <= 1e-12 * position.length().max(1.0) {
+                self.err(&path.key("look_at"), "must differ from position")
+            } else {
+                self.err(
+                    &path.key("up"),
+                    "must be a non-zero vector not parallel to the view direction (look_at − position)",
+                )
+            }
         })?;
         let lp = path.key("lens");
         let l = &c.lens;
         let sensor = self.sensor(&path, c, s)?;
         let fov = sensor.fov_y().to_degrees();
-        if !(fov > 0.0 && fov < 180.0) {
-            return Err(self.err(
-                &path.key("fov"),
-                format!("must be strictly between 0 and 180 degrees (got {fov})"),
-            ));
+        if !(MIN_FOV_DEG..180.0).contains(&fov) {
+            return Err(if l.focal_length_mm.is_some() {
+                self.err(
+                    &lp.key("focal_length_mm"),
+                    format!(
+                        "gives a vertical field of view of {}° on the {} mm film height; it must be between {MIN_FOV_DEG}° and 180°",
+                        show(fov as f64),
+                        sensor.film_height_mm
+                    ),
+                )
+            } else {
+                self.err(
+                    &path.key("fov"),
+                    format!(
+                        "must be between {MIN_FOV_DEG} and 180 degrees (got {})",
+                        show(fov as f64)
+                    ),
+                )
+            });
         }
         let model = match &l.model {
             Some(m) => self.choice(&lp.key("model"), m, &["pinhole", "thin", "image-plane"])?,
@@ -908,7 +1020,14 @@ impl Ctx {
                     (Some(r), None) => self.non_negative(&lp.key("aperture_radius"), r)?,
                     (None, Some(n)) => {
                         let n = self.positive(&lp.key("f_number"), n)?;
-                        sensor.aperture_radius_for(n)
+                        let r = sensor.aperture_radius_for(n);
+                        if !(r.is_finite() && r <= MAX_WORLD_COORD) {
+                            return Err(self.err(
+                                &lp.key("f_number"),
+                                format!("gives an aperture radius (focal length / 2N) of {r} world units, out of range"),
+                            ));
+                        }
+                        r
                     }
                     (None, None) => {
                         return Err(self.err(
@@ -1353,7 +1472,12 @@ impl Ctx {
             return Err(self.err(&path.key("scale"), "must not be zero on any axis"));
         }
         let transform = Transform::from_srt(scale, rotate, translate)
-            .ok_or_else(|| self.err(&path.key("scale"), "gives a singular transform"))?;
+            .ok_or_else(|| {
+                self.err(
+                    &path.key("scale"),
+                    "gives a singular or out-of-range transform (each scale component must be non-zero, and the transform finite)",
+                )
+            })?;
         let kind = match kind {
             "sphere" => {
                 self.only_keys(path, kind, &with(&["center", "radius"]))?;
@@ -1364,10 +1488,12 @@ impl Ctx {
                 if (sa.max_element() - sa.min_element()) > 1e-6 * sa.max_element() {
                     return Err(self.err(&path.key("scale"), "a sphere needs a uniform scale"));
                 }
-                ShapeKind::Sphere {
-                    center: transform.point(center),
-                    radius: radius * sa.x,
-                }
+                let (center, radius) = (transform.point(center), radius * sa.x);
+                self.in_world(
+                    path,
+                    &[center - Vec3::splat(radius), center + Vec3::splat(radius)],
+                )?;
+                ShapeKind::Sphere { center, radius }
             }
             "quad" => {
                 self.only_keys(path, kind, &with(&["corner", "edge_u", "edge_v"]))?;
@@ -1389,11 +1515,9 @@ impl Ctx {
                         "edge_u and edge_v must not be parallel or zero",
                     ));
                 }
-                ShapeKind::Quad {
-                    corner: transform.point(c),
-                    u: transform.vector(u),
-                    v: transform.vector(v),
-                }
+                let (corner, u, v) = (transform.point(c), transform.vector(u), transform.vector(v));
+                self.in_world(path, &[corner, corner + u, corner + v, corner + u + v])?;
+                ShapeKind::Quad { corner, u, v }
             }
             _ => {
                 self.only_keys(
@@ -1551,9 +1675,28 @@ impl Ctx {
         let images = image_files
             .par_iter()
             .map(|(f, k)| {
-                image_io::load_image(f)
-                    .map(|img| (f.clone(), Arc::new(img)))
-                    .map_err(|e| self.err(k, e.to_string()))
+                let img = image_io::load_image(f).map_err(|e| self.err(k, e.to_string()))?;
+                // Textures, environment maps and aperture masks all hold
+                // radiance or transmission: finite, non-negative, and small
+                // enough that sums of them stay finite in f32.
+                if let Some(i) = img
+                    .pixels
+                    .iter()
+                    .position(|c| !c.is_finite() || c.min_element() < 0.0 || c.max_element() > 1e30)
+                {
+                    let w = img.width as usize;
+                    return Err(self.err(
+                        k,
+                        format!(
+                            "image '{}': pixel ({}, {}) is {:?}; pixel values must be finite, non-negative and at most 1e30",
+                            f.display(),
+                            i % w,
+                            i / w,
+                            img.pixels[i].to_array()
+                        ),
+                    ));
+                }
+                Ok((f.clone(), Arc::new(img)))
             })
             .collect::<R<HashMap<_, _>>>()?;
         let meshes = mesh_files

@@ -287,6 +287,92 @@ const BAD: &[(&str, &str, &[&str])] = &[
         "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'mesh'\npositions = [[0,0,0],[1,0,0],[0,1,0]]\nindices = [[0,1,3]]\nmaterial = 'm'\n",
         &["bad.toml:6:", "shapes[0].indices[0]", "out of range"],
     ),
+    (
+        "extra coordinate",
+        "[camera]\nposition = [0, 1, 6, 5]\n",
+        &[
+            "bad.toml:2:",
+            "camera.position",
+            "invalid length 4, expected an array of 3 numbers",
+        ],
+    ),
+    (
+        "extra index",
+        "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'mesh'\npositions = [[0,0,0],[1,0,0],[0,1,0]]\nindices = [[0,1,2,0]]\nmaterial = 'm'\n",
+        &["bad.toml:6:", "shapes[0].indices", "invalid length 4"],
+    ),
+    (
+        "colour of two components",
+        "[materials.m]\ntype = 'emissive'\nradiance = [1, 1]\n",
+        &["bad.toml:3:", "materials.m.radiance", "expected a colour"],
+    ),
+    (
+        "fractional blades",
+        "[camera.lens]\naperture_radius = 0.1\naperture = { blades = 6.5 }\n",
+        &[
+            "bad.toml:3:",
+            "camera.lens.aperture",
+            "blades = N (an integer)",
+        ],
+    ),
+    (
+        "albedo above 1",
+        "[materials.m]\ntype = 'diffuse'\nalbedo = [0.5, 1.5, 0.5]\n",
+        &["bad.toml:3:", "materials.m.albedo", "at most 1"],
+    ),
+    (
+        "mirror reflectance above 1",
+        "[materials.m]\ntype = 'mirror'\nreflectance = 2\n",
+        &["bad.toml:3:", "materials.m.reflectance", "at most 1"],
+    ),
+    (
+        "duplicate shape name",
+        "[materials.m]\ntype = 'diffuse'\n[[shapes]]\nname = 'b'\ntype = 'sphere'\nradius = 1\nmaterial = 'm'\n[[shapes]]\nname = 'b'\ntype = 'sphere'\nradius = 1\nmaterial = 'm'\n",
+        &[
+            "bad.toml:9:",
+            "shapes[1].name",
+            "already the name of shapes[0]",
+        ],
+    ),
+    (
+        "empty shape name",
+        "[materials.m]\ntype = 'diffuse'\n[[shapes]]\nname = ''\ntype = 'sphere'\nradius = 1\nmaterial = 'm'\n",
+        &["bad.toml:4:", "shapes[0].name", "must not be empty"],
+    ),
+    (
+        "geometry beyond f32 range",
+        "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'sphere'\ncenter = [0, 0, -2e20]\nradius = 1e20\nmaterial = 'm'\n",
+        &["bad.toml:3:", "shapes[0]", "limited to"],
+    ),
+    (
+        "f-number giving an infinite aperture",
+        "[camera.lens]\nfocal_length_mm = 50\nf_number = 1e-45\n",
+        &["bad.toml:3:", "camera.lens.f_number", "aperture radius"],
+    ),
+    (
+        "focal length giving no field of view",
+        "[camera.lens]\nfocal_length_mm = 1e30\n",
+        &[
+            "bad.toml:2:",
+            "camera.lens.focal_length_mm",
+            "field of view",
+        ],
+    ),
+    (
+        "zero up vector",
+        "[camera]\nup = [0, 0, 0]\n",
+        &["bad.toml:2:", "camera.up", "non-zero"],
+    ),
+    (
+        "negative texture pixels",
+        "[textures.t]\ntype = 'image'\nfile = 'negative.pfm'\n",
+        &[
+            "bad.toml:3:",
+            "textures.t.file",
+            "negative.pfm",
+            "non-negative",
+        ],
+    ),
 ];
 
 #[test]
@@ -294,6 +380,11 @@ fn bad_scenes_fail_cleanly_and_leave_output_untouched() {
     let d = temp_dir("bad");
     std::fs::write(d.join("corrupt.ply"), b"ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\nend_header\n\x01\x02").unwrap();
     std::fs::write(d.join("corrupt.png"), b"\x89PNG\r\n\x1a\nthis is not a png").unwrap();
+    let mut pfm = b"PF\n1 1\n-1.0\n".to_vec();
+    for v in [-1.0f32, 0.5, 0.5] {
+        pfm.extend_from_slice(&v.to_le_bytes());
+    }
+    std::fs::write(d.join("negative.pfm"), pfm).unwrap();
     let out = d.join("keep.png");
     std::fs::write(&out, b"precious").unwrap();
     for (name, text, fragments) in BAD {
@@ -357,6 +448,34 @@ fn bad_output_paths_are_refused_before_rendering() {
         .unwrap();
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("missing.toml"));
+    // An output that is a folder, and an AOV sidecar that is one: refused
+    // before rendering, and the main image is not written either.
+    std::fs::create_dir_all(d.join("folder.png")).unwrap();
+    let r = bin()
+        .arg("render")
+        .arg(&scene)
+        .arg("-o")
+        .arg(d.join("folder.png"))
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("is a folder"));
+    std::fs::create_dir_all(d.join("side.aovs.exr")).unwrap();
+    let r = bin()
+        .arg("render")
+        .arg(&scene)
+        .arg("-o")
+        .arg(d.join("side.png"))
+        .args(["--aov", "depth"])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("side.aovs.exr") && err.contains("is a folder"),
+        "{err}"
+    );
+    assert!(!d.join("side.png").exists());
 }
 
 #[test]

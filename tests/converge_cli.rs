@@ -159,5 +159,139 @@ fn converge_runs_end_to_end() {
         .unwrap();
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("is 16x12"));
+
+    // More bad input, each refused up front (exit 2, nothing rendered, no
+    // plot written).
+    let mut nan_ref = b"PF\n16 12\n-1.0\n".to_vec();
+    for i in 0..16 * 12 * 3 {
+        nan_ref.extend_from_slice(&(if i == 40 { f32::NAN } else { 0.5 }).to_le_bytes());
+    }
+    std::fs::write(d.join("nan.pfm"), nan_ref).unwrap();
+    std::fs::write(d.join("ref.png"), b"not even read").unwrap();
+    std::fs::create_dir_all(d.join("folder.png")).unwrap();
+    let r5 = reference.to_string_lossy().into_owned();
+    let nan = d.join("nan.pfm").to_string_lossy().into_owned();
+    let png = d.join("ref.png").to_string_lossy().into_owned();
+    let folder = d.join("folder.png").to_string_lossy().into_owned();
+    let plot5 = d.join("plot5.png").to_string_lossy().into_owned();
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["--reference", &r5, "--runs", "0", "--plot", &plot5],
+            "--runs must be at least 1",
+        ),
+        (
+            &["--reference", &r5, "--max-depth", "0", "--plot", &plot5],
+            "--max-depth must be -1",
+        ),
+        (
+            &["--reference", &r5, "--max-depth=-2", "--plot", &plot5],
+            "--max-depth must be -1",
+        ),
+        (
+            &["--reference", &r5, "--spp", "1,,2", "--plot", &plot5],
+            "empty item",
+        ),
+        (
+            &[
+                "--reference",
+                &r5,
+                "--sampler",
+                "sobol,sobol",
+                "--plot",
+                &plot5,
+            ],
+            "listed twice",
+        ),
+        (
+            &["--reference", &nan, "--spp", "1", "--plot", &plot5],
+            "pixel (13, 11)",
+        ), // PFM rows run bottom to top
+        (
+            &["--reference", &png, "--spp", "1", "--plot", &plot5],
+            "linear EXR or PFM",
+        ),
+        (
+            &["--reference", &r5, "--spp", "1", "--plot", &folder],
+            "is a folder",
+        ),
+    ];
+    for (args, want) in cases {
+        let r = bin()
+            .arg("converge")
+            .arg(&scene)
+            .args(*args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: expected '{want}' in: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(!d.join("plot5.png").exists(), "{args:?} wrote a plot");
+    }
+
+    // A scene with adaptive sampling is measured at the fixed counts asked
+    // for (the rays double with the spp), and says so.
+    let adaptive = TINY.replace(
+        "spp = 4\n",
+        "adaptive = { min_spp = 2, max_spp = 64, threshold = 0.05 }\n",
+    );
+    std::fs::write(d.join("adaptive.toml"), adaptive).unwrap();
+    let r = bin()
+        .arg("converge")
+        .arg(d.join("adaptive.toml"))
+        .arg("--reference")
+        .arg(&reference)
+        .args(["--spp", "2,4", "--sampler", "independent", "--plot", &plot5])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("adaptive sampling is off"));
+    let rays: Vec<f64> = out
+        .lines()
+        .filter(|l| l.starts_with("| independent | 2 |") || l.starts_with("| independent | 4 |"))
+        .filter_map(|l| {
+            l.trim_end_matches('|')
+                .rsplit('|')
+                .next()?
+                .trim()
+                .parse()
+                .ok()
+        })
+        .collect();
+    assert_eq!(rays.len(), 2, "{out}");
+    assert!(
+        rays[1] > 1.8 * rays[0],
+        "rays {rays:?} do not follow the spp"
+    );
+
+    // The image-plane lens samples its own grid: other samplers are refused
+    // as `render` refuses them.
+    let ip = TINY.replace(
+        "aperture_radius = 0.1\nfocus_distance = 2\n",
+        "model = \"image-plane\"\naperture_pixels = 3\nfocus_distance = 2\n",
+    );
+    std::fs::write(d.join("ip.toml"), ip).unwrap();
+    let r = bin()
+        .arg("converge")
+        .arg(d.join("ip.toml"))
+        .arg("--reference")
+        .arg(&reference)
+        .args([
+            "--spp",
+            "4",
+            "--sampler",
+            "stratified,sobol",
+            "--plot",
+            &plot5,
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("sampler \"sobol\" conflicts with the image-plane lens"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&d);
 }

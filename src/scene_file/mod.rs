@@ -11,44 +11,124 @@ mod locate;
 pub use locate::{KeyPath, Locator};
 
 use serde::Deserialize;
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use std::collections::BTreeMap;
+use std::marker::PhantomData;
+
+/// Exactly `N` values, `[a, b, …]`. (serde's own fixed-size arrays take the
+/// first `N` elements of a longer list and silently drop the rest; a
+/// fourth coordinate is a mistake the user should hear about.)
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fixed<T, const N: usize>(pub [T; N]);
+
+impl<'de, T, const N: usize> Deserialize<'de> for Fixed<T, N>
+where
+    T: Deserialize<'de> + Copy + Default,
+{
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct ExactVisitor<T, const N: usize>(PhantomData<T>);
+        impl<'de, T, const N: usize> Visitor<'de> for ExactVisitor<T, N>
+        where
+            T: Deserialize<'de> + Copy + Default,
+        {
+            type Value = Fixed<T, N>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "an array of {N} numbers")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+                let mut out = [T::default(); N];
+                for (i, slot) in out.iter_mut().enumerate() {
+                    *slot = seq
+                        .next_element()?
+                        .ok_or_else(|| de::Error::invalid_length(i, &self))?;
+                }
+                let mut n = N;
+                while seq.next_element::<de::IgnoredAny>()?.is_some() {
+                    n += 1;
+                }
+                if n > N {
+                    return Err(de::Error::invalid_length(n, &self));
+                }
+                Ok(Fixed(out))
+            }
+        }
+        d.deserialize_seq(ExactVisitor::<T, N>(PhantomData))
+    }
+}
+
+/// `[T; N]` that rejects a longer list (see [`Fixed`]).
+fn exact<'de, D, T, const N: usize>(d: D) -> Result<[T; N], D::Error>
+where
+    D: Deserializer<'de>,
+    T: Deserialize<'de> + Copy + Default,
+{
+    Fixed::<T, N>::deserialize(d).map(|f| f.0)
+}
+
+/// `Option<[T; N]>` that rejects a longer list (see [`Fixed`]).
+fn exact_opt<'de, D, T, const N: usize>(d: D) -> Result<Option<[T; N]>, D::Error>
+where
+    D: Deserializer<'de>,
+    T: Deserialize<'de> + Copy + Default,
+{
+    Option::<Fixed<T, N>>::deserialize(d).map(|o| o.map(|f| f.0))
+}
+
+/// `Option<Vec<[T; N]>>` whose items reject a longer list (see [`Fixed`]).
+fn exact_vec<'de, D, T, const N: usize>(d: D) -> Result<Option<Vec<[T; N]>>, D::Error>
+where
+    D: Deserializer<'de>,
+    T: Deserialize<'de> + Copy + Default,
+{
+    Option::<Vec<Fixed<T, N>>>::deserialize(d)
+        .map(|o| o.map(|v| v.into_iter().map(|f| f.0).collect()))
+}
 
 /// RGB triple `[r, g, b]` (linear Rec.709) or one grey value.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "expected a colour: one grey value or [r, g, b]")]
 pub enum ColorValue {
     Grey(f64),
-    Rgb([f64; 3]),
+    Rgb(#[serde(deserialize_with = "exact")] [f64; 3]),
 }
 
 /// A colour, or the name of a texture.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(untagged)]
+#[serde(
+    untagged,
+    expecting = "expected a colour (one grey value or [r, g, b]) or the name of a texture"
+)]
 pub enum ColorOrTexture {
     Grey(f64),
-    Rgb([f64; 3]),
+    Rgb(#[serde(deserialize_with = "exact")] [f64; 3]),
     Texture(String),
 }
 
 /// A uniform scale factor or per-axis `[x, y, z]`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(untagged)]
+#[serde(untagged, expecting = "expected a scale: one number or [x, y, z]")]
 pub enum ScaleValue {
     Uniform(f64),
-    PerAxis([f64; 3]),
+    PerAxis(#[serde(deserialize_with = "exact")] [f64; 3]),
 }
 
 /// `aperture = "circle" | "square" | { blades = N, rotation_deg = R,
 /// roundness = K } | { image = "file.png", keep_exposure = B }`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(untagged)]
+#[serde(
+    untagged,
+    expecting = "expected an aperture: \"circle\", \"square\", { blades = N (an integer), rotation_deg = R, roundness = K } or { image = \"file.png\", keep_exposure = true|false }"
+)]
 pub enum ApertureDesc {
     Named(String),
     Polygon(PolygonDesc),
 }
 
 #[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "an aperture table { blades, rotation_deg, roundness } or { image, keep_exposure }"
+)]
 pub struct PolygonDesc {
     /// Polygon: number of blades, 3 to 16.
     pub blades: Option<i64>,
@@ -67,7 +147,10 @@ pub struct PolygonDesc {
 
 /// The whole file.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a scene: TOML tables [film], [render], [camera], [textures.*], [materials.*], [[shapes]], [[lights]]"
+)]
 pub struct SceneDescription {
     #[serde(default)]
     pub film: FilmDesc,
@@ -86,7 +169,10 @@ pub struct SceneDescription {
 
 /// `[film]`.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table [film] { width, height, filter, filter_sigma, filter_radius, aovs }"
+)]
 pub struct FilmDesc {
     pub width: Option<i64>,
     pub height: Option<i64>,
@@ -103,7 +189,10 @@ pub struct FilmDesc {
 
 /// `[render]`.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table [render] { spp, max_depth, seed, threads, sampler, adaptive, lens_light_sampling }"
+)]
 pub struct RenderDesc {
     pub spp: Option<i64>,
     pub max_depth: Option<i64>,
@@ -119,7 +208,10 @@ pub struct RenderDesc {
 
 /// `[render] adaptive = { min_spp, max_spp, threshold, confidence }`.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table { min_spp, max_spp, threshold, confidence }"
+)]
 pub struct AdaptiveDesc {
     pub min_spp: Option<i64>,
     pub max_spp: Option<i64>,
@@ -129,10 +221,16 @@ pub struct AdaptiveDesc {
 
 /// `[camera]`.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table [camera] { position, look_at, up, fov, lens }"
+)]
 pub struct CameraDesc {
+    #[serde(default, deserialize_with = "exact_opt")]
     pub position: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_opt")]
     pub look_at: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_opt")]
     pub up: Option<[f64; 3]>,
     /// Vertical field of view, degrees.
     pub fov: Option<f64>,
@@ -142,7 +240,7 @@ pub struct CameraDesc {
 
 /// `[camera.lens]`.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a table [camera.lens]")]
 pub struct LensDesc {
     /// `"pinhole"`, `"thin"` or `"image-plane"` (default `"thin"` if an
     /// aperture radius is given, `"image-plane"` if `aperture_pixels` is
@@ -169,12 +267,15 @@ pub struct LensDesc {
     /// Cat's-eye (optical vignetting) strength, 0 = off.
     pub cat_eye: Option<f64>,
     /// Autofocus on the surface seen through pixel `[x, y]`.
+    #[serde(default, deserialize_with = "exact_opt")]
     pub focus_at: Option<[f64; 2]>,
     /// Autofocus on the nearest point (view-axis depth) of a named shape.
     pub focus_on: Option<String>,
     /// Lens tilt `[about horizontal axis, about vertical axis]`, degrees.
+    #[serde(default, deserialize_with = "exact_opt")]
     pub tilt_deg: Option<[f64; 2]>,
     /// Lens shift `[right, up]`, mm on the sensor.
+    #[serde(default, deserialize_with = "exact_opt")]
     pub shift_mm: Option<[f64; 2]>,
     /// Image-plane model: distance `d` from the eye to the image plane,
     /// world units (default 1).
@@ -188,7 +289,10 @@ pub struct LensDesc {
 
 /// `[textures.NAME]`: the keys allowed depend on `type`.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a texture table [textures.NAME] with a type"
+)]
 pub struct TextureDesc {
     #[serde(rename = "type")]
     pub kind: Option<String>,
@@ -198,6 +302,7 @@ pub struct TextureDesc {
     pub a: Option<ColorValue>,
     pub b: Option<ColorValue>,
     pub scale: Option<f64>,
+    #[serde(default, deserialize_with = "exact_opt")]
     pub uv_scale: Option<[f64; 2]>,
     pub turbulence: Option<f64>,
     pub space: Option<String>,
@@ -206,7 +311,10 @@ pub struct TextureDesc {
 
 /// `[materials.NAME]`.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a material table [materials.NAME] with a type"
+)]
 pub struct MaterialDesc {
     #[serde(rename = "type")]
     pub kind: Option<String>,
@@ -218,39 +326,57 @@ pub struct MaterialDesc {
 
 /// `[[shapes]]`.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a shape table [[shapes]] with a type"
+)]
 pub struct ShapeDesc {
     #[serde(rename = "type")]
     pub kind: Option<String>,
     pub name: Option<String>,
     pub material: Option<String>,
     // sphere
+    #[serde(default, deserialize_with = "exact_opt")]
     pub center: Option<[f64; 3]>,
     pub radius: Option<f64>,
     // quad
+    #[serde(default, deserialize_with = "exact_opt")]
     pub corner: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_opt")]
     pub edge_u: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_opt")]
     pub edge_v: Option<[f64; 3]>,
     // mesh
     pub file: Option<String>,
+    #[serde(default, deserialize_with = "exact_vec")]
     pub positions: Option<Vec<[f64; 3]>>,
+    #[serde(default, deserialize_with = "exact_vec")]
     pub indices: Option<Vec<[i64; 3]>>,
+    #[serde(default, deserialize_with = "exact_vec")]
     pub normals: Option<Vec<[f64; 3]>>,
+    #[serde(default, deserialize_with = "exact_vec")]
     pub uvs: Option<Vec<[f64; 2]>>,
     // transform
+    #[serde(default, deserialize_with = "exact_opt")]
     pub translate: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_opt")]
     pub rotate: Option<[f64; 3]>,
     pub scale: Option<ScaleValue>,
 }
 
 /// `[[lights]]`.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a light table [[lights]] with a type"
+)]
 pub struct LightDesc {
     #[serde(rename = "type")]
     pub kind: Option<String>,
+    #[serde(default, deserialize_with = "exact_opt")]
     pub position: Option<[f64; 3]>,
     pub intensity: Option<ColorValue>,
+    #[serde(default, deserialize_with = "exact_opt")]
     pub direction: Option<[f64; 3]>,
     pub irradiance: Option<ColorValue>,
     pub radiance: Option<ColorValue>,
