@@ -240,6 +240,15 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
             .filter(|s| !s.is_empty())
             .collect()
     });
+    if let Some(l) = &args.aov
+        && !l.trim().is_empty()
+        && l.split(',').any(|s| s.trim().is_empty())
+    {
+        eprintln!(
+            "error: --aov '{l}' has an empty item (give names separated by commas, or \"\" for none)"
+        );
+        return ExitCode::from(EXIT_BAD_INPUT);
+    }
     let loaded = match load(args.scene.as_deref(), &overrides) {
         Ok(l) => l,
         Err(e) => {

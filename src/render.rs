@@ -442,6 +442,10 @@ fn still_active(acc: &[PixelAcc], w: u32, h: u32, a: &Adaptive) -> Vec<bool> {
         .collect()
 }
 
+/// Tiles rendered between two merges of their pixels into the image
+/// (bounds the temporary copies to `TILE_BATCH·TILE²` pixel states).
+const TILE_BATCH: usize = 512;
+
 /// Renders all tiles with `camera` on the current rayon pool, in rounds
 /// ([`round_targets`]): every round brings each active pixel to the
 /// round's sample count; after a round the adaptive test
@@ -475,29 +479,34 @@ fn render_pass(
         let work: Vec<u32> = (0..n_tiles)
             .filter(|&t| tile_pixels(t).any(|(_, _, k)| active[k]))
             .collect();
-        // Per tile: the updated pixels (image index, state) and its rays.
-        let results: Vec<(Vec<(usize, PixelAcc)>, u64)> = work
-            .par_iter()
-            .map(|&t| {
-                let mut tile_rays = 0u64;
-                let out = tile_pixels(t)
-                    .filter(|&(_, _, k)| active[k])
-                    .map(|(x, y, k)| {
-                        let mut p = acc[k];
-                        tile_rays += sample_pixel(
-                            scene, camera, settings, &sampler, want_hits, x, y, target, &mut p,
-                        );
-                        (k, p)
-                    })
-                    .collect();
-                ticker.add(1);
-                (out, tile_rays)
-            })
-            .collect();
-        for (out, r) in results {
-            rays += r;
-            for (k, p) in out {
-                acc[k] = p;
+        // Per tile: the updated pixels (image index, state) and its rays,
+        // gathered a batch of tiles at a time so that the copies stay small
+        // next to the image (each pixel is written by one tile only, so the
+        // batching changes nothing in the result).
+        for batch in work.chunks(TILE_BATCH) {
+            let results: Vec<(Vec<(usize, PixelAcc)>, u64)> = batch
+                .par_iter()
+                .map(|&t| {
+                    let mut tile_rays = 0u64;
+                    let out = tile_pixels(t)
+                        .filter(|&(_, _, k)| active[k])
+                        .map(|(x, y, k)| {
+                            let mut p = acc[k];
+                            tile_rays += sample_pixel(
+                                scene, camera, settings, &sampler, want_hits, x, y, target, &mut p,
+                            );
+                            (k, p)
+                        })
+                        .collect();
+                    ticker.add(1);
+                    (out, tile_rays)
+                })
+                .collect();
+            for (out, r) in results {
+                rays += r;
+                for (k, p) in out {
+                    acc[k] = p;
+                }
             }
         }
         // Tiles of rounds that are not run still count for the progress.

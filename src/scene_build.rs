@@ -32,6 +32,8 @@ use std::sync::Arc;
 pub const MAX_IMAGE_SIDE: i64 = 32_768;
 /// Largest accepted image, pixels (`2²⁶` ≈ 67 Mpixel).
 pub const MAX_IMAGE_PIXELS: i64 = 1 << 26;
+/// Largest scene file, bytes (256 MiB).
+pub const MAX_SCENE_FILE_BYTES: u64 = 256 << 20;
 /// Largest accepted sample count per pixel.
 pub const MAX_SPP: i64 = 1 << 20;
 /// Largest distance of any geometry or camera point from the origin in any
@@ -127,11 +129,32 @@ pub struct LoadedScene {
 /// Reads and builds a scene file. Relative asset paths are relative to the
 /// file's folder.
 pub fn load_scene_file(path: &Path, overrides: &Overrides) -> Result<LoadedScene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+    let fail = |message: String| SceneError {
         file: path.to_path_buf(),
         position: None,
         key: None,
-        message: format!("cannot read scene file: {e}"),
+        message,
+    };
+    // Read at most one byte past the limit: a device such as /dev/zero, or
+    // a wrong file, must not fill the memory.
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| {
+            use std::io::Read;
+            f.take(MAX_SCENE_FILE_BYTES + 1).read_to_end(&mut bytes)
+        })
+        .map_err(|e| fail(format!("cannot read scene file: {e}")))?;
+    if bytes.len() as u64 > MAX_SCENE_FILE_BYTES {
+        return Err(fail(format!(
+            "scene file is larger than {} MiB (put big meshes in OBJ/PLY files)",
+            MAX_SCENE_FILE_BYTES >> 20
+        )));
+    }
+    let text = String::from_utf8(bytes).map_err(|e| {
+        fail(format!(
+            "cannot read scene file: not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        ))
     })?;
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     load_scene_str(&text, path, &base, overrides)
@@ -952,7 +975,7 @@ impl Ctx {
                     &path.key("fov"),
                     format!(
                         "must be between {MIN_FOV_DEG} and 180 degrees (got {})",
-                        show(fov as f64)
+                        show(c.fov.unwrap_or(fov as f64))
                     ),
                 )
             });
@@ -973,6 +996,18 @@ impl Ctx {
                 self.finite(&k.index(0), sh[0])?,
                 self.finite(&k.index(1), sh[1])?,
             );
+            // A shift moves the film within the lens's image circle: ten
+            // film widths is far past any real lens.
+            let limit = 10.0 * sensor.width_mm.max(sensor.film_height_mm);
+            if let Some(i) = (0..2).find(|&i| mm[i].abs() > limit) {
+                return Err(self.err(
+                    &k.index(i),
+                    format!(
+                        "must be within ±{limit} mm (ten sensor widths; got {})",
+                        show(mm[i] as f64)
+                    ),
+                ));
+            }
             // Image-plane units: the film height (mm) spans 2·tan(fov/2).
             options.shift = mm * (2.0 * (0.5 * sensor.fov_y()).tan() / sensor.film_height_mm);
         }
@@ -1193,6 +1228,16 @@ impl Ctx {
                 format!("the grid side must not be negative (got {m} pixels)"),
             ));
         }
+        if m > MAX_IMAGE_SIDE as f32 * 16.0 {
+            return Err(self.err(
+                &lp.key("aperture_pixels"),
+                format!(
+                    "the grid side must be at most {} pixels, 16 times the largest image side (got {})",
+                    MAX_IMAGE_SIDE * 16,
+                    show(m as f64)
+                ),
+            ));
+        }
         Ok(Lens::image_plane(d, f, m, l.jitter.unwrap_or(true)))
     }
 
@@ -1273,9 +1318,17 @@ impl Ctx {
                 })
             }
             (fov, None) => {
-                let fov = self.finite(&path.key("fov"), fov.unwrap_or(40.0))?;
+                let given = fov.unwrap_or(40.0);
+                let fov = self.finite(&path.key("fov"), given)?;
                 if !(fov > 0.0 && fov < 180.0) {
-                    return Err(self.err(&path.key("fov"), format!("must be strictly between 0 and 180 degrees (got {fov})")));
+                    return Err(self.err(
+                        &path.key("fov"),
+                        format!(
+                            "must be strictly between 0 and 180 degrees (got {}{})",
+                            show(given),
+                            if given < 180.0 && fov >= 180.0 { ", which is 180 in single precision" } else { "" }
+                        ),
+                    ));
                 }
                 Ok(Sensor::from_fov(fov.to_radians(), sw, sh, s.width, s.height, upm))
             }

@@ -364,6 +364,21 @@ const BAD: &[(&str, &str, &[&str])] = &[
         &["bad.toml:2:", "camera.up", "non-zero"],
     ),
     (
+        "absurd image-plane grid",
+        "[camera.lens]\nmodel = 'image-plane'\naperture_pixels = 1e9\nfocus_distance = 2\n",
+        &["bad.toml:3:", "camera.lens.aperture_pixels", "at most"],
+    ),
+    (
+        "absurd lens shift",
+        "[camera.lens]\naperture_radius = 0.1\nshift_mm = [1e30, 0]\n",
+        &["bad.toml:3:", "camera.lens.shift_mm[0]", "within"],
+    ),
+    (
+        "fov that rounds to 180",
+        "[camera]\nfov = 179.9999999\n",
+        &["bad.toml:2:", "camera.fov", "179.9999999"],
+    ),
+    (
         "negative texture pixels",
         "[textures.t]\ntype = 'image'\nfile = 'negative.pfm'\n",
         &[
@@ -476,6 +491,17 @@ fn bad_output_paths_are_refused_before_rendering() {
         "{err}"
     );
     assert!(!d.join("side.png").exists());
+    let r = bin()
+        .arg("render")
+        .arg(&scene)
+        .arg("-o")
+        .arg(d.join("aov.png"))
+        .args(["--aov", "depth,,coc"])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("empty item"));
+    assert!(!d.join("aov.png").exists());
 }
 
 #[test]
