@@ -414,6 +414,9 @@ pub fn parse_spp_list(s: &str, max: u32) -> Result<Vec<u32>, String> {
     if v.is_empty() {
         return Err("empty sample-count list".into());
     }
+    if let Some(i) = (1..v.len()).find(|&i| v[..i].contains(&v[i])) {
+        return Err(format!("sample count {} is listed twice in '{s}'", v[i]));
+    }
     Ok(v)
 }
 

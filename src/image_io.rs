@@ -920,16 +920,23 @@ pub fn write_output(path: &Path, image: &OutputImage) -> Result<(), ImageError> 
     output_pending(path, image)?.commit()
 }
 
-/// Writes several outputs (a render and its AOV sidecar) whole or not at
-/// all: every file is encoded and written to its temporary name first; only
-/// when all succeeded are they renamed over their targets. An error while
-/// encoding or writing any of them leaves every target as it was.
+/// Writes several outputs (a render and its AOV sidecar): every file is
+/// encoded and written whole to its temporary name first, and only when all
+/// of them are written are they renamed over their targets, the first file
+/// (the main image) last. An error while encoding or writing any of them,
+/// or a target that has become a folder meanwhile, leaves every target as
+/// it was. (The renames are separate steps: should one fail after another
+/// succeeded, e.g. on a full-disk metadata error, the sidecar may be new
+/// while the main image is not.)
 pub fn write_outputs(files: &[(PathBuf, OutputImage)]) -> Result<(), ImageError> {
     let pending = files
         .iter()
         .map(|(path, image)| output_pending(path, image))
         .collect::<Result<Vec<_>, _>>()?;
-    for p in pending {
+    if let Some(p) = pending.iter().find(|p| p.target.is_dir()) {
+        return Err(write_err(&p.target, "is a folder, not a file name"));
+    }
+    for p in pending.into_iter().rev() {
         p.commit()?;
     }
     Ok(())
@@ -1282,11 +1289,14 @@ pub fn check_output_path(path: &Path) -> Result<(), ImageError> {
         });
     }
     let text = path.as_os_str().to_string_lossy();
-    if path.is_dir() || text.ends_with('/') || text.ends_with(std::path::MAIN_SEPARATOR) {
-        return Err(ImageError::Write {
-            path: path.to_path_buf(),
-            message: "is a folder, not a file name".into(),
-        });
+    if path.is_dir() {
+        return Err(write_err(path, "is a folder, not a file name"));
+    }
+    if text.ends_with('/') || text.ends_with(std::path::MAIN_SEPARATOR) {
+        return Err(write_err(
+            path,
+            "ends with a path separator (a folder name, not a file name)",
+        ));
     }
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,

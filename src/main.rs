@@ -242,7 +242,10 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     });
     if let Some(l) = &args.aov
         && !l.trim().is_empty()
-        && l.split(',').any(|s| s.trim().is_empty())
+        && l.trim()
+            .trim_end_matches(',')
+            .split(',')
+            .any(|s| s.trim().is_empty())
     {
         eprintln!(
             "error: --aov '{l}' has an empty item (give names separated by commas, or \"\" for none)"
@@ -417,9 +420,10 @@ struct ConvergeArgs {
     /// Sample counts, comma-separated.
     #[arg(long, default_value = "1,2,4,8,16,32,64,128,256")]
     spp: String,
-    /// Samplers, comma-separated.
-    #[arg(long, default_value = "independent,stratified,sobol,zsobol")]
-    sampler: String,
+    /// Samplers, comma-separated [default: independent,stratified,sobol,zsobol;
+    /// with the image-plane lens, its own: stratified, or uniform without jitter].
+    #[arg(long)]
+    sampler: Option<String>,
     /// Output plot (PNG). Default: SCENE-converge.png.
     #[arg(long)]
     plot: Option<PathBuf>,
@@ -460,7 +464,11 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
     let max_spp = scene_build::MAX_SPP as u32;
     let (spps, samplers) = match (
         converge::parse_spp_list(&args.spp, max_spp),
-        converge::parse_sampler_list(&args.sampler),
+        converge::parse_sampler_list(
+            args.sampler
+                .as_deref()
+                .unwrap_or("independent,stratified,sobol,zsobol"),
+        ),
     ) {
         (Ok(a), Ok(b)) => (a, b),
         (Err(e), _) | (_, Err(e)) => {
@@ -550,16 +558,25 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
             "note: the scene's adaptive sampling is off here: converge measures fixed sample counts"
         );
     }
-    if let dofray::camera::Lens::ImagePlane { .. } = scene.camera.lens
-        && let Some(k) = samplers.iter().find(|&&k| k != settings.sampler)
-    {
-        eprintln!(
-            "error: sampler \"{}\" conflicts with the image-plane lens, whose sampling pattern is its own grid (\"{}\" with jitter = {}); converge can measure only that one",
-            k.name(),
-            settings.sampler.name(),
-            settings.sampler == dofray::sampler::SamplerKind::Stratified
-        );
-        return ExitCode::from(EXIT_BAD_INPUT);
+    let mut samplers = samplers;
+    if let dofray::camera::Lens::ImagePlane { .. } = scene.camera.lens {
+        let own = settings.sampler;
+        if args.sampler.is_none() {
+            eprintln!(
+                "note: the image-plane lens samples its own grid: measuring its sampler \"{}\" only",
+                own.name()
+            );
+            samplers = vec![own];
+        } else if let Some(k) = samplers.iter().find(|&&k| k != own) {
+            eprintln!(
+                "error: sampler \"{}\" conflicts with the image-plane lens, whose sampling pattern is its own grid (\"{}\" with jitter = {}); pass --sampler {} or leave --sampler out",
+                k.name(),
+                own.name(),
+                own == dofray::sampler::SamplerKind::Stratified,
+                own.name()
+            );
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
     }
     for &k in &samplers {
         for &n in &spps {

@@ -435,9 +435,9 @@ impl Ctx {
     /// Geometry must stay within [`MAX_WORLD_COORD`] of the origin: the
     /// renderer computes in f32, where squared distances of larger scenes
     /// overflow (a sphere of radius 1e20 simply vanished).
-    fn in_world(&self, path: &KeyPath, points: &[Vec3]) -> R<()> {
+    fn in_world(&self, path: &KeyPath, points: impl IntoIterator<Item = Vec3>) -> R<()> {
         let reach = points
-            .iter()
+            .into_iter()
             .map(|p| {
                 if p.is_finite() {
                     p.abs().max_element()
@@ -700,7 +700,7 @@ impl Ctx {
                     let p = self.required(&path.key("position"), &l.position, "a point light")?;
                     let i = self.required(&path.key("intensity"), &l.intensity, "a point light")?;
                     let position = self.vec3(&path.key("position"), *p)?;
-                    self.in_world(&path.key("position"), &[position])?;
+                    self.in_world(&path.key("position"), [position])?;
                     LightPlan::Ready(Light::Point {
                         position,
                         intensity: self.color(&path.key("intensity"), i)?,
@@ -944,8 +944,8 @@ impl Ctx {
         let position = self.vec3(&path.key("position"), c.position.unwrap_or([0.0, 0.0, 5.0]))?;
         let look_at = self.vec3(&path.key("look_at"), c.look_at.unwrap_or([0.0, 0.0, 0.0]))?;
         let up = self.vec3(&path.key("up"), c.up.unwrap_or([0.0, 1.0, 0.0]))?;
-        self.in_world(&path.key("position"), &[position])?;
-        self.in_world(&path.key("look_at"), &[look_at])?;
+        self.in_world(&path.key("position"), [position])?;
+        self.in_world(&path.key("look_at"), [look_at])?;
         let frame = CameraFrame::look_at(position, look_at, up).ok_or_else(|| {
             if (look_at - position).length() <= 1e-12 * position.length().max(1.0) {
                 self.err(&path.key("look_at"), "must differ from position")
@@ -997,13 +997,13 @@ impl Ctx {
                 self.finite(&k.index(1), sh[1])?,
             );
             // A shift moves the film within the lens's image circle: ten
-            // film widths is far past any real lens.
+            // times the sensor's larger side is far past any real lens.
             let limit = 10.0 * sensor.width_mm.max(sensor.film_height_mm);
             if let Some(i) = (0..2).find(|&i| mm[i].abs() > limit) {
                 return Err(self.err(
                     &k.index(i),
                     format!(
-                        "must be within ±{limit} mm (ten sensor widths; got {})",
+                        "must be within ±{limit} mm (ten times the sensor's larger side; got {})",
                         show(mm[i] as f64)
                     ),
                 ));
@@ -1059,7 +1059,10 @@ impl Ctx {
                         if !(r.is_finite() && r <= MAX_WORLD_COORD) {
                             return Err(self.err(
                                 &lp.key("f_number"),
-                                format!("gives an aperture radius (focal length / 2N) of {r} world units, out of range"),
+                                format!(
+                                    "gives an aperture radius (focal length / 2N) of {} world units, out of range",
+                                    show(r as f64)
+                                ),
                             ));
                         }
                         r
@@ -1544,7 +1547,7 @@ impl Ctx {
                 let (center, radius) = (transform.point(center), radius * sa.x);
                 self.in_world(
                     path,
-                    &[center - Vec3::splat(radius), center + Vec3::splat(radius)],
+                    [center - Vec3::splat(radius), center + Vec3::splat(radius)],
                 )?;
                 ShapeKind::Sphere { center, radius }
             }
@@ -1569,7 +1572,7 @@ impl Ctx {
                     ));
                 }
                 let (corner, u, v) = (transform.point(c), transform.vector(u), transform.vector(v));
-                self.in_world(path, &[corner, corner + u, corner + v, corner + u + v])?;
+                self.in_world(path, [corner, corner + u, corner + v, corner + u + v])?;
                 ShapeKind::Quad { corner, u, v }
             }
             _ => {
@@ -1728,26 +1731,30 @@ impl Ctx {
         let images = image_files
             .par_iter()
             .map(|(f, k)| {
-                let img = image_io::load_image(f).map_err(|e| self.err(k, e.to_string()))?;
+                let mut img = image_io::load_image(f).map_err(|e| self.err(k, e.to_string()))?;
                 // Textures, environment maps and aperture masks all hold
-                // radiance or transmission: finite, non-negative, and small
-                // enough that sums of them stay finite in f32.
+                // radiance or transmission: finite, and small enough that
+                // sums of them stay finite in f32. Negative values (HDR
+                // conversions leave small ones) are clamped to 0.
                 if let Some(i) = img
                     .pixels
                     .iter()
-                    .position(|c| !c.is_finite() || c.min_element() < 0.0 || c.max_element() > 1e30)
+                    .position(|c| !c.is_finite() || c.max_element() > 1e30)
                 {
                     let w = img.width as usize;
                     return Err(self.err(
                         k,
                         format!(
-                            "image '{}': pixel ({}, {}) is {:?}; pixel values must be finite, non-negative and at most 1e30",
+                            "image '{}': pixel ({}, {}) is {:?}; pixel values must be finite and at most 1e30",
                             f.display(),
                             i % w,
                             i / w,
                             img.pixels[i].to_array()
                         ),
                     ));
+                }
+                for c in &mut img.pixels {
+                    *c = c.max(Vec3::ZERO);
                 }
                 Ok((f.clone(), Arc::new(img)))
             })
@@ -1810,6 +1817,14 @@ impl Ctx {
         let mut shapes = Vec::with_capacity(plan.shapes.len());
         for (i, s) in plan.shapes.into_iter().enumerate() {
             let id = i as u32;
+            let mesh = match &s.kind {
+                ShapeKind::MeshFile { file } => Some(&*assets.meshes[file]),
+                ShapeKind::MeshInline(m) => Some(m),
+                _ => None,
+            };
+            if let Some(m) = mesh {
+                self.in_world(&s.key, m.positions.iter().map(|p| s.transform.point(*p)))?;
+            }
             match &s.kind {
                 ShapeKind::Sphere { center, radius } => {
                     builder.add_sphere(*center, *radius, &s.transform, id)

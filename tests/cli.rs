@@ -345,6 +345,11 @@ const BAD: &[(&str, &str, &[&str])] = &[
         &["bad.toml:3:", "shapes[0]", "limited to"],
     ),
     (
+        "mesh beyond f32 range",
+        "[materials.m]\ntype = 'diffuse'\n[[shapes]]\ntype = 'mesh'\npositions = [[0,0,0],[1e20,0,0],[0,1e20,0]]\nindices = [[0,1,2]]\nmaterial = 'm'\n",
+        &["bad.toml:3:", "shapes[0]", "limited to"],
+    ),
+    (
         "f-number giving an infinite aperture",
         "[camera.lens]\nfocal_length_mm = 50\nf_number = 1e-45\n",
         &["bad.toml:3:", "camera.lens.f_number", "aperture radius"],
@@ -379,13 +384,14 @@ const BAD: &[(&str, &str, &[&str])] = &[
         &["bad.toml:2:", "camera.fov", "179.9999999"],
     ),
     (
-        "negative texture pixels",
-        "[textures.t]\ntype = 'image'\nfile = 'negative.pfm'\n",
+        "non-finite texture pixels",
+        "[textures.t]\ntype = 'image'\nfile = 'nan.pfm'\n",
         &[
             "bad.toml:3:",
             "textures.t.file",
-            "negative.pfm",
-            "non-negative",
+            "nan.pfm",
+            "pixel (0, 0)",
+            "finite",
         ],
     ),
 ];
@@ -396,10 +402,10 @@ fn bad_scenes_fail_cleanly_and_leave_output_untouched() {
     std::fs::write(d.join("corrupt.ply"), b"ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\nend_header\n\x01\x02").unwrap();
     std::fs::write(d.join("corrupt.png"), b"\x89PNG\r\n\x1a\nthis is not a png").unwrap();
     let mut pfm = b"PF\n1 1\n-1.0\n".to_vec();
-    for v in [-1.0f32, 0.5, 0.5] {
+    for v in [f32::NAN, 0.5, 0.5] {
         pfm.extend_from_slice(&v.to_le_bytes());
     }
-    std::fs::write(d.join("negative.pfm"), pfm).unwrap();
+    std::fs::write(d.join("nan.pfm"), pfm).unwrap();
     let out = d.join("keep.png");
     std::fs::write(&out, b"precious").unwrap();
     for (name, text, fragments) in BAD {

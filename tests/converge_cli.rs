@@ -192,6 +192,10 @@ fn converge_runs_end_to_end() {
             "empty item",
         ),
         (
+            &["--reference", &r5, "--spp", "1, 01", "--plot", &plot5],
+            "listed twice",
+        ),
+        (
             &[
                 "--reference",
                 &r5,
@@ -292,6 +296,26 @@ fn converge_runs_end_to_end() {
     assert!(
         err.contains("sampler \"sobol\" conflicts with the image-plane lens"),
         "{err}"
+    );
+    // Without --sampler it measures the lens's own pattern.
+    let r = bin()
+        .arg("converge")
+        .arg(d.join("ip.toml"))
+        .arg("--reference")
+        .arg(&reference)
+        .args(["--spp", "4", "--plot", &plot5])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&r.stdout);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(
+        err.contains("measuring its sampler \"stratified\" only"),
+        "{err}"
+    );
+    assert!(
+        out.contains("| stratified | 4 |") && !out.contains("| independent | 4 |"),
+        "{out}"
     );
     let _ = std::fs::remove_dir_all(&d);
 }
