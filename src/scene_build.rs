@@ -1782,17 +1782,6 @@ impl Ctx {
                 },
             })
             .collect();
-        let lights = plan
-            .lights
-            .into_iter()
-            .map(|l| match l {
-                LightPlan::Ready(l) => l,
-                LightPlan::Environment { radiance, map } => Light::Environment(Environment {
-                    radiance,
-                    map: map.map(|(f, _)| Arc::new(EnvMap::new((*assets.images[&f]).clone()))),
-                }),
-            })
-            .collect();
         let CameraPlan {
             mut camera,
             focus,
@@ -1808,6 +1797,26 @@ impl Ctx {
                 *aperture = Aperture::Image(Arc::new(img));
             }
         }
+        // The environment map takes its image by value: moved out of the
+        // asset table when nothing else holds it (no copy of what can be
+        // 0.8 GB), copied when a texture shares the file.
+        let Assets { mut images, meshes } = assets;
+        let lights = plan
+            .lights
+            .into_iter()
+            .map(|l| match l {
+                LightPlan::Ready(l) => l,
+                LightPlan::Environment { radiance, map } => Light::Environment(Environment {
+                    radiance,
+                    map: map.and_then(|(f, _)| images.remove(&f)).map(|img| {
+                        Arc::new(EnvMap::new(
+                            Arc::try_unwrap(img).unwrap_or_else(|shared| (*shared).clone()),
+                        ))
+                    }),
+                }),
+            })
+            .collect();
+        let assets = Assets { images, meshes };
         let shape_depths: Vec<(f32, f32)> = plan
             .shapes
             .iter()
