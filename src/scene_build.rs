@@ -1214,10 +1214,17 @@ impl Ctx {
             None => look_at_distance,
         };
         if f <= d {
-            return Err(self.err(
-                &lp.key("focus_distance"),
-                format!("the focal plane must lie beyond the image plane: focus_distance (f = {f}) must be greater than image_plane_distance (d = {d})"),
-            ));
+            return Err(if l.focus_distance.is_some() {
+                self.err(
+                    &lp.key("focus_distance"),
+                    format!("the focal plane must lie beyond the image plane: focus_distance (f = {f}) must be greater than image_plane_distance (d = {d})"),
+                )
+            } else {
+                self.err(
+                    &lp.key("image_plane_distance"),
+                    format!("the focal plane must lie beyond the image plane: without focus_distance it is at the depth of camera.look_at (f = {f}), which must be greater than image_plane_distance (d = {d}); set focus_distance or move look_at"),
+                )
+            });
         }
         let m = self.required(
             &lp.key("aperture_pixels"),

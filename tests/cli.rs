@@ -374,6 +374,24 @@ const BAD: &[(&str, &str, &[&str])] = &[
         &["bad.toml:3:", "camera.lens.aperture_pixels", "at most"],
     ),
     (
+        "image plane beyond the default focus",
+        "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 4.5]\n[camera.lens]\nmodel = 'image-plane'\naperture_pixels = 4\nimage_plane_distance = 1\n",
+        &[
+            "bad.toml:7:",
+            "camera.lens.image_plane_distance",
+            "depth of camera.look_at",
+        ],
+    ),
+    (
+        "image plane beyond the given focus",
+        "[camera.lens]\nmodel = 'image-plane'\naperture_pixels = 4\nfocus_distance = 0.5\n",
+        &[
+            "bad.toml:4:",
+            "camera.lens.focus_distance",
+            "beyond the image plane",
+        ],
+    ),
+    (
         "absurd lens shift",
         "[camera.lens]\naperture_radius = 0.1\nshift_mm = [1e30, 0]\n",
         &["bad.toml:3:", "camera.lens.shift_mm[0]", "within"],
