@@ -414,16 +414,14 @@ pub fn parse_spp_list(s: &str, max: u32) -> Result<Vec<u32>, String> {
     if v.is_empty() {
         return Err("empty sample-count list".into());
     }
-    if let Some(i) = (1..v.len()).find(|&i| v[..i].contains(&v[i])) {
-        return Err(format!("sample count {} is listed twice in '{s}'", v[i]));
-    }
+    no_repeats(&v, s)?;
     Ok(v)
 }
 
-/// The items of a comma-separated list (`a,b,c`; spaces around items are
-/// ignored, one trailing comma is allowed). An empty item in the middle
-/// (`1,,2`) or a repeated item is an error; an empty string is no items.
-fn list_items(s: &str) -> Result<Vec<&str>, String> {
+/// The items of a comma-separated command-line list (`a,b,c`; spaces
+/// around items are ignored, one trailing comma is allowed). An empty item
+/// in the middle (`1,,2`) is an error; an empty string is no items.
+pub fn list_items(s: &str) -> Result<Vec<&str>, String> {
     let mut items: Vec<&str> = s.split(',').map(|t| t.trim()).collect();
     if items.last() == Some(&"") {
         items.pop();
@@ -431,12 +429,15 @@ fn list_items(s: &str) -> Result<Vec<&str>, String> {
     if items.iter().any(|t| t.is_empty()) {
         return Err(format!("empty item in the list '{s}'"));
     }
-    for (i, t) in items.iter().enumerate() {
-        if items[..i].contains(t) {
-            return Err(format!("'{t}' is listed twice in '{s}'"));
-        }
-    }
     Ok(items)
+}
+
+/// A list parsed from `s` must not name a value twice (`1,01` is 1 twice).
+fn no_repeats<T: PartialEq + std::fmt::Debug>(v: &[T], s: &str) -> Result<(), String> {
+    match (1..v.len()).find(|&i| v[..i].contains(&v[i])) {
+        Some(i) => Err(format!("{:?} is listed twice in '{s}'", v[i])),
+        None => Ok(()),
+    }
 }
 
 /// Parses a comma-separated list of sampler names.
@@ -456,6 +457,7 @@ pub fn parse_sampler_list(s: &str) -> Result<Vec<SamplerKind>, String> {
     if v.is_empty() {
         return Err("empty sampler list".into());
     }
+    no_repeats(&v, s)?;
     Ok(v)
 }
 

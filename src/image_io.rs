@@ -50,6 +50,16 @@ pub struct RgbImage {
     pub pixels: Vec<Vec3>,
 }
 
+impl RgbImage {
+    /// The first pixel (row-major, top row first) for which `pred` holds:
+    /// `(x, y, value)`.
+    pub fn find_pixel(&self, pred: impl Fn(Vec3) -> bool) -> Option<(u32, u32, Vec3)> {
+        let w = self.width.max(1) as usize;
+        let i = self.pixels.iter().position(|&c| pred(c))?;
+        Some(((i % w) as u32, (i / w) as u32, self.pixels[i]))
+    }
+}
+
 /// An extra image layer (AOV) written into EXR files.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Layer {

@@ -234,23 +234,14 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     }
     let t_load = Instant::now();
     let mut overrides = args.overrides.to_overrides();
-    overrides.aovs = args.aov.as_ref().map(|l| {
-        l.split(',')
-            .map(|s| s.trim().to_string())
-            .filter(|s| !s.is_empty())
-            .collect()
-    });
-    if let Some(l) = &args.aov
-        && !l.trim().is_empty()
-        && l.trim()
-            .trim_end_matches(',')
-            .split(',')
-            .any(|s| s.trim().is_empty())
-    {
-        eprintln!(
-            "error: --aov '{l}' has an empty item (give names separated by commas, or \"\" for none)"
-        );
-        return ExitCode::from(EXIT_BAD_INPUT);
+    if let Some(l) = &args.aov {
+        match dofray::converge::list_items(l) {
+            Ok(items) => overrides.aovs = Some(items.iter().map(|s| s.to_string()).collect()),
+            Err(e) => {
+                eprintln!("error: --aov: {e} (give names separated by commas, or \"\" for none)");
+                return ExitCode::from(EXIT_BAD_INPUT);
+            }
+        }
     }
     let loaded = match load(args.scene.as_deref(), &overrides) {
         Ok(l) => l,
@@ -588,18 +579,12 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
     let reference = match &args.reference {
         Some(p) => match image_io::load_image(p) {
             Ok(img) if (img.width, img.height) == (settings.width, settings.height) => {
-                if let Some(i) = img
-                    .pixels
-                    .iter()
-                    .position(|c| !c.is_finite() || c.min_element() < 0.0)
+                if let Some((x, y, c)) = img.find_pixel(|c| !c.is_finite() || c.min_element() < 0.0)
                 {
-                    let w = img.width as usize;
                     eprintln!(
-                        "error: reference '{}': pixel ({}, {}) is {:?}; a reference must hold finite, non-negative radiance",
+                        "error: reference '{}': pixel ({x}, {y}) is {:?}; a reference must hold finite, non-negative radiance",
                         p.display(),
-                        i % w,
-                        i / w,
-                        img.pixels[i].to_array()
+                        c.to_array()
                     );
                     return ExitCode::from(EXIT_BAD_INPUT);
                 }

@@ -1743,20 +1743,14 @@ impl Ctx {
                 // radiance or transmission: finite, and small enough that
                 // sums of them stay finite in f32. Negative values (HDR
                 // conversions leave small ones) are clamped to 0.
-                if let Some(i) = img
-                    .pixels
-                    .iter()
-                    .position(|c| !c.is_finite() || c.max_element() > 1e30)
+                if let Some((x, y, c)) = img.find_pixel(|c| !c.is_finite() || c.max_element() > 1e30)
                 {
-                    let w = img.width as usize;
                     return Err(self.err(
                         k,
                         format!(
-                            "image '{}': pixel ({}, {}) is {:?}; pixel values must be finite and at most 1e30",
+                            "image '{}': pixel ({x}, {y}) is {:?}; pixel values must be finite and at most 1e30",
                             f.display(),
-                            i % w,
-                            i / w,
-                            img.pixels[i].to_array()
+                            c.to_array()
                         ),
                     ));
                 }
