@@ -11,9 +11,9 @@
 //! and 2 threads: CPU seconds, wall seconds and rays/s (see
 //! `docs/benchmarks.md`).
 
+use dofray::geometry::mesh::{Mesh, subdivided_sphere};
+use dofray::geometry::shapes::{Primitives, PrimitivesBuilder};
 use dofray::geometry::{Ray, Transform};
-use dofray::mesh::{Mesh, subdivided_sphere};
-use dofray::primitives::{Primitives, PrimitivesBuilder};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -173,7 +173,7 @@ fn report(name: &str, parts: &[(Mesh, Transform)], eye: Vec3, target: Vec3, lo: 
 
 /// The shipped benchmark scene, load + build and render, CPU and wall time.
 fn bench_scene() {
-    use dofray::scene_build::{Overrides, load_scene_file};
+    use dofray::scene::build::{Overrides, load_scene_file};
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/bench/bench.toml");
     println!(
         "== {} (end to end, without the image write)",

@@ -8,8 +8,9 @@ fn main() {
     let out = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "scenes/bench/sphere250k.ply".into());
-    let mesh = dofray::mesh::subdivided_sphere(112);
-    dofray::mesh::write_ply_binary(&mesh, std::path::Path::new(&out)).expect("write mesh");
+    let mesh = dofray::geometry::mesh::subdivided_sphere(112);
+    dofray::geometry::mesh::write_ply_binary(&mesh, std::path::Path::new(&out))
+        .expect("write mesh");
     println!(
         "wrote {out}: {} triangles, {} vertices",
         mesh.indices.len(),

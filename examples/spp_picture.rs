@@ -7,9 +7,9 @@
 //!
 //! The spp map is grey, `n / max_spp` (white = max_spp, black = 0).
 
-use dofray::image_io::{OutputImage, RgbImage, write_output};
+use dofray::io::image::{OutputImage, RgbImage, write_output};
 use dofray::render;
-use dofray::scene_build::{Overrides, load_scene_file};
+use dofray::scene::build::{Overrides, load_scene_file};
 use glam::Vec3;
 use std::path::Path;
 

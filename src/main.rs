@@ -1,10 +1,10 @@
 //! The `dofray` command line: parses arguments and calls the library.
 
 use clap::{Args, Parser, Subcommand};
-use dofray::aov;
-use dofray::image_io::{self, OutputImage, RgbImage};
+use dofray::io::image::{self as image_io, OutputImage, RgbImage};
+use dofray::render::aov;
 use dofray::render::{self, Rendered};
-use dofray::scene_build::{self, LoadedScene, Overrides, SceneError};
+use dofray::scene::build::{self as scene_build, LoadedScene, Overrides, SceneError};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -198,7 +198,7 @@ fn cmd_info(path: &Path, coc_px: f64, overrides: &Overrides) -> ExitCode {
                 .collect();
             print!(
                 "{}",
-                dofray::optics::camera_report(&l.scene.camera, coc_px, &shapes)
+                dofray::camera::optics::camera_report(&l.scene.camera, coc_px, &shapes)
             );
             ExitCode::SUCCESS
         }
@@ -235,7 +235,7 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     let t_load = Instant::now();
     let mut overrides = args.overrides.to_overrides();
     if let Some(l) = &args.aov {
-        match dofray::converge::list_items(l) {
+        match dofray::tools::converge::list_items(l) {
             Ok(items) => overrides.aovs = Some(items.iter().map(|s| s.to_string()).collect()),
             Err(e) => {
                 eprintln!("error: --aov: {e} (give names separated by commas, or \"\" for none)");
@@ -419,7 +419,7 @@ struct ConvergeArgs {
     #[arg(long)]
     plot: Option<PathBuf>,
     /// Samples per pixel of a self-rendered reference.
-    #[arg(long, default_value_t = dofray::converge::DEFAULT_REFERENCE_SPP)]
+    #[arg(long, default_value_t = dofray::tools::converge::DEFAULT_REFERENCE_SPP)]
     reference_spp: u32,
     /// Image width, pixels (default: the scene's).
     #[arg(long)]
@@ -451,7 +451,7 @@ struct ConvergeArgs {
 }
 
 fn cmd_converge(args: ConvergeArgs) -> ExitCode {
-    use dofray::converge;
+    use dofray::tools::converge;
     let max_spp = scene_build::MAX_SPP as u32;
     let (spps, samplers) = match (
         converge::parse_spp_list(&args.spp, max_spp),
@@ -563,7 +563,7 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
                 "error: sampler \"{}\" conflicts with the image-plane lens, whose sampling pattern is its own grid (\"{}\" with jitter = {}); pass --sampler {} or leave --sampler out",
                 k.name(),
                 own.name(),
-                own == dofray::sampler::SamplerKind::Stratified,
+                own == dofray::sampling::sampler::SamplerKind::Stratified,
                 own.name()
             );
             return ExitCode::from(EXIT_BAD_INPUT);

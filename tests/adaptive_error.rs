@@ -18,9 +18,9 @@
 //! only that the budgets match.
 
 use dofray::render::{self, Adaptive, Rendered, Settings, relative_mse};
-use dofray::sampler::SamplerKind;
+use dofray::sampling::sampler::SamplerKind;
 use dofray::scene::Scene;
-use dofray::scene_build::{Overrides, load_scene_file};
+use dofray::scene::build::{Overrides, load_scene_file};
 use glam::Vec3;
 use std::path::Path;
 

@@ -1,10 +1,10 @@
 //! Camera and lens, end to end: bokeh shapes measured on renders, the
 //! photographic keys, autofocus, tilt, and `dofray info`.
 
-use dofray::image_io::{self, OutputImage, RgbImage};
-use dofray::lens::ImageAperture;
+use dofray::camera::aperture::ImageAperture;
+use dofray::io::image::{self as image_io, OutputImage, RgbImage};
 use dofray::render::{self, Rendered};
-use dofray::scene_build::{self, LoadedScene, Overrides};
+use dofray::scene::build::{self as scene_build, LoadedScene, Overrides};
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};

@@ -89,7 +89,7 @@ fn renders_a_scene_file_to_every_format_and_check_summarizes_it() {
             String::from_utf8_lossy(&r.stderr)
         );
         assert!(r.stdout.is_empty(), "--quiet prints nothing");
-        let img = dofray::image_io::load_image(&out).unwrap();
+        let img = dofray::io::image::load_image(&out).unwrap();
         assert_eq!((img.width, img.height), (32, 24));
     }
     let r = bin().arg("check").arg(&scene).output().unwrap();

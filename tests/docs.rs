@@ -1,7 +1,7 @@
 //! The documentation stays true: every shipped scene loads, and the scene
 //! in README.md parses and validates.
 
-use dofray::scene_build::{Overrides, load_scene_file, load_scene_str};
+use dofray::scene::build::{Overrides, load_scene_file, load_scene_str};
 use std::path::{Path, PathBuf};
 
 fn scene_files(dir: &Path, out: &mut Vec<PathBuf>) {

@@ -2,7 +2,7 @@
 //! (and the sidecar EXR of a PNG), lens metadata, adaptive sampling, and
 //! the errors of their scene keys and flags.
 
-use dofray::image_io::{self, Layer, OutputImage};
+use dofray::io::image::{self as image_io, Layer, OutputImage};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

@@ -1,7 +1,7 @@
 //! Known-answer renders: the path tracer and the camera against physics.
 
 use dofray::render::{self, Rendered};
-use dofray::scene_build::{LoadedScene, Overrides, load_scene_str, load_scene_text};
+use dofray::scene::build::{LoadedScene, Overrides, load_scene_str, load_scene_text};
 use std::f32::consts::PI;
 use std::path::Path;
 
@@ -372,8 +372,8 @@ irradiance = 2.0
 fn white_furnace_with_an_environment_map() {
     let dir = std::env::temp_dir().join(format!("dofray-envmap-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let map = dofray::image_io::OutputImage {
-        rgb: dofray::image_io::RgbImage {
+    let map = dofray::io::image::OutputImage {
+        rgb: dofray::io::image::RgbImage {
             width: 32,
             height: 16,
             pixels: vec![glam::Vec3::ONE; 32 * 16],
@@ -381,7 +381,7 @@ fn white_furnace_with_an_environment_map() {
         layers: Vec::new(),
         metadata: Vec::new(),
     };
-    dofray::image_io::write_output(&dir.join("sky.pfm"), &map).unwrap();
+    dofray::io::image::write_output(&dir.join("sky.pfm"), &map).unwrap();
     let scene = r#"
 [film]
 width = 32

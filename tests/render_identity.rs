@@ -22,7 +22,11 @@ fn cases() -> Vec<(String, Vec<String>, &'static str)> {
     let mut out = Vec::new();
     let small = ["--width", "48", "--height", "32"].map(String::from);
     for s in scenes {
-        let rel = s.strip_prefix(&root).unwrap().to_string_lossy().replace('\\', "/");
+        let rel = s
+            .strip_prefix(&root)
+            .unwrap()
+            .to_string_lossy()
+            .replace('\\', "/");
         let text = std::fs::read_to_string(&s).unwrap();
         let mut args = vec![s.to_string_lossy().into_owned()];
         args.extend(small.iter().cloned());
@@ -39,7 +43,11 @@ fn cases() -> Vec<(String, Vec<String>, &'static str)> {
         a
     };
     for sampler in ["independent", "stratified", "uniform", "sobol", "zsobol"] {
-        out.push((format!("demo/{sampler}"), demo(&["--sampler", sampler]), "pfm"));
+        out.push((
+            format!("demo/{sampler}"),
+            demo(&["--sampler", sampler]),
+            "pfm",
+        ));
     }
     out.push(("demo/png".into(), demo(&[]), "png"));
     out.push((
@@ -47,7 +55,11 @@ fn cases() -> Vec<(String, Vec<String>, &'static str)> {
         demo(&["--aov", "depth,distance,coc,focus,normal,albedo,spp"]),
         "exr",
     ));
-    out.push(("demo/zero-aperture".into(), demo(&["--aperture-radius", "0"]), "pfm"));
+    out.push((
+        "demo/zero-aperture".into(),
+        demo(&["--aperture-radius", "0"]),
+        "pfm",
+    ));
     out.push((
         "demo/f-number-focus-at".into(),
         demo(&["--f-number", "2.8", "--focus-at", "20,12"]),
@@ -94,7 +106,11 @@ fn renders_are_bit_identical_to_the_recorded_hashes() {
     for (i, (name, mut args, ext)) in cases().into_iter().enumerate() {
         let out = dir.join(format!("{i}.{ext}"));
         args.insert(0, "render".into());
-        args.extend(["--quiet".into(), "-o".into(), out.to_string_lossy().into_owned()]);
+        args.extend([
+            "--quiet".into(),
+            "-o".into(),
+            out.to_string_lossy().into_owned(),
+        ]);
         let o = util::bin().args(&args).output().unwrap();
         assert!(o.status.success(), "{name}: {}", util::stderr(&o));
         let bytes = std::fs::read(&out).unwrap();

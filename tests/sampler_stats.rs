@@ -26,10 +26,10 @@
 //! - the variance ranking: independent > stratified > sobol, and zsobol
 //!   below independent.
 
+use dofray::camera::aperture::Aperture;
 use dofray::camera::{Camera, CameraFrame, Lens};
-use dofray::film::Filter;
-use dofray::lens::Aperture;
-use dofray::sampler::{Sampler, SamplerKind};
+use dofray::sampling::filter::Filter;
+use dofray::sampling::sampler::{Sampler, SamplerKind};
 use glam::{Vec2, Vec3};
 
 const W: u32 = 64;

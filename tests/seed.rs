@@ -3,8 +3,8 @@
 
 use dofray::camera::Lens;
 use dofray::render::{self, Rendered};
-use dofray::sampler::{SamplerKind, grid_dims};
-use dofray::scene_build::{LoadedScene, load_scene_text};
+use dofray::sampling::sampler::{SamplerKind, grid_dims};
+use dofray::scene::build::{LoadedScene, load_scene_text};
 
 fn load(text: &str) -> LoadedScene {
     load_scene_text(text).unwrap_or_else(|e| panic!("{e}"))

@@ -64,7 +64,7 @@ fn stderr(r: &Output) -> String {
 }
 
 /// Number of 8-connected groups of lit pixels.
-fn groups(img: &dofray::image_io::RgbImage) -> usize {
+fn groups(img: &dofray::io::image::RgbImage) -> usize {
     let (w, h) = (img.width as i64, img.height as i64);
     let lit: Vec<bool> = img.pixels.iter().map(|p| p.max_element() > 0.0).collect();
     let mut seen = vec![false; lit.len()];
@@ -106,7 +106,7 @@ fn groups(img: &dofray::image_io::RgbImage) -> usize {
 fn jitter_flag_switches_between_banded_and_noisy() {
     let (r, out) = run(&["--jitter", "false"], GLOW, "nojitter");
     assert!(r.status.success(), "{}", stderr(&r));
-    let banded = dofray::image_io::load_image(&out).unwrap();
+    let banded = dofray::io::image::load_image(&out).unwrap();
     assert_eq!(
         groups(&banded),
         16,
@@ -114,7 +114,7 @@ fn jitter_flag_switches_between_banded_and_noisy() {
     );
     let (r, out) = run(&["--jitter", "true"], GLOW, "jitter");
     assert!(r.status.success(), "{}", stderr(&r));
-    let noisy = dofray::image_io::load_image(&out).unwrap();
+    let noisy = dofray::io::image::load_image(&out).unwrap();
     assert!(
         groups(&noisy) > 32,
         "--jitter true: noise, got {} groups",
@@ -146,7 +146,7 @@ fn lens_flags_select_and_set_the_image_plane_model() {
         "flags",
     );
     assert!(r.status.success(), "{}", stderr(&r));
-    assert_eq!(groups(&dofray::image_io::load_image(&out).unwrap()), 16);
+    assert_eq!(groups(&dofray::io::image::load_image(&out).unwrap()), 16);
     // `check` reports the model and its equivalent thin lens.
     let d = temp_dir("check");
     let file = d.join("seed.toml");

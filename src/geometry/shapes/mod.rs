@@ -42,9 +42,9 @@
 //! +8 B uv when present). [`Primitives::stats`] reports the capacity of
 //! every vector.
 
-use crate::bvh::{BoxRay, Bvh};
+use crate::geometry::bvh::{BoxRay, Bvh};
+use crate::geometry::mesh::Mesh;
 use crate::geometry::{Aabb, Ray, Transform};
-use crate::mesh::Mesh;
 use glam::{Mat4, Vec2, Vec3};
 use std::collections::HashMap;
 use std::f32::consts::PI;
@@ -1391,7 +1391,11 @@ mod tests {
         assert!(!prims.occluded(&r, f32::INFINITY));
         assert!(prims.bounds().is_empty());
         let mut b = PrimitivesBuilder::new();
-        b.add_mesh(&crate::mesh::subdivided_sphere(8), &Transform::IDENTITY, 0);
+        b.add_mesh(
+            &crate::geometry::mesh::subdivided_sphere(8),
+            &Transform::IDENTITY,
+            0,
+        );
         b.add_sphere(Vec3::ZERO, -1.0, &Transform::IDENTITY, 1); // dropped
         let prims = b.build();
         let st = prims.stats();

@@ -7,19 +7,22 @@
 //! is decided on the whole image between rounds, so this still holds.
 //!
 //! Besides the beauty image a render can produce AOV layers
-//! ([`crate::aov`]): first-hit normal and albedo are accumulated in the
+//! ([`crate::render::aov`]): first-hit normal and albedo are accumulated in the
 //! sample loop, the all-in-focus layer is a second pass with a pinhole
 //! camera, and the geometric layers (depth, distance, CoC) are one pinhole
 //! ray per pixel centre, traced after the sample passes.
 
-use crate::aov::{self, Aov};
+pub mod aov;
+pub mod integrator;
+
 use crate::camera::Camera;
-use crate::film::Filter;
-use crate::image_io::Layer;
-use crate::integrator;
-use crate::light::luminance;
-use crate::sampler::{Sampler, SamplerKind};
+use crate::io::image::Layer;
+use crate::sampling::filter::Filter;
+use aov::Aov;
+
+use crate::sampling::sampler::{Sampler, SamplerKind};
 use crate::scene::Scene;
+use crate::shading::light::luminance;
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -638,7 +641,7 @@ fn sample_pixel(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene_build::{LoadedScene, load_scene_text};
+    use crate::scene::build::{LoadedScene, load_scene_text};
 
     fn load(text: &str) -> LoadedScene {
         load_scene_text(text).unwrap_or_else(|e| panic!("{e}"))

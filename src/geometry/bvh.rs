@@ -10,7 +10,7 @@
 //!   with its 8-wide CWBVH) would add an indirection layer (its own
 //!   primitive ids and triangle copies) and a dependency whose
 //!   thread-count determinism we would have to verify.
-//! * The primitives are stored in BVH leaf order by [`crate::primitives`],
+//! * The primitives are stored in BVH leaf order by [`crate::geometry::shapes`],
 //!   so a leaf is a contiguous range of tagged primitive references and no
 //!   extra indirection or per-primitive "primitive id" table is needed;
 //!   spheres, quads and triangles share one tree (an enum-like tag, no

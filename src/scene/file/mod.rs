@@ -4,7 +4,7 @@
 //!
 //! This module knows nothing of rendering: it parses text into
 //! [`SceneDescription`]. Validation into runtime objects and loading of
-//! meshes and images happen in [`crate::scene_build`].
+//! meshes and images happen in [`crate::scene::build`].
 
 mod locate;
 
@@ -183,7 +183,7 @@ pub struct FilmDesc {
     /// Gaussian truncation radius, pixels (default 1.5).
     pub filter_radius: Option<f64>,
     /// AOV layers to write (`"depth"`, `"distance"`, `"coc"`, `"focus"`,
-    /// `"normal"`, `"albedo"`, `"spp"`); see [`crate::aov`].
+    /// `"normal"`, `"albedo"`, `"spp"`); see [`crate::render::aov`].
     pub aovs: Option<Vec<String>>,
 }
 
@@ -202,7 +202,7 @@ pub struct RenderDesc {
     /// Adaptive sampling; see [`crate::render::Adaptive`].
     pub adaptive: Option<AdaptiveDesc>,
     /// Lens light sampling (default true); see
-    /// [`crate::integrator::connect_lens`].
+    /// [`crate::render::integrator::connect_lens`].
     pub lens_light_sampling: Option<bool>,
 }
 

@@ -7,11 +7,11 @@
 //! (paths end by Russian roulette).
 
 use crate::geometry::{Ray, offset_ray_origin, spawn_ray_to};
-use crate::light::Light;
-use crate::material::{Bsdf, Material};
-use crate::sampler::SampleStream;
+use crate::sampling::sampler::SampleStream;
 use crate::scene::Scene;
-use crate::texture::TexCoord;
+use crate::shading::light::Light;
+use crate::shading::material::{Bsdf, Material};
+use crate::shading::texture::TexCoord;
 use glam::Vec3;
 
 /// Geometry and material of the first surface a camera ray meets, for
@@ -588,7 +588,7 @@ fn sphere_cone(scene: &Scene, shape: u32, p: Vec3) -> Option<SphereCone> {
 fn sample_sphere_cone(
     scene: &Scene,
     cone: &SphereCone,
-    radiance: crate::material::TextureId,
+    radiance: crate::shading::material::TextureId,
     p: Vec3,
     ng: Vec3,
     pmf: f32,
@@ -746,7 +746,7 @@ fn sample_light(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene_build::load_scene_text;
+    use crate::scene::build::load_scene_text;
 
     /// The per-film-position cull of lens lights is conservative: wherever
     /// the line from a lens point through a film position's focal point

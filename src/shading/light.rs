@@ -4,10 +4,10 @@
 //! irradiance in W/m² on a surface facing the light, radiance in
 //! W·m⁻²·sr⁻¹.
 
-use crate::distribution::Distribution2D;
-use crate::image_io::RgbImage;
-use crate::material::TextureId;
-use crate::texture::sample_bilinear;
+use crate::io::image::RgbImage;
+use crate::sampling::distribution::Distribution2D;
+use crate::shading::material::TextureId;
+use crate::shading::texture::sample_bilinear;
 use glam::{Vec2, Vec3};
 use std::f32::consts::{PI, TAU};
 use std::sync::Arc;
@@ -133,8 +133,8 @@ impl Environment {
     pub fn sample(&self, u: Vec2) -> (Vec3, f32) {
         match &self.map {
             None => (
-                crate::warp::square_to_uniform_sphere(u),
-                crate::warp::UNIFORM_SPHERE_PDF,
+                crate::sampling::warp::square_to_uniform_sphere(u),
+                crate::sampling::warp::UNIFORM_SPHERE_PDF,
             ),
             Some(m) => m.sample(u),
         }
@@ -144,7 +144,7 @@ impl Environment {
     #[inline]
     pub fn pdf(&self, d: Vec3) -> f32 {
         match &self.map {
-            None => crate::warp::UNIFORM_SPHERE_PDF,
+            None => crate::sampling::warp::UNIFORM_SPHERE_PDF,
             Some(m) => m.pdf(d),
         }
     }
@@ -192,7 +192,7 @@ mod tests {
         for i in 0..n {
             for j in 0..n {
                 let u = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
-                let d = crate::warp::square_to_uniform_sphere(u);
+                let d = crate::sampling::warp::square_to_uniform_sphere(u);
                 integral += (m.pdf(d) * 4.0 * PI) as f64 / (n * n) as f64;
             }
         }

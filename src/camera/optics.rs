@@ -204,8 +204,8 @@ fn aperture_name(camera: &Camera) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::camera::aperture::Aperture;
     use crate::camera::{CameraFrame, LensOptions, Sensor};
-    use crate::lens::Aperture;
     use glam::Vec3;
 
     /// A 50 mm f/2 lens on a full-frame sensor, scene in metres.

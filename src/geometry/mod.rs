@@ -5,6 +5,10 @@
 //! Conventions: right-handed world space, all lengths in scene (world)
 //! units, directions are unit vectors unless stated otherwise.
 
+pub mod bvh;
+pub mod mesh;
+pub mod shapes;
+
 use glam::{Mat3, Mat4, Vec3};
 
 /// A ray `o + t·d`, `t ≥ 0`. `d` is a unit vector, so `t` is a distance in

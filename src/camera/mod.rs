@@ -18,8 +18,11 @@
 //! the eye, sharp only at the centre of a wide view). A tilted lens turns
 //! that plane about the hinge line (Scheimpflug; [`LensOptions::tilt`]).
 
+pub mod aperture;
+pub mod optics;
+
+use crate::camera::aperture::Aperture;
 use crate::geometry::Ray;
-use crate::lens::Aperture;
 use glam::{Vec2, Vec3};
 
 /// Full-frame sensor width, mm (the default).
@@ -129,7 +132,7 @@ pub struct LensOptions {
     /// image window moves by this much, the perspective stays.
     pub shift: Vec2,
     /// Radiance factor of every camera ray (the exposure of an image
-    /// aperture, see [`crate::lens::ImageAperture::exposure`]). Default 1.
+    /// aperture, see [`crate::camera::aperture::ImageAperture::exposure`]). Default 1.
     pub exposure: f32,
 }
 
@@ -234,8 +237,8 @@ pub enum Lens {
         aperture_pixels: f32,
         /// The write-up's jittered (`true`, default) or uniform (`false`)
         /// grid. Informational here: the sampler pattern
-        /// ([`crate::sampler::SamplerKind::Stratified`] or
-        /// [`crate::sampler::SamplerKind::Uniform`]) chosen by the scene
+        /// ([`crate::sampling::sampler::SamplerKind::Stratified`] or
+        /// [`crate::sampling::sampler::SamplerKind::Uniform`]) chosen by the scene
         /// builder realises it.
         jitter: bool,
         /// Derived by [`Camera::new`]: the grid side on the image plane,
@@ -519,7 +522,7 @@ impl Camera {
         }
     }
 
-    /// Lens light sampling ([`crate::integrator::connect_lens`]): the
+    /// Lens light sampling ([`crate::render::integrator::connect_lens`]): the
     /// focal point of film position `film`, world space, the point `P`
     /// that the ray from every lens point passes through (see
     /// [`Camera::generate_ray_weighted`]). `None` without a thin-lens

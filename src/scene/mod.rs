@@ -1,12 +1,15 @@
 //! The runtime scene: everything the integrator needs, validated and with
-//! assets loaded. Built from a scene description by [`crate::scene_build`].
+//! assets loaded. Built from a scene description by [`crate::scene::build`].
+
+pub mod build;
+pub mod file;
 
 use crate::camera::Camera;
-use crate::distribution::Distribution1D;
-use crate::light::{Light, luminance};
-use crate::material::{Material, TextureId};
-use crate::primitives::Primitives;
-use crate::texture::{TexCoord, Texture};
+use crate::geometry::shapes::Primitives;
+use crate::sampling::distribution::Distribution1D;
+use crate::shading::light::{Light, luminance};
+use crate::shading::material::{Material, TextureId};
+use crate::shading::texture::{TexCoord, Texture};
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -48,7 +51,7 @@ pub struct Scene {
     pub light_select: Distribution1D,
     /// For each shape, the index of its area light (emissive shapes).
     pub shape_light: Vec<Option<u32>>,
-    /// Lens light sampling ([`crate::integrator::connect_lens`]): the area
+    /// Lens light sampling ([`crate::render::integrator::connect_lens`]): the area
     /// lights it may pick (those in front of the camera), each with its
     /// bounding sphere and its selection weight, the luminance of its
     /// radiance (the small bright ones are what lens sampling finds badly).
@@ -56,7 +59,7 @@ pub struct Scene {
     /// For each light, its index in [`Scene::lens_lights`].
     pub lens_light_of: Vec<Option<u32>>,
     /// The selection over all of [`Scene::lens_lights`] by weight, used
-    /// when there are more than [`crate::integrator::LENS_CULL_MAX`] of them
+    /// when there are more than [`crate::render::integrator::LENS_CULL_MAX`] of them
     /// (fewer are culled per film position); `None` without lens lights.
     pub lens_select: Option<Distribution1D>,
     /// Index of the environment light, if any.

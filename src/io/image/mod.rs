@@ -808,10 +808,10 @@ impl Drop for TempGuard {
 ///
 /// ```no_run
 /// use std::io::Write;
-/// dofray::image_io::write_atomic(std::path::Path::new("out/plot.svg"), |w| {
+/// dofray::io::image::write_atomic(std::path::Path::new("out/plot.svg"), |w| {
 ///     w.write_all(b"<svg/>")
 /// })?;
-/// # Ok::<(), dofray::image_io::ImageError>(())
+/// # Ok::<(), dofray::io::image::ImageError>(())
 /// ```
 pub fn write_atomic<E, F>(path: &Path, write: F) -> Result<(), ImageError>
 where

@@ -6,7 +6,7 @@
 //! light) both point away from the surface.
 
 use crate::geometry::Frame;
-use crate::warp;
+use crate::sampling::warp;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 

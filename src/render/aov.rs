@@ -37,7 +37,7 @@
 
 use crate::camera::{Camera, Lens};
 use crate::geometry::Ray;
-use crate::image_io::{Layer, OutputImage};
+use crate::io::image::{Layer, OutputImage};
 use crate::render::{Rendered, Settings};
 use crate::scene::Scene;
 use glam::Vec2;
@@ -306,7 +306,7 @@ mod tests {
     }
 
     use crate::render::{self, Rendered};
-    use crate::scene_build::{LoadedScene, load_scene_text};
+    use crate::scene::build::{LoadedScene, load_scene_text};
     use glam::Vec3;
 
     fn load(text: &str) -> LoadedScene {
@@ -539,7 +539,7 @@ irradiance = 3
     #[test]
     fn sidecar_split_for_non_exr_outputs() {
         let img = OutputImage {
-            rgb: crate::image_io::RgbImage {
+            rgb: crate::io::image::RgbImage {
                 width: 1,
                 height: 1,
                 pixels: vec![Vec3::ONE],

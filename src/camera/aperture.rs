@@ -9,10 +9,10 @@
 //! Every map is area-uniform and keeps the stratification of its input:
 //! no rejection loops.
 
-use crate::distribution::Distribution2D;
-use crate::image_io::RgbImage;
-use crate::light::luminance;
-use crate::warp;
+use crate::io::image::RgbImage;
+use crate::sampling::distribution::Distribution2D;
+use crate::sampling::warp;
+use crate::shading::light::luminance;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_SQRT_2;
 use std::sync::Arc;

@@ -9,7 +9,7 @@ use ab_glyph::{Font, FontRef, PxScale, ScaleFont};
 use std::path::Path;
 
 /// The bundled font.
-static FONT_DATA: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+static FONT_DATA: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 /// One data series: a name for the legend and its (x, y) points (both
 /// positive; non-positive or non-finite points are skipped).

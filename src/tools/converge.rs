@@ -20,9 +20,9 @@
 //! seed the first 256 samples of a Sobol reference would *be* the 256-spp
 //! render, and its error would look too small).
 
-use crate::plot::{LogLogPlot, Series};
+use crate::io::plot::{LogLogPlot, Series};
 use crate::render::{self, Rendered, Settings};
-use crate::sampler::SamplerKind;
+use crate::sampling::sampler::SamplerKind;
 use crate::scene::Scene;
 use glam::Vec3;
 

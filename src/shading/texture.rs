@@ -3,7 +3,7 @@
 //! Colours are linear Rec.709 RGB. Surface textures use the shape's `uv`;
 //! solid textures use a 3D point in world or object space.
 
-use crate::image_io::RgbImage;
+use crate::io::image::RgbImage;
 use glam::{Vec2, Vec3};
 use std::sync::Arc;
 

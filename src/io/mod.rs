@@ -1,0 +1,4 @@
+//! Files in and out: images (PNG, EXR, PFM) with atomic writes, and plots.
+
+pub mod image;
+pub mod plot;

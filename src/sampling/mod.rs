@@ -1,0 +1,7 @@
+//! Where the numbers come from: sample streams, warps from the unit square,
+//! discrete distributions, and pixel filters.
+
+pub mod distribution;
+pub mod filter;
+pub mod sampler;
+pub mod warp;

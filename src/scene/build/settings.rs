@@ -1,0 +1,186 @@
+//! `[film]` and `[render]`: image size, filter, AOVs, sample counts, sampler,
+//! adaptive sampling.
+
+use super::*;
+
+impl Ctx {
+    pub(super) fn settings(&self, d: &SceneDescription) -> R<Settings> {
+        let root = KeyPath::root();
+        let film = root.key("film");
+        let render = root.key("render");
+        let mut s = Settings::default();
+        let side = |key: &str, v: Option<i64>, default: u32| -> R<u32> {
+            match v {
+                None => Ok(default),
+                Some(v) if (1..=MAX_IMAGE_SIDE).contains(&v) => Ok(v as u32),
+                Some(v) => Err(self.err(
+                    &film.key(key),
+                    format!("must be between 1 and {MAX_IMAGE_SIDE} pixels (got {v})"),
+                )),
+            }
+        };
+        s.width = side("width", d.film.width, s.width)?;
+        s.height = side("height", d.film.height, s.height)?;
+        if s.width as i64 * s.height as i64 > MAX_IMAGE_PIXELS {
+            return Err(self.err(
+                &film.key("width"),
+                format!(
+                    "image of {}×{} pixels is larger than the limit of {MAX_IMAGE_PIXELS} pixels",
+                    s.width, s.height
+                ),
+            ));
+        }
+        let filter = d.film.filter.as_deref().unwrap_or("box");
+        s.filter = match self.choice(&film.key("filter"), filter, &["box", "gaussian"])? {
+            "box" => {
+                for k in ["filter_sigma", "filter_radius"] {
+                    if self.locator.keys(&film).iter().any(|x| x == k) {
+                        return Err(self.err(&film.key(k), "only applies to filter = \"gaussian\""));
+                    }
+                }
+                Filter::Box
+            }
+            _ => {
+                let sigma = self.positive(
+                    &film.key("filter_sigma"),
+                    d.film.filter_sigma.unwrap_or(0.5),
+                )?;
+                let radius = self.positive(
+                    &film.key("filter_radius"),
+                    d.film.filter_radius.unwrap_or(3.0 * sigma as f64),
+                )?;
+                Filter::Gaussian { sigma, radius }
+            }
+        };
+        if let Some(spp) = d.render.spp {
+            if !(1..=MAX_SPP).contains(&spp) {
+                return Err(self.err(
+                    &render.key("spp"),
+                    format!("must be between 1 and {MAX_SPP} (got {spp})"),
+                ));
+            }
+            s.spp = spp as u32;
+        }
+        if let Some(m) = d.render.max_depth {
+            if !(-1..=MAX_DEPTH as i64).contains(&m) || m == 0 {
+                return Err(self.err(
+                    &render.key("max_depth"),
+                    format!("must be -1 (unlimited) or between 1 and {MAX_DEPTH} (got {m})"),
+                ));
+            }
+            s.max_depth = m as i32;
+        }
+        if let Some(seed) = d.render.seed {
+            if seed < 0 {
+                return Err(self.err(
+                    &render.key("seed"),
+                    format!("must not be negative (got {seed})"),
+                ));
+            }
+            s.seed = seed as u64;
+        }
+        if let Some(t) = d.render.threads {
+            if !(1..=1024).contains(&t) {
+                return Err(self.err(
+                    &render.key("threads"),
+                    format!("must be between 1 and 1024 (got {t})"),
+                ));
+            }
+            s.threads = Some(t as usize);
+        }
+        if let Some(name) = &d.render.sampler {
+            s.sampler = SamplerKind::from_name(name).ok_or_else(|| {
+                self.err(
+                    &render.key("sampler"),
+                    format!(
+                        "unknown sampler '{name}' (expected one of: {})",
+                        SamplerKind::NAMES.join(", ")
+                    ),
+                )
+            })?;
+        }
+        s.aovs = self.aovs(&film.key("aovs"), d.film.aovs.as_deref())?;
+        if let Some(on) = d.render.lens_light_sampling {
+            s.lens_light_sampling = on;
+        }
+        if let Some(a) = &d.render.adaptive {
+            let adaptive = self.adaptive(&render.key("adaptive"), a)?;
+            if d.render.spp.is_some() {
+                return Err(self.err(
+                    &render.key("spp"),
+                    "has no effect with render.adaptive (each pixel takes between adaptive.min_spp and adaptive.max_spp samples)",
+                ));
+            }
+            s.spp = adaptive.max_spp;
+            s.adaptive = Some(adaptive);
+        }
+        Ok(s)
+    }
+
+    /// `[film] aovs`: known names, no repeats.
+    pub(super) fn aovs(&self, path: &KeyPath, names: Option<&[String]>) -> R<Vec<Aov>> {
+        // A list given by --aov has no position in the file.
+        let from_cli = self.overridden.iter().any(|(k, _)| *k == path.to_string());
+        let mut out = Vec::new();
+        for (i, name) in names.unwrap_or_default().iter().enumerate() {
+            let item = if from_cli {
+                path.clone()
+            } else {
+                path.index(i)
+            };
+            let a = Aov::from_name(name).ok_or_else(|| {
+                self.err(
+                    &item,
+                    format!(
+                        "unknown AOV '{name}' (expected one of: {})",
+                        Aov::NAMES.join(", ")
+                    ),
+                )
+            })?;
+            if out.contains(&a) {
+                return Err(self.err(&item, format!("AOV '{name}' is listed twice")));
+            }
+            out.push(a);
+        }
+        Ok(out)
+    }
+
+    /// `[render] adaptive = { min_spp, max_spp, threshold, confidence }`.
+    pub(super) fn adaptive(&self, path: &KeyPath, a: &AdaptiveDesc) -> R<Adaptive> {
+        let d = Adaptive::default();
+        let min_spp = a.min_spp.unwrap_or(d.min_spp as i64);
+        if !(2..=MAX_SPP).contains(&min_spp) {
+            return Err(self.err(
+                &path.key("min_spp"),
+                format!("must be between 2 and {MAX_SPP} (got {min_spp})"),
+            ));
+        }
+        let max_spp = a.max_spp.unwrap_or((d.max_spp as i64).max(min_spp));
+        if !(min_spp..=MAX_SPP).contains(&max_spp) {
+            return Err(self.err(
+                &path.key("max_spp"),
+                format!("must be between min_spp ({min_spp}) and {MAX_SPP} (got {max_spp})"),
+            ));
+        }
+        let threshold = self.positive(
+            &path.key("threshold"),
+            a.threshold.unwrap_or(d.threshold as f64),
+        )?;
+        let confidence = self.finite(
+            &path.key("confidence"),
+            a.confidence.unwrap_or(d.confidence as f64),
+        )?;
+        if !(confidence > 0.0 && confidence < 1.0) {
+            return Err(self.err(
+                &path.key("confidence"),
+                format!("must be strictly between 0 and 1 (got {confidence})"),
+            ));
+        }
+        Ok(Adaptive {
+            min_spp: min_spp as u32,
+            max_spp: max_spp as u32,
+            threshold,
+            confidence,
+        })
+    }
+}

@@ -1,0 +1,3 @@
+//! Measuring commands built on the renderer: `dofray converge`.
+
+pub mod converge;
