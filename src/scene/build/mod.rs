@@ -312,7 +312,7 @@ fn apply_overrides(d: &mut SceneDescription, o: &Overrides) -> Vec<(String, &'st
     out
 }
 
-struct Ctx {
+pub(crate) struct Ctx {
     file: PathBuf,
     base_dir: PathBuf,
     locator: Locator,
@@ -388,7 +388,7 @@ struct Assets {
     meshes: HashMap<PathBuf, Arc<Mesh>>,
 }
 
-type R<T> = Result<T, SceneError>;
+pub(crate) type R<T> = Result<T, SceneError>;
 
 /// The scene, its settings and each shape's view-axis depth range.
 type Assembled = (Scene, Settings, Vec<(f32, f32)>);

@@ -4,7 +4,7 @@
 use super::*;
 
 impl Ctx {
-    pub(super) fn err(&self, path: &KeyPath, message: impl Into<String>) -> SceneError {
+    pub(crate) fn err(&self, path: &KeyPath, message: impl Into<String>) -> SceneError {
         let key = path.to_string();
         let message = message.into();
         // An overridden key, or an element of one (`camera.lens.focus_at[0]`).
@@ -30,7 +30,7 @@ impl Ctx {
         }
     }
 
-    pub(super) fn finite(&self, path: &KeyPath, v: f64) -> R<f32> {
+    pub(crate) fn finite(&self, path: &KeyPath, v: f64) -> R<f32> {
         if !v.is_finite() {
             return Err(self.err(path, format!("must be a finite number (got {v})")));
         }
@@ -40,7 +40,7 @@ impl Ctx {
         Ok(v as f32)
     }
 
-    pub(super) fn vec3(&self, path: &KeyPath, v: [f64; 3]) -> R<Vec3> {
+    pub(crate) fn vec3(&self, path: &KeyPath, v: [f64; 3]) -> R<Vec3> {
         Ok(Vec3::new(
             self.finite(&path.index(0), v[0])?,
             self.finite(&path.index(1), v[1])?,
@@ -51,7 +51,7 @@ impl Ctx {
     /// Geometry must stay within [`MAX_WORLD_COORD`] of the origin: the
     /// renderer computes in f32, where squared distances of larger scenes
     /// overflow (a sphere of radius 1e20 simply vanished).
-    pub(super) fn in_world(&self, path: &KeyPath, points: impl IntoIterator<Item = Vec3>) -> R<()> {
+    pub(crate) fn in_world(&self, path: &KeyPath, points: impl IntoIterator<Item = Vec3>) -> R<()> {
         let reach = points
             .into_iter()
             .map(|p| {
@@ -73,7 +73,7 @@ impl Ctx {
         Ok(())
     }
 
-    pub(super) fn positive(&self, path: &KeyPath, v: f64) -> R<f32> {
+    pub(crate) fn positive(&self, path: &KeyPath, v: f64) -> R<f32> {
         let x = self.finite(path, v)?;
         if x <= 0.0 {
             return Err(self.err(path, format!("must be greater than 0 (got {v})")));
@@ -81,7 +81,7 @@ impl Ctx {
         Ok(x)
     }
 
-    pub(super) fn non_negative(&self, path: &KeyPath, v: f64) -> R<f32> {
+    pub(crate) fn non_negative(&self, path: &KeyPath, v: f64) -> R<f32> {
         let x = self.finite(path, v)?;
         if x < 0.0 {
             return Err(self.err(path, format!("must not be negative (got {v})")));
@@ -89,7 +89,7 @@ impl Ctx {
         Ok(x)
     }
 
-    pub(super) fn color(&self, path: &KeyPath, c: &ColorValue) -> R<Vec3> {
+    pub(crate) fn color(&self, path: &KeyPath, c: &ColorValue) -> R<Vec3> {
         let v = match c {
             ColorValue::Grey(g) => Vec3::splat(self.finite(path, *g)?),
             ColorValue::Rgb(rgb) => self.vec3(path, *rgb)?,
@@ -104,7 +104,7 @@ impl Ctx {
     /// a constant above 1 would make the surface create energy (and an
     /// unlimited-depth path diverge). Textures are clamped to [0, 1] where
     /// the BSDF reads them.
-    pub(super) fn at_most_one(&self, path: &KeyPath, c: &ColorOrTexture) -> R<()> {
+    pub(crate) fn at_most_one(&self, path: &KeyPath, c: &ColorOrTexture) -> R<()> {
         let max = match c {
             ColorOrTexture::Grey(g) => *g,
             ColorOrTexture::Rgb(rgb) => rgb.iter().copied().fold(f64::MIN, f64::max),
@@ -122,13 +122,13 @@ impl Ctx {
         Ok(())
     }
 
-    pub(super) fn required<'a, T>(&self, path: &KeyPath, v: &'a Option<T>, what: &str) -> R<&'a T> {
+    pub(crate) fn required<'a, T>(&self, path: &KeyPath, v: &'a Option<T>, what: &str) -> R<&'a T> {
         v.as_ref()
             .ok_or_else(|| self.err(path, format!("missing (required for {what})")))
     }
 
     /// Checks that a table holds only `allowed` keys (besides `type`).
-    pub(super) fn only_keys(&self, path: &KeyPath, kind: &str, allowed: &[&str]) -> R<()> {
+    pub(crate) fn only_keys(&self, path: &KeyPath, kind: &str, allowed: &[&str]) -> R<()> {
         for k in self.locator.keys(path) {
             if k != "type" && !allowed.contains(&k.as_str()) {
                 return Err(self.err(
@@ -143,7 +143,7 @@ impl Ctx {
         Ok(())
     }
 
-    pub(super) fn choice<'a>(&self, path: &KeyPath, v: &str, options: &[&'a str]) -> R<&'a str> {
+    pub(crate) fn choice<'a>(&self, path: &KeyPath, v: &str, options: &[&'a str]) -> R<&'a str> {
         options.iter().find(|o| **o == v).copied().ok_or_else(|| {
             self.err(
                 path,
@@ -155,7 +155,7 @@ impl Ctx {
         })
     }
 
-    pub(super) fn asset_path(&self, p: &str) -> PathBuf {
+    pub(crate) fn asset_path(&self, p: &str) -> PathBuf {
         let p = Path::new(p);
         if p.is_absolute() {
             p.to_path_buf()
