@@ -6,6 +6,7 @@
 //! lighting, 3 = one indirect bounce, …; a negative value means no limit
 //! (paths end by Russian roulette).
 
+use crate::geometry::shapes::Hit;
 use crate::geometry::{Ray, offset_ray_origin, spawn_ray_to};
 use crate::sampling::sampler::SampleStream;
 use crate::scene::Scene;
@@ -88,6 +89,11 @@ pub struct LensMis<'a> {
 /// Estimates the radiance arriving along `ray`. For a camera ray of a
 /// render with lens light sampling, `lens` weighs emission seen directly
 /// (the power heuristic against [`connect_lens`]).
+///
+/// Each vertex is a sequence of named steps: emission found by the ray
+/// ([`environment_emission`], [`emission_weight`]), the surface's BSDF
+/// ([`surface_bsdf`]), next-event estimation ([`next_event`]), then the
+/// BSDF-sampled continuation with Russian roulette.
 pub fn trace(
     scene: &Scene,
     ray: Ray,
@@ -108,19 +114,7 @@ pub fn trace(
     loop {
         rays += 1;
         let Some(hit) = scene.primitives.intersect(&ray, f32::INFINITY) else {
-            if let Some(li) = scene.environment {
-                let Light::Environment(env) = &scene.lights[li as usize] else {
-                    unreachable!()
-                };
-                let le = env.radiance(ray.d);
-                let w = if specular {
-                    1.0
-                } else {
-                    power_heuristic(
-                        prev_pdf,
-                        scene.light_select.pmf(li as usize) * env.pdf(ray.d),
-                    )
-                };
+            if let Some((le, w)) = environment_emission(scene, ray.d, specular, prev_pdf) {
                 radiance += beta * le * w;
             }
             break;
@@ -137,35 +131,7 @@ pub fn trace(
         if let Material::Emissive { radiance: tex } = material {
             if front {
                 let le = scene.texture(*tex, &tc);
-                let w = if depth == 1 {
-                    // Seen from the lens: weighed against lens light
-                    // sampling when it is on.
-                    lens.map_or(1.0, |lm| {
-                        let p_conn = lens_connection_pdf(
-                            scene,
-                            lm.choice,
-                            lm.focal_point,
-                            ray.o,
-                            hit.p,
-                            hit.ng,
-                            hit.shape,
-                        );
-                        power_heuristic(lm.lens_pdf, p_conn)
-                    })
-                } else if specular {
-                    1.0
-                } else {
-                    let li = scene.shape_light[hit.shape as usize].unwrap_or(0);
-                    let pmf = scene.light_select.pmf(li as usize);
-                    let pdf_light = match sphere_cone(scene, hit.shape, ray.o) {
-                        Some(cone) => pmf * cone.pdf,
-                        None => {
-                            let cos_l = hit.ng.dot(wo);
-                            pmf * hit.t * hit.t / (cos_l * scene.primitives.shape_area(hit.shape))
-                        }
-                    };
-                    power_heuristic(prev_pdf, pdf_light)
-                };
+                let w = emission_weight(scene, &hit, &ray, depth, specular, prev_pdf, lens);
                 radiance += beta * le * w;
             }
             if first_hit.is_none() {
@@ -180,44 +146,13 @@ pub fn trace(
             break;
         }
 
-        // Orient the frame: glass keeps its outward normal (it needs to know
-        // inside from outside); the two-sided materials face the viewer.
-        let (bsdf, ng, ns) = match material {
-            Material::Diffuse { albedo } => {
-                let f = if front { 1.0 } else { -1.0 };
-                (
-                    Bsdf::Lambert {
-                        albedo: scene.texture(*albedo, &tc).clamp(Vec3::ZERO, Vec3::ONE),
-                    },
-                    hit.ng * f,
-                    hit.ns * f,
-                )
-            }
-            Material::Conductor { reflectance } => {
-                let f = if front { 1.0 } else { -1.0 };
-                (
-                    Bsdf::Mirror {
-                        reflectance: scene
-                            .texture(*reflectance, &tc)
-                            .clamp(Vec3::ZERO, Vec3::ONE),
-                    },
-                    hit.ng * f,
-                    hit.ns * f,
-                )
-            }
-            Material::Dielectric { ior } => (Bsdf::Glass { eta: *ior }, hit.ng, hit.ns),
-            Material::Emissive { .. } => unreachable!(),
-        };
+        let (bsdf, ng, ns) = surface_bsdf(scene, material, &hit, &tc, front);
         if first_hit.is_none() {
             first_hit = Some(FirstHit {
                 p: hit.p,
                 t: hit.t,
                 normal: if ns.dot(wo) >= 0.0 { ns } else { -ns },
-                albedo: match bsdf {
-                    Bsdf::Lambert { albedo } => albedo,
-                    Bsdf::Mirror { reflectance } => reflectance,
-                    _ => Vec3::ONE,
-                },
+                albedo: first_hit_albedo(&bsdf),
                 shape: hit.shape,
             });
         }
@@ -236,28 +171,15 @@ pub fn trace(
         let frame = crate::geometry::Frame::from_normal(ns);
         let wo_local = frame.to_local(wo);
 
-        // Next-event estimation.
-        if !bsdf.is_specular()
-            && !scene.lights.is_empty()
-            && let Some(ls) = sample_light(scene, hit.p, ng, u_select, u_light)
-        {
-            let wi_local = frame.to_local(ls.wi);
-            // Reject light from below the geometric surface (leaks
-            // through shading normals).
-            if ls.wi.dot(ng) > 0.0 {
-                let (f, bsdf_pdf) = bsdf.eval(wo_local, wi_local);
-                if f != Vec3::ZERO && {
-                    rays += 1;
-                    !scene.primitives.occluded(&ls.shadow, ls.shadow_t)
-                } {
-                    let w = if ls.delta {
-                        1.0
-                    } else {
-                        power_heuristic(ls.pdf, bsdf_pdf)
-                    };
-                    radiance += beta * f * wi_local.z.abs() * ls.li * (w / ls.pdf);
-                }
-            }
+        let vertex = Vertex {
+            p: hit.p,
+            ng,
+            frame: &frame,
+            wo_local,
+            bsdf: &bsdf,
+        };
+        if let Some(l) = next_event(scene, &vertex, beta, u_select, u_light, &mut rays) {
+            radiance += l;
         }
 
         // Continue the path. When the next vertex would be the last one
@@ -297,6 +219,172 @@ pub fn trace(
         first_hit,
         rays,
     }
+}
+
+/// A ray that escapes the scene sees the environment light, if any:
+/// its radiance `L_e(d)` (W·m⁻²·sr⁻¹) and MIS weight (1 after a specular
+/// bounce or from the camera, else the power heuristic of the BSDF's
+/// density `prev_pdf` against light sampling's `pmf · pdf_env(d)`).
+#[inline]
+fn environment_emission(
+    scene: &Scene,
+    d: Vec3,
+    specular: bool,
+    prev_pdf: f32,
+) -> Option<(Vec3, f32)> {
+    let li = scene.environment?;
+    let Light::Environment(env) = &scene.lights[li as usize] else {
+        unreachable!()
+    };
+    let le = env.radiance(d);
+    let w = if specular {
+        1.0
+    } else {
+        power_heuristic(prev_pdf, scene.light_select.pmf(li as usize) * env.pdf(d))
+    };
+    Some((le, w))
+}
+
+/// MIS weight of emission found by the ray at `hit`, the end of path
+/// segment `depth`: seen from the lens (`depth` 1) it is weighed against
+/// lens light sampling when that is on; after a specular bounce it is 1;
+/// else the power heuristic of the BSDF density `prev_pdf` against
+/// next-event estimation's solid-angle density (the sphere's cone, or
+/// `pmf · t² / (cos θ_l · area)`).
+#[inline]
+fn emission_weight(
+    scene: &Scene,
+    hit: &Hit,
+    ray: &Ray,
+    depth: i32,
+    specular: bool,
+    prev_pdf: f32,
+    lens: Option<&LensMis<'_>>,
+) -> f32 {
+    if depth == 1 {
+        lens.map_or(1.0, |lm| {
+            let p_conn = lens_connection_pdf(
+                scene,
+                lm.choice,
+                lm.focal_point,
+                ray.o,
+                hit.p,
+                hit.ng,
+                hit.shape,
+            );
+            power_heuristic(lm.lens_pdf, p_conn)
+        })
+    } else if specular {
+        1.0
+    } else {
+        let li = scene.shape_light[hit.shape as usize].unwrap_or(0);
+        let pmf = scene.light_select.pmf(li as usize);
+        let pdf_light = match sphere_cone(scene, hit.shape, ray.o) {
+            Some(cone) => pmf * cone.pdf,
+            None => {
+                let cos_l = hit.ng.dot(-ray.d);
+                pmf * hit.t * hit.t / (cos_l * scene.primitives.shape_area(hit.shape))
+            }
+        };
+        power_heuristic(prev_pdf, pdf_light)
+    }
+}
+
+/// The BSDF at a non-emissive hit and the geometric and shading normals
+/// its frame uses. Glass keeps its outward normal (it needs to know inside
+/// from outside); the two-sided materials face the viewer. Textured
+/// reflectances are clamped to [0, 1].
+#[inline]
+fn surface_bsdf(
+    scene: &Scene,
+    material: &Material,
+    hit: &Hit,
+    tc: &TexCoord,
+    front: bool,
+) -> (Bsdf, Vec3, Vec3) {
+    let f = if front { 1.0 } else { -1.0 };
+    match material {
+        Material::Diffuse { albedo } => (
+            Bsdf::Lambert {
+                albedo: scene.texture(*albedo, tc).clamp(Vec3::ZERO, Vec3::ONE),
+            },
+            hit.ng * f,
+            hit.ns * f,
+        ),
+        Material::Conductor { reflectance } => (
+            Bsdf::Mirror {
+                reflectance: scene.texture(*reflectance, tc).clamp(Vec3::ZERO, Vec3::ONE),
+            },
+            hit.ng * f,
+            hit.ns * f,
+        ),
+        Material::Dielectric { ior } => (Bsdf::Glass { eta: *ior }, hit.ng, hit.ns),
+        Material::Emissive { .. } => unreachable!("emitters end the path before their BSDF"),
+    }
+}
+
+/// The reflectance an albedo AOV shows for a BSDF: the diffuse albedo, the
+/// mirror's reflectance, 1 for glass (and for the black BSDF, which no
+/// surface of the path tracer produces).
+#[inline]
+fn first_hit_albedo(bsdf: &Bsdf) -> Vec3 {
+    match bsdf {
+        Bsdf::Lambert { albedo } => *albedo,
+        Bsdf::Mirror { reflectance } => *reflectance,
+        Bsdf::Glass { .. } | Bsdf::Black => Vec3::ONE,
+    }
+}
+
+/// A scattering vertex as next-event estimation sees it.
+struct Vertex<'a> {
+    /// World-space point.
+    p: Vec3,
+    /// Geometric normal on the side the path arrived from.
+    ng: Vec3,
+    /// Shading frame (z = shading normal).
+    frame: &'a crate::geometry::Frame,
+    /// Outgoing direction in the shading frame.
+    wo_local: Vec3,
+    bsdf: &'a Bsdf,
+}
+
+/// Next-event estimation at a vertex: one light sample, its shadow ray,
+/// and the contribution `β · f · |cos θ_i| · L_i · w / pdf` (the power
+/// heuristic `w` against BSDF sampling, 1 for delta lights), or `None`
+/// when the sample adds nothing. Counts the shadow ray in `rays`.
+#[inline]
+fn next_event(
+    scene: &Scene,
+    v: &Vertex<'_>,
+    beta: Vec3,
+    u_select: f32,
+    u_light: glam::Vec2,
+    rays: &mut u32,
+) -> Option<Vec3> {
+    if v.bsdf.is_specular() || scene.lights.is_empty() {
+        return None;
+    }
+    let ls = sample_light(scene, v.p, v.ng, u_select, u_light)?;
+    let wi_local = v.frame.to_local(ls.wi);
+    // Reject light from below the geometric surface (leaks through
+    // shading normals).
+    if ls.wi.dot(v.ng) <= 0.0 {
+        return None;
+    }
+    let (f, bsdf_pdf) = v.bsdf.eval(v.wo_local, wi_local);
+    if f == Vec3::ZERO {
+        return None;
+    }
+    *rays += 1;
+    if scene.primitives.occluded(&ls.shadow, ls.shadow_t) {
+        return None;
+    }
+    let w = if ls.delta {
+        1.0
+    } else {
+        power_heuristic(ls.pdf, bsdf_pdf)
+    };
+    Some(beta * f * wi_local.z.abs() * ls.li * (w / ls.pdf))
 }
 
 /// Lens light sampling culls the lights per film position when there are
