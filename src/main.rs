@@ -1,8 +1,8 @@
 //! The `dofray` command line: parses arguments and calls the library.
 
 use clap::{Args, Parser, Subcommand};
-use dofray::io::image::{self as image_io, OutputImage, RgbImage};
-use dofray::render::aov;
+use dofray::io::image::{self as image_io, Format, OutputImage, RgbImage};
+use dofray::io::output;
 use dofray::render::{self, Rendered};
 use dofray::scene::build::{self as scene_build, LoadedScene, Overrides, SceneError};
 use std::io::IsTerminal;
@@ -228,7 +228,7 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
             .unwrap_or_else(|| "dofray-demo".into());
         PathBuf::from(format!("{stem}.png"))
     });
-    if let Err(e) = image_io::check_output_path(&output) {
+    if let Err(e) = output::check_output_path(&output) {
         eprintln!("error: {e}");
         return ExitCode::from(EXIT_BAD_INPUT);
     }
@@ -255,10 +255,13 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
         scene, settings, ..
     } = loaded;
     if !settings.aovs.is_empty()
-        && !aov::is_exr(&output)
-        && let Err(e) = image_io::check_output_path(&aov::sidecar_path(&output))
+        && output::needs_sidecar(&output)
+        && let Err(e) = output::check_output_path(&output::sidecar_path(&output))
     {
-        eprintln!("error: {e} (the AOV layers of a non-EXR output go there)");
+        eprintln!(
+            "error: {e} (the AOV layers of a non-{} output go there)",
+            output::SIDECAR_FORMAT.name()
+        );
         return ExitCode::from(EXIT_BAD_INPUT);
     }
     if !args.quiet
@@ -308,16 +311,7 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     };
     bar.finish_and_clear();
 
-    let mut metadata = scene.camera.metadata();
-    metadata.push(("dofray:spp".into(), settings.spp.to_string()));
-    metadata.push(("dofray:seed".into(), settings.seed.to_string()));
-    metadata.push(("dofray:sampler".into(), settings.sampler.name().into()));
-    metadata.push(("dofray:filter".into(), settings.filter.name().into()));
-    metadata.push((
-        "dofray:lens_light_sampling".into(),
-        settings.lens_light_sampling.to_string(),
-    ));
-    metadata.extend(aov::metadata(&settings, &rendered));
+    let metadata = output::render_metadata(&scene.camera, &settings, &rendered);
     let mean_spp = rendered.mean_spp();
     let image = OutputImage {
         rgb: RgbImage {
@@ -328,7 +322,7 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
         layers: rendered.layers,
         metadata,
     };
-    let files = aov::output_files(&output, image);
+    let files = output::output_files(&output, image);
     if let Err(e) = image_io::write_outputs(&files) {
         eprintln!("error: {e}");
         return ExitCode::from(EXIT_FAILURE);
@@ -485,11 +479,11 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
         .plot
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("{stem}-converge.png")));
-    if plot_path.extension().map(|e| e.to_ascii_lowercase()) != Some("png".into()) {
+    if Format::from_path(&plot_path) != Some(Format::Png) {
         eprintln!("error: --plot must name a .png file");
         return ExitCode::from(EXIT_BAD_INPUT);
     }
-    if let Err(e) = image_io::check_output_path(&plot_path) {
+    if let Err(e) = output::check_output_path(&plot_path) {
         eprintln!("error: {e} (value given by --plot)");
         return ExitCode::from(EXIT_BAD_INPUT);
     }
@@ -507,16 +501,13 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
         return ExitCode::from(EXIT_BAD_INPUT);
     }
     if let Some(p) = &args.reference
-        && !matches!(
-            p.extension()
-                .map(|e| e.to_string_lossy().to_ascii_lowercase())
-                .as_deref(),
-            Some("exr" | "pfm")
-        )
+        && !Format::from_path(p).is_some_and(Format::is_linear)
     {
         eprintln!(
-            "error: reference '{}' must be a linear EXR or PFM image (an 8-bit PNG is tone-mapped and clipped)",
-            p.display()
+            "error: reference '{}' must be a linear {} image (an 8-bit {} is tone-mapped and clipped)",
+            p.display(),
+            Format::names(Format::is_linear),
+            Format::names(|f| !f.is_linear())
         );
         return ExitCode::from(EXIT_BAD_INPUT);
     }
@@ -631,12 +622,11 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
                 }
             };
             println!("reference rendered in {:.2} s", r.stats.seconds);
-            let mut metadata = scene.camera.metadata();
-            metadata.push(("dofray:spp".into(), args.reference_spp.to_string()));
-            metadata.push((
-                "dofray:sampler".into(),
-                converge::REFERENCE_SAMPLER.name().into(),
-            ));
+            let metadata = output::reference_metadata(
+                &scene.camera,
+                args.reference_spp,
+                converge::REFERENCE_SAMPLER,
+            );
             let image = OutputImage {
                 rgb: RgbImage {
                     width: r.width,

@@ -1,4 +1,13 @@
-//! Files in and out: images (PNG, EXR, PFM) with atomic writes, and plots.
+//! Files in and out: images (PNG, EXR, PFM: [`image::Format`]) with
+//! atomic writes, the checks and sidecar policy of render outputs, and
+//! plots. [`ImageError`] is the error of the whole layer.
 
+pub mod atomic;
+mod error;
 pub mod image;
+pub mod output;
 pub mod plot;
+#[cfg(test)]
+mod test_util;
+
+pub use error::ImageError;

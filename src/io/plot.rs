@@ -1,10 +1,13 @@
 //! A small log-log line plot written as PNG, for the convergence tool.
 //!
-//! Drawn directly into an RGB buffer (the `image` crate encodes it); text
+//! Drawn directly into an sRGB buffer (written by the PNG codec of
+//! [`crate::io::image`]); text
 //! is rasterized with `ab_glyph` from the bundled DejaVu Sans font
 //! (`assets/fonts/`, Bitstream Vera licence), so no system font or
 //! font library is needed.
 
+use super::ImageError;
+use super::image::write_png_rgb8 as write_rgb8;
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont};
 use std::path::Path;
 
@@ -204,12 +207,71 @@ fn fmt_pow10(e: i32) -> String {
     }
 }
 
+/// The plot area and its log-log mapping.
+#[derive(Clone, Copy)]
+struct Axes {
+    /// Decade exponents of the x axis (base 2) and the y axis (base 10).
+    xe0: i32,
+    xe1: i32,
+    ye0: i32,
+    ye1: i32,
+    /// Natural logs of the axis ends.
+    lx0: f64,
+    lx1: f64,
+    ly0: f64,
+    ly1: f64,
+    /// The plot area, pixels.
+    left: f64,
+    right: f64,
+    top: f64,
+    bottom: f64,
+}
+
+impl Axes {
+    /// Data point → pixel position.
+    fn map(&self, x: f64, y: f64) -> (f64, f64) {
+        let Axes {
+            lx0,
+            lx1,
+            ly0,
+            ly1,
+            left,
+            right,
+            top,
+            bottom,
+            ..
+        } = *self;
+        (
+            left + (x.ln() - lx0) / (lx1 - lx0) * (right - left),
+            bottom - (y.ln() - ly0) / (ly1 - ly0) * (bottom - top),
+        )
+    }
+}
+
+const GRID: [u8; 3] = [225, 225, 225];
+const INK: [u8; 3] = [40, 40, 40];
+
 impl LogLogPlot {
-    /// Renders the plot to an 8-bit RGB buffer (`width·height·3` bytes).
-    pub fn render_rgb8(&self) -> Result<Vec<u8>, String> {
-        let font = FontRef::try_from_slice(FONT_DATA).map_err(|e| format!("bundled font: {e}"))?;
-        let (w, h) = (self.width.max(200), self.height.max(150));
+    /// The image size, pixels (at least 200 × 150).
+    fn size(&self) -> (u32, u32) {
+        (self.width.max(200), self.height.max(150))
+    }
+
+    /// Renders the plot to an 8-bit sRGB buffer (`width·height·3` bytes).
+    pub fn render_rgb8(&self) -> Result<Vec<u8>, ImageError> {
+        let font =
+            FontRef::try_from_slice(FONT_DATA).map_err(|e| ImageError::Font(e.to_string()))?;
+        let (w, h) = self.size();
         let mut cv = Canvas::new(w, h);
+        let ax = self.axes(w, h)?;
+        draw_grid(&mut cv, &font, &ax);
+        self.draw_frame_and_labels(&mut cv, &font, &ax);
+        self.draw_series(&mut cv, &font, &ax);
+        Ok(cv.to_rgb8())
+    }
+
+    /// Axis ranges covering every positive finite point, in whole decades.
+    fn axes(&self, w: u32, h: u32) -> Result<Axes, ImageError> {
         let pts = || {
             self.series
                 .iter()
@@ -217,7 +279,7 @@ impl LogLogPlot {
                 .filter(|(x, y)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite())
         };
         if pts().next().is_none() {
-            return Err("nothing to plot (no positive finite points)".into());
+            return Err(ImageError::NothingToPlot);
         }
         let (mut xmin, mut xmax, mut ymin, mut ymax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
         for &(x, y) in pts() {
@@ -231,46 +293,39 @@ impl LogLogPlot {
         let (lx0, lx1) = (xe0 as f64 * 2f64.ln(), xe1 as f64 * 2f64.ln());
         let (ly0, ly1) = (ye0 as f64 * 10f64.ln(), ye1 as f64 * 10f64.ln());
         let (left, right, top, bottom) = (80.0, w as f64 - 230.0, 48.0, h as f64 - 58.0);
-        let map = |x: f64, y: f64| {
-            (
-                left + (x.ln() - lx0) / (lx1 - lx0) * (right - left),
-                bottom - (y.ln() - ly0) / (ly1 - ly0) * (bottom - top),
-            )
-        };
-        let grid = [225, 225, 225];
-        let ink = [40, 40, 40];
-        // Grid and ticks.
-        for e in xe0..=xe1 {
-            let (x, _) = map(2f64.powi(e), 1.0);
-            cv.line((x, top), (x, bottom), 0.5, grid, None);
-            cv.text(
-                &font,
-                &format!("{}", 2f64.powi(e)),
-                x,
-                bottom + 6.0,
-                14.0,
-                (0.5, 0.0),
-                ink,
-            );
-        }
-        for e in ye0..=ye1 {
-            let (_, y) = map(1.0, 10f64.powi(e));
-            cv.line((left, y), (right, y), 0.5, grid, None);
-            for m in 2..10 {
-                let (_, ym) = map(1.0, m as f64 * 10f64.powi(e));
-                if e < ye1 {
-                    cv.line((left, ym), (left + 5.0, ym), 0.5, ink, None);
-                }
-            }
-            cv.text(&font, &fmt_pow10(e), left - 8.0, y, 14.0, (1.0, 0.5), ink);
-        }
+        Ok(Axes {
+            xe0,
+            xe1,
+            ye0,
+            ye1,
+            lx0,
+            lx1,
+            ly0,
+            ly1,
+            left,
+            right,
+            top,
+            bottom,
+        })
+    }
+
+    /// The frame, the title and the axis labels.
+    fn draw_frame_and_labels(&self, cv: &mut Canvas, font: &FontRef, ax: &Axes) {
+        let Axes {
+            left,
+            right,
+            top,
+            bottom,
+            ..
+        } = *ax;
+        let ink = INK;
         // Frame.
         cv.line((left, top), (right, top), 0.6, ink, None);
         cv.line((left, bottom), (right, bottom), 0.6, ink, None);
         cv.line((left, top), (left, bottom), 0.6, ink, None);
         cv.line((right, top), (right, bottom), 0.6, ink, None);
         cv.text(
-            &font,
+            font,
             &self.title,
             (left + right) / 2.0,
             12.0,
@@ -279,7 +334,7 @@ impl LogLogPlot {
             ink,
         );
         cv.text(
-            &font,
+            font,
             &self.x_label,
             (left + right) / 2.0,
             bottom + 28.0,
@@ -287,8 +342,15 @@ impl LogLogPlot {
             (0.5, 0.0),
             ink,
         );
-        cv.text(&font, &self.y_label, left, top - 6.0, 15.0, (0.0, 1.0), ink);
-        // Series.
+        cv.text(font, &self.y_label, left, top - 6.0, 15.0, (0.0, 1.0), ink);
+    }
+
+    /// Each series: its fitted line (dashed), its polyline, its points and
+    /// its legend entry.
+    fn draw_series(&self, cv: &mut Canvas, font: &FontRef, ax: &Axes) {
+        let Axes { right, top, .. } = *ax;
+        let map = |x: f64, y: f64| ax.map(x, y);
+        let ink = INK;
         for (k, s) in self.series.iter().enumerate() {
             let color = COLORS[k % COLORS.len()];
             let p: Vec<(f64, f64)> = s
@@ -324,24 +386,59 @@ impl LogLogPlot {
                 ly as i64 + 2,
                 color,
             );
-            cv.text(&font, &s.label, lx + 30.0, ly, 14.0, (0.0, 0.5), ink);
+            cv.text(font, &s.label, lx + 30.0, ly, 14.0, (0.0, 0.5), ink);
         }
-        Ok(cv.to_rgb8())
     }
 
-    /// Renders and writes the plot as PNG.
-    pub fn write_png(&self, path: &Path) -> Result<(), String> {
+    /// Renders and writes the plot as PNG, atomically.
+    pub fn write_png(&self, path: &Path) -> Result<(), ImageError> {
         let rgb = self.render_rgb8()?;
-        let (w, h) = (self.width.max(200), self.height.max(150));
-        image::save_buffer_with_format(
-            path,
-            &rgb,
-            w,
-            h,
-            image::ExtendedColorType::Rgb8,
-            image::ImageFormat::Png,
-        )
-        .map_err(|e| format!("cannot write plot '{}': {e}", path.display()))
+        let (w, h) = self.size();
+        write_rgb8(path, w, h, &rgb).map_err(|e| match e {
+            ImageError::Write { path, message } => ImageError::WritePlot { path, message },
+            other => other,
+        })
+    }
+}
+
+/// The grid lines, ticks and tick labels of both axes.
+fn draw_grid(cv: &mut Canvas, font: &FontRef, ax: &Axes) {
+    let Axes {
+        xe0,
+        xe1,
+        ye0,
+        ye1,
+        left,
+        right,
+        top,
+        bottom,
+        ..
+    } = *ax;
+    let map = |x: f64, y: f64| ax.map(x, y);
+    let (grid, ink) = (GRID, INK);
+    for e in xe0..=xe1 {
+        let (x, _) = map(2f64.powi(e), 1.0);
+        cv.line((x, top), (x, bottom), 0.5, grid, None);
+        cv.text(
+            font,
+            &format!("{}", 2f64.powi(e)),
+            x,
+            bottom + 6.0,
+            14.0,
+            (0.5, 0.0),
+            ink,
+        );
+    }
+    for e in ye0..=ye1 {
+        let (_, y) = map(1.0, 10f64.powi(e));
+        cv.line((left, y), (right, y), 0.5, grid, None);
+        for m in 2..10 {
+            let (_, ym) = map(1.0, m as f64 * 10f64.powi(e));
+            if e < ye1 {
+                cv.line((left, ym), (left + 5.0, ym), 0.5, ink, None);
+            }
+        }
+        cv.text(font, &fmt_pow10(e), left - 8.0, y, 14.0, (1.0, 0.5), ink);
     }
 }
 

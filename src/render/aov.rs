@@ -37,12 +37,10 @@
 
 use crate::camera::{Camera, Lens};
 use crate::geometry::Ray;
-use crate::io::image::{Layer, OutputImage};
-use crate::render::{Rendered, Settings};
+use crate::io::image::Layer;
 use crate::scene::Scene;
 use glam::Vec2;
 use rayon::prelude::*;
-use std::path::{Path, PathBuf};
 
 /// One AOV (`[film] aovs`, `--aov`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -207,77 +205,6 @@ pub(crate) fn geometric_layers(
         .collect()
 }
 
-/// Where the AOVs of a non-EXR output go: `NAME.aovs.exr` in the same
-/// folder (`shot.png` → `shot.aovs.exr`).
-pub fn sidecar_path(output: &Path) -> PathBuf {
-    let stem = output
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    output.with_file_name(format!("{stem}.aovs.exr"))
-}
-
-/// Whether `path` names an EXR file (by extension, any case).
-pub fn is_exr(path: &Path) -> bool {
-    path.extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
-}
-
-/// The files to write for a render to `output`: the image itself and, when
-/// it has layers and `output` is not an EXR, a sidecar EXR
-/// ([`sidecar_path`]) holding the RGB, the layers and the metadata (the
-/// main file then gets the RGB and metadata only).
-pub fn output_files(output: &Path, image: OutputImage) -> Vec<(PathBuf, OutputImage)> {
-    if image.layers.is_empty() || is_exr(output) {
-        return vec![(output.to_path_buf(), image)];
-    }
-    let main = OutputImage {
-        rgb: image.rgb.clone(),
-        layers: Vec::new(),
-        metadata: image.metadata.clone(),
-    };
-    vec![(output.to_path_buf(), main), (sidecar_path(output), image)]
-}
-
-/// Metadata keys for the AOVs and adaptive sampling of a render, added to
-/// the camera's ([`Camera::metadata`]):
-///
-/// - `dofray:aovs`: the layers, comma-separated, in file order (only with
-///   AOVs);
-/// - `dofray:aov_geometry`: how depth, distance and CoC are sampled (only
-///   with one of them);
-/// - `dofray:adaptive_min_spp`, `dofray:adaptive_max_spp`,
-///   `dofray:adaptive_threshold`, `dofray:adaptive_confidence` (only with
-///   adaptive sampling);
-/// - `dofray:mean_spp`: mean camera samples per pixel of the beauty image.
-pub fn metadata(settings: &Settings, rendered: &Rendered) -> Vec<(String, String)> {
-    let mut m = Vec::new();
-    if !settings.aovs.is_empty() {
-        let names: Vec<&str> = settings.aovs.iter().map(|a| a.name()).collect();
-        m.push(("dofray:aovs".into(), names.join(",")));
-    }
-    if settings.aovs.iter().any(|a| a.is_geometric()) {
-        m.push((
-            "dofray:aov_geometry".into(),
-            "depth, distance and coc: pinhole ray from the lens centre through the pixel centre; miss = inf".into(),
-        ));
-    }
-    if let Some(a) = settings.adaptive {
-        m.push(("dofray:adaptive_min_spp".into(), a.min_spp.to_string()));
-        m.push(("dofray:adaptive_max_spp".into(), a.max_spp.to_string()));
-        m.push(("dofray:adaptive_threshold".into(), a.threshold.to_string()));
-        m.push((
-            "dofray:adaptive_confidence".into(),
-            a.confidence.to_string(),
-        ));
-    }
-    m.push((
-        "dofray:mean_spp".into(),
-        format!("{:.3}", rendered.mean_spp()),
-    ));
-    m
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -289,20 +216,6 @@ mod tests {
             assert_eq!(Aov::from_name(n), Some(*a));
         }
         assert_eq!(Aov::from_name("Depth"), None);
-    }
-
-    #[test]
-    fn sidecar_next_to_output() {
-        assert_eq!(
-            sidecar_path(Path::new("out/shot.png")),
-            PathBuf::from("out/shot.aovs.exr")
-        );
-        assert_eq!(
-            sidecar_path(Path::new("a.pfm")),
-            PathBuf::from("a.aovs.exr")
-        );
-        assert!(is_exr(Path::new("x.EXR")));
-        assert!(!is_exr(Path::new("x.png")));
     }
 
     use crate::render::{self, Rendered};
@@ -534,28 +447,5 @@ irradiance = 3
         let (_, r) = render_text(&wall_scene("", r#"["spp"]"#, ""));
         assert!(layer_of(&r, "spp").data.iter().all(|&v| v == 8.0));
         assert!(r.spp.iter().all(|&v| v == 8));
-    }
-
-    #[test]
-    fn sidecar_split_for_non_exr_outputs() {
-        let img = OutputImage {
-            rgb: crate::io::image::RgbImage {
-                width: 1,
-                height: 1,
-                pixels: vec![Vec3::ONE],
-            },
-            layers: vec![layer(Aov::Spp, vec![4.0])],
-            metadata: vec![("dofray:spp".into(), "4".into())],
-        };
-        let files = output_files(Path::new("d/x.png"), img.clone());
-        assert_eq!(files.len(), 2);
-        assert!(files[0].1.layers.is_empty());
-        assert_eq!(files[0].1.metadata, img.metadata);
-        assert_eq!(files[1].0, PathBuf::from("d/x.aovs.exr"));
-        assert_eq!(files[1].1, img);
-        assert_eq!(
-            output_files(Path::new("x.exr"), img.clone()),
-            vec![(PathBuf::from("x.exr"), img)]
-        );
     }
 }

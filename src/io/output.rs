@@ -1,0 +1,192 @@
+//! What a render writes besides its pixels: the checks of an output path
+//! before a long render, the sidecar policy (the AOV layers of an output
+//! whose format has none go to an EXR next to it), and the output metadata
+//! (one place for every key written to PNG text chunks and EXR headers).
+
+use super::ImageError;
+use super::error::write_err;
+use super::image::{Format, OutputImage};
+use crate::camera::Camera;
+use crate::render::{Rendered, Settings};
+use crate::sampling::sampler::SamplerKind;
+use std::path::{Path, PathBuf};
+
+/// Checks, before a long render, that `path` has a supported extension,
+/// is not a folder, and that its folder exists.
+pub fn check_output_path(path: &Path) -> Result<(), ImageError> {
+    if Format::from_path(path).is_none() {
+        return Err(ImageError::UnsupportedFormat {
+            path: path.to_path_buf(),
+        });
+    }
+    let text = path.as_os_str().to_string_lossy();
+    if path.is_dir() {
+        return Err(write_err(path, "is a folder, not a file name"));
+    }
+    if text.ends_with('/') || text.ends_with(std::path::MAIN_SEPARATOR) {
+        return Err(write_err(
+            path,
+            "ends with a path separator (a folder name, not a file name)",
+        ));
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(ImageError::Write {
+            path: path.to_path_buf(),
+            message: format!("folder '{}' does not exist", dir.display()),
+        });
+    }
+    Ok(())
+}
+
+/// The format of AOV sidecars: the one with layers.
+pub const SIDECAR_FORMAT: Format = Format::Exr;
+
+/// Whether the AOV layers of a render to `output` go to a sidecar
+/// ([`sidecar_path`]): when `output`'s format has no layers
+/// ([`Format::has_layers`]).
+pub fn needs_sidecar(output: &Path) -> bool {
+    !Format::from_path(output).is_some_and(Format::has_layers)
+}
+
+/// Where the AOVs of an output without layers go: `NAME.aovs.exr` (the
+/// [`SIDECAR_FORMAT`]) in the same folder (`shot.png` → `shot.aovs.exr`).
+pub fn sidecar_path(output: &Path) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    output.with_file_name(format!("{stem}.aovs.{}", SIDECAR_FORMAT.extension()))
+}
+
+/// The files to write for a render to `output`: the image itself and, when
+/// it has layers and `output`'s format has none ([`needs_sidecar`]), a
+/// sidecar EXR
+/// ([`sidecar_path`]) holding the RGB, the layers and the metadata (the
+/// main file then gets the RGB and metadata only).
+pub fn output_files(output: &Path, image: OutputImage) -> Vec<(PathBuf, OutputImage)> {
+    if image.layers.is_empty() || !needs_sidecar(output) {
+        return vec![(output.to_path_buf(), image)];
+    }
+    let main = OutputImage {
+        rgb: image.rgb.clone(),
+        layers: Vec::new(),
+        metadata: image.metadata.clone(),
+    };
+    vec![(output.to_path_buf(), main), (sidecar_path(output), image)]
+}
+
+/// Metadata of a render, in this order: the camera's
+/// ([`Camera::metadata`]), then
+///
+/// - `dofray:spp`, `dofray:seed`, `dofray:sampler`, `dofray:filter`,
+///   `dofray:lens_light_sampling`;
+/// - `dofray:aovs`: the layers, comma-separated, in file order (only with
+///   AOVs);
+/// - `dofray:aov_geometry`: how depth, distance and CoC are sampled (only
+///   with one of them);
+/// - `dofray:adaptive_min_spp`, `dofray:adaptive_max_spp`,
+///   `dofray:adaptive_threshold`, `dofray:adaptive_confidence` (only with
+///   adaptive sampling);
+/// - `dofray:mean_spp`: mean camera samples per pixel of the beauty image.
+pub fn render_metadata(
+    camera: &Camera,
+    settings: &Settings,
+    rendered: &Rendered,
+) -> Vec<(String, String)> {
+    let mut m = camera.metadata();
+    m.push(("dofray:spp".into(), settings.spp.to_string()));
+    m.push(("dofray:seed".into(), settings.seed.to_string()));
+    m.push(("dofray:sampler".into(), settings.sampler.name().into()));
+    m.push(("dofray:filter".into(), settings.filter.name().into()));
+    m.push((
+        "dofray:lens_light_sampling".into(),
+        settings.lens_light_sampling.to_string(),
+    ));
+    if !settings.aovs.is_empty() {
+        let names: Vec<&str> = settings.aovs.iter().map(|a| a.name()).collect();
+        m.push(("dofray:aovs".into(), names.join(",")));
+    }
+    if settings.aovs.iter().any(|a| a.is_geometric()) {
+        m.push((
+            "dofray:aov_geometry".into(),
+            "depth, distance and coc: pinhole ray from the lens centre through the pixel centre; miss = inf".into(),
+        ));
+    }
+    if let Some(a) = settings.adaptive {
+        m.push(("dofray:adaptive_min_spp".into(), a.min_spp.to_string()));
+        m.push(("dofray:adaptive_max_spp".into(), a.max_spp.to_string()));
+        m.push(("dofray:adaptive_threshold".into(), a.threshold.to_string()));
+        m.push((
+            "dofray:adaptive_confidence".into(),
+            a.confidence.to_string(),
+        ));
+    }
+    m.push((
+        "dofray:mean_spp".into(),
+        format!("{:.3}", rendered.mean_spp()),
+    ));
+    m
+}
+
+/// Metadata of a reference image rendered by `converge`: the camera's
+/// ([`Camera::metadata`]), `dofray:spp` and `dofray:sampler`.
+pub fn reference_metadata(
+    camera: &Camera,
+    spp: u32,
+    sampler: SamplerKind,
+) -> Vec<(String, String)> {
+    let mut m = camera.metadata();
+    m.push(("dofray:spp".into(), spp.to_string()));
+    m.push(("dofray:sampler".into(), sampler.name().into()));
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::image::RgbImage;
+    use crate::render::aov::{Aov, layer};
+    use glam::Vec3;
+
+    #[test]
+    fn sidecar_next_to_output() {
+        assert_eq!(
+            sidecar_path(Path::new("out/shot.png")),
+            PathBuf::from("out/shot.aovs.exr")
+        );
+        assert_eq!(
+            sidecar_path(Path::new("a.pfm")),
+            PathBuf::from("a.aovs.exr")
+        );
+        assert!(!needs_sidecar(Path::new("x.EXR")));
+        assert!(needs_sidecar(Path::new("x.png")));
+        assert!(SIDECAR_FORMAT.has_layers());
+    }
+
+    #[test]
+    fn sidecar_split_for_non_exr_outputs() {
+        let img = OutputImage {
+            rgb: RgbImage {
+                width: 1,
+                height: 1,
+                pixels: vec![Vec3::ONE],
+            },
+            layers: vec![layer(Aov::Spp, vec![4.0])],
+            metadata: vec![("dofray:spp".into(), "4".into())],
+        };
+        let files = output_files(Path::new("d/x.png"), img.clone());
+        assert_eq!(files.len(), 2);
+        assert!(files[0].1.layers.is_empty());
+        assert_eq!(files[0].1.metadata, img.metadata);
+        assert_eq!(files[1].0, PathBuf::from("d/x.aovs.exr"));
+        assert_eq!(files[1].1, img);
+        assert_eq!(
+            output_files(Path::new("x.exr"), img.clone()),
+            vec![(PathBuf::from("x.exr"), img)]
+        );
+    }
+}
