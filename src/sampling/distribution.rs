@@ -4,16 +4,18 @@
 //! Sampling is by inverting the CDF, so it is a monotone map of the input
 //! and keeps its stratification.
 
+use crate::sampling::sampler::ONE_MINUS_EPS;
 use glam::Vec2;
 
 /// A piecewise-constant density on [0,1) with `n` equal-width bins.
+///
+/// Only the CDF is stored (4 bytes per bin: a mesh's per-triangle area
+/// distribution is one of these).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Distribution1D {
-    /// Non-negative bin weights as given.
-    pub func: Vec<f32>,
-    /// `cdf[0] = 0`, `cdf[n] = 1`.
+    /// `cdf[0] = 0`, `cdf[n] = 1`; `n ≥ 1`.
     cdf: Vec<f32>,
-    /// Integral of `func` over [0,1) (`Σ func / n`).
+    /// Integral of the weights over [0,1) (`Σ w / n`).
     pub integral: f32,
 }
 
@@ -40,21 +42,48 @@ impl Distribution1D {
         let cdf: Vec<f32> = if integral > 0.0 {
             cdf.iter().map(|c| (c / integral) as f32).collect()
         } else {
-            (0..=n).map(|i| i as f32 / n as f32).collect()
+            uniform_cdf(n)
         };
         Self {
-            func,
             cdf,
             integral: integral as f32,
         }
     }
 
-    pub fn len(&self) -> usize {
-        self.func.len()
+    /// From running sums `s_k = w_0 + … + w_k` of non-negative weights
+    /// (`f64`, e.g. triangle areas in world units²): `cdf[k+1] = (s_k /
+    /// s_last)` rounded to `f32` once, so the sums of many small weights
+    /// keep their precision. `integral = s_last / n`. Empty or all-zero
+    /// sums give the uniform distribution (one bin when empty).
+    pub fn from_running_sums(sums: &[f64]) -> Self {
+        let n = sums.len().max(1);
+        let total = sums.last().copied().unwrap_or(0.0);
+        let cdf: Vec<f32> = if total > 0.0 {
+            std::iter::once(0.0)
+                .chain(sums.iter().map(|&s| (s / total) as f32))
+                .collect()
+        } else {
+            uniform_cdf(n)
+        };
+        Self {
+            cdf,
+            integral: (total / n as f64) as f32,
+        }
     }
 
+    /// Number of bins.
+    pub fn len(&self) -> usize {
+        self.cdf.len() - 1
+    }
+
+    /// Never true: every distribution has at least one bin.
     pub fn is_empty(&self) -> bool {
-        self.func.is_empty()
+        self.len() == 0
+    }
+
+    /// Heap bytes held (for memory statistics).
+    pub fn heap_bytes(&self) -> usize {
+        self.cdf.capacity() * std::mem::size_of::<f32>()
     }
 
     /// Probability of bin `i` (discrete sampling).
@@ -69,7 +98,7 @@ impl Distribution1D {
         let i = self.find(u);
         let p = self.pmf(i);
         let rest = if p > 0.0 {
-            ((u - self.cdf[i]) / p).clamp(0.0, ONE_MINUS)
+            ((u - self.cdf[i]) / p).clamp(0.0, ONE_MINUS_EPS)
         } else {
             0.0
         };
@@ -81,7 +110,7 @@ impl Distribution1D {
     pub fn sample_continuous(&self, u: f32) -> (f32, f32, usize) {
         let (i, p, rest) = self.sample_discrete(u);
         let n = self.len() as f32;
-        let x = ((i as f32 + rest) / n).min(ONE_MINUS);
+        let x = ((i as f32 + rest) / n).min(ONE_MINUS_EPS);
         (x, p * n, i)
     }
 
@@ -118,7 +147,10 @@ impl Distribution1D {
     }
 }
 
-const ONE_MINUS: f32 = 1.0 - f32::EPSILON / 2.0;
+/// `k/n` for `k = 0..=n`.
+fn uniform_cdf(n: usize) -> Vec<f32> {
+    (0..=n).map(|i| i as f32 / n as f32).collect()
+}
 
 /// A piecewise-constant density on [0,1)² over a `width × height` grid
 /// (row 0 at v = 0): marginal over rows, conditional within each row.

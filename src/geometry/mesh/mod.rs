@@ -4,6 +4,12 @@
 //! A [`Mesh`] is in object space; the scene builder places it with a
 //! [`crate::geometry::Transform`].
 
+mod obj;
+mod ply;
+
+pub use obj::{parse_obj, write_obj};
+pub use ply::{parse_ply, write_ply_ascii, write_ply_binary};
+
 use glam::{Vec2, Vec3};
 use std::path::{Path, PathBuf};
 
@@ -82,68 +88,6 @@ pub fn load_mesh(path: &Path) -> Result<Mesh, MeshError> {
     }
 }
 
-/// Parses OBJ text (see [`load_mesh`]); `path` only names the file in
-/// errors.
-pub fn parse_obj(path: &Path, bytes: &[u8]) -> Result<Mesh, MeshError> {
-    let opts = tobj::LoadOptions {
-        triangulate: true,
-        single_index: true,
-        ignore_points: true,
-        ignore_lines: true,
-    };
-    let mut reader = bytes;
-    let (models, _materials) =
-        tobj::load_obj_buf(&mut reader, &opts, |_| Err(tobj::LoadError::OpenFileFailed))
-            .map_err(|e| malformed(path, format!("OBJ parse error: {e}")))?;
-    let nonempty = |m: &&tobj::Model| !m.mesh.positions.is_empty();
-    let all_normals = models
-        .iter()
-        .filter(nonempty)
-        .all(|m| m.mesh.normals.len() == m.mesh.positions.len());
-    let all_uvs = models.iter().filter(nonempty).all(|m| {
-        m.mesh.texcoords.len() / 2 == m.mesh.positions.len() / 3 && !m.mesh.texcoords.is_empty()
-    });
-    let mut mesh = Mesh::default();
-    for m in &models {
-        let tm = &m.mesh;
-        let base = mesh.positions.len();
-        if base + tm.positions.len() / 3 > u32::MAX as usize {
-            return Err(malformed(path, "too many vertices"));
-        }
-        mesh.positions.extend(
-            tm.positions
-                .chunks_exact(3)
-                .map(|c| Vec3::new(c[0], c[1], c[2])),
-        );
-        if all_normals {
-            mesh.normals.extend(
-                tm.normals
-                    .chunks_exact(3)
-                    .map(|c| Vec3::new(c[0], c[1], c[2])),
-            );
-        }
-        if all_uvs {
-            mesh.uvs
-                .extend(tm.texcoords.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])));
-        }
-        let nv = tm.positions.len() / 3;
-        for (f, c) in tm.indices.chunks_exact(3).enumerate() {
-            if c.iter().any(|&i| i as usize >= nv) {
-                return Err(malformed(
-                    path,
-                    format!(
-                        "face {f} of model '{}' has a vertex index out of range",
-                        m.name
-                    ),
-                ));
-            }
-            let b = base as u32;
-            mesh.indices.push([c[0] + b, c[1] + b, c[2] + b]);
-        }
-    }
-    validate(path, mesh)
-}
-
 /// Final checks shared by the loaders; normalizes normals.
 fn validate(path: &Path, mut mesh: Mesh) -> Result<Mesh, MeshError> {
     let nv = mesh.positions.len();
@@ -193,390 +137,6 @@ fn validate(path: &Path, mut mesh: Mesh) -> Result<Mesh, MeshError> {
     Ok(mesh)
 }
 
-// ---------------------------------------------------------------------------
-// PLY
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Scalar {
-    I8,
-    U8,
-    I16,
-    U16,
-    I32,
-    U32,
-    F32,
-    F64,
-}
-
-impl Scalar {
-    fn parse(name: &str) -> Option<Scalar> {
-        Some(match name {
-            "char" | "int8" => Scalar::I8,
-            "uchar" | "uint8" => Scalar::U8,
-            "short" | "int16" => Scalar::I16,
-            "ushort" | "uint16" => Scalar::U16,
-            "int" | "int32" => Scalar::I32,
-            "uint" | "uint32" => Scalar::U32,
-            "float" | "float32" => Scalar::F32,
-            "double" | "float64" => Scalar::F64,
-            _ => return None,
-        })
-    }
-
-    fn size(self) -> usize {
-        match self {
-            Scalar::I8 | Scalar::U8 => 1,
-            Scalar::I16 | Scalar::U16 => 2,
-            Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
-            Scalar::F64 => 8,
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum PropKind {
-    Scalar(Scalar),
-    /// Count type, item type.
-    List(Scalar, Scalar),
-}
-
-#[derive(Clone, Debug)]
-struct Prop {
-    name: String,
-    kind: PropKind,
-}
-
-#[derive(Clone, Debug)]
-struct Element {
-    name: String,
-    count: usize,
-    props: Vec<Prop>,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Encoding {
-    Ascii,
-    BinaryLe,
-    BinaryBe,
-}
-
-/// Reads scalar values from the body of a PLY file.
-struct Body<'a> {
-    enc: Encoding,
-    data: &'a [u8],
-    pos: usize,
-}
-
-impl Body<'_> {
-    /// Next value as f64 (exact for every PLY integer type), or a message.
-    #[inline]
-    fn read(&mut self, s: Scalar) -> Result<f64, String> {
-        if self.enc == Encoding::Ascii {
-            return self.read_ascii(s);
-        }
-        let n = s.size();
-        let Some(b) = self.data.get(self.pos..self.pos + n) else {
-            return Err("unexpected end of binary data (file truncated)".into());
-        };
-        self.pos += n;
-        let le = self.enc == Encoding::BinaryLe;
-        macro_rules! conv {
-            ($t:ty, $n:expr) => {{
-                let mut a = [0u8; $n];
-                a.copy_from_slice(b);
-                (if le {
-                    <$t>::from_le_bytes(a)
-                } else {
-                    <$t>::from_be_bytes(a)
-                }) as f64
-            }};
-        }
-        Ok(match s {
-            Scalar::I8 => b[0] as i8 as f64,
-            Scalar::U8 => b[0] as f64,
-            Scalar::I16 => conv!(i16, 2),
-            Scalar::U16 => conv!(u16, 2),
-            Scalar::I32 => conv!(i32, 4),
-            Scalar::U32 => conv!(u32, 4),
-            Scalar::F32 => conv!(f32, 4),
-            Scalar::F64 => conv!(f64, 8),
-        })
-    }
-
-    fn read_ascii(&mut self, s: Scalar) -> Result<f64, String> {
-        let d = self.data;
-        let mut i = self.pos;
-        while i < d.len() && d[i].is_ascii_whitespace() {
-            i += 1;
-        }
-        let start = i;
-        while i < d.len() && !d[i].is_ascii_whitespace() {
-            i += 1;
-        }
-        self.pos = i;
-        if start == i {
-            return Err("unexpected end of ASCII data (file truncated)".into());
-        }
-        let tok = std::str::from_utf8(&d[start..i])
-            .map_err(|_| "non-ASCII data in ASCII body".to_string())?;
-        let v: f64 = tok
-            .parse()
-            .map_err(|_| format!("cannot parse '{tok}' as a number"))?;
-        let integral = !matches!(s, Scalar::F32 | Scalar::F64);
-        if integral && v.fract() != 0.0 {
-            return Err(format!("'{tok}' is not an integer"));
-        }
-        Ok(if s == Scalar::F32 { v as f32 as f64 } else { v })
-    }
-
-    /// A list length (non-negative integer).
-    fn read_count(&mut self, s: Scalar) -> Result<usize, String> {
-        let v = self.read(s)?;
-        if !(v >= 0.0 && v.fract() == 0.0 && v <= u32::MAX as f64) {
-            return Err(format!("invalid list length {v}"));
-        }
-        Ok(v as usize)
-    }
-
-    /// Reads and discards one property value.
-    fn skip(&mut self, kind: PropKind) -> Result<(), String> {
-        match kind {
-            PropKind::Scalar(s) => {
-                self.read(s)?;
-            }
-            PropKind::List(c, item) => {
-                let n = self.read_count(c)?;
-                if self.enc != Encoding::Ascii {
-                    let bytes = n.checked_mul(item.size()).ok_or("list too long")?;
-                    if self.pos + bytes > self.data.len() {
-                        return Err("unexpected end of binary data (file truncated)".into());
-                    }
-                    self.pos += bytes;
-                } else {
-                    for _ in 0..n {
-                        self.read(item)?;
-                    }
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
-/// Splits off the next header line (without `\n` / `\r\n`).
-fn next_line<'a>(data: &'a [u8], pos: &mut usize) -> Option<&'a [u8]> {
-    if *pos >= data.len() {
-        return None;
-    }
-    let rest = &data[*pos..];
-    let end = rest.iter().position(|&b| b == b'\n');
-    let (line, adv) = match end {
-        Some(e) => (&rest[..e], e + 1),
-        None => (rest, rest.len()),
-    };
-    *pos += adv;
-    Some(line.strip_suffix(b"\r").unwrap_or(line))
-}
-
-fn parse_header(data: &[u8]) -> Result<(Encoding, Vec<Element>, usize), String> {
-    let mut pos = 0;
-    match next_line(data, &mut pos) {
-        Some(b"ply") => {}
-        _ => return Err("missing 'ply' magic line".into()),
-    }
-    let mut enc = None;
-    let mut elements: Vec<Element> = Vec::new();
-    loop {
-        let Some(line) = next_line(data, &mut pos) else {
-            return Err("header has no 'end_header' line".into());
-        };
-        let line = std::str::from_utf8(line).map_err(|_| "header is not ASCII text".to_string())?;
-        let words: Vec<&str> = line.split_ascii_whitespace().collect();
-        match words.as_slice() {
-            [] => {}
-            ["comment", ..] | ["obj_info", ..] => {}
-            ["format", f, _version] => {
-                enc = Some(match *f {
-                    "ascii" => Encoding::Ascii,
-                    "binary_little_endian" => Encoding::BinaryLe,
-                    "binary_big_endian" => Encoding::BinaryBe,
-                    _ => return Err(format!("unknown PLY format '{f}'")),
-                });
-            }
-            ["element", name, count] => {
-                let count = count
-                    .parse::<usize>()
-                    .map_err(|_| format!("bad count '{count}' for element '{name}'"))?;
-                elements.push(Element {
-                    name: name.to_string(),
-                    count,
-                    props: Vec::new(),
-                });
-            }
-            ["property", "list", c, item, name] => {
-                let (Some(c), Some(item)) = (Scalar::parse(c), Scalar::parse(item)) else {
-                    return Err(format!("unknown type in property line '{line}'"));
-                };
-                if matches!(c, Scalar::F32 | Scalar::F64) {
-                    return Err(format!("list count type must be an integer in '{line}'"));
-                }
-                let el = elements
-                    .last_mut()
-                    .ok_or_else(|| format!("property '{name}' before any element"))?;
-                el.props.push(Prop {
-                    name: name.to_string(),
-                    kind: PropKind::List(c, item),
-                });
-            }
-            ["property", ty, name] => {
-                let s = Scalar::parse(ty).ok_or_else(|| format!("unknown property type '{ty}'"))?;
-                let el = elements
-                    .last_mut()
-                    .ok_or_else(|| format!("property '{name}' before any element"))?;
-                el.props.push(Prop {
-                    name: name.to_string(),
-                    kind: PropKind::Scalar(s),
-                });
-            }
-            ["end_header"] => break,
-            _ => return Err(format!("unrecognized header line '{line}'")),
-        }
-    }
-    let enc = enc.ok_or("header has no 'format' line")?;
-    Ok((enc, elements, pos))
-}
-
-/// Parses a PLY file (ASCII, binary little- or big-endian).
-///
-/// Uses element `vertex` (`x y z`, optional `nx ny nz`, optional uv named
-/// `u v`, `s t`, `texture_u texture_v` or `texture_s texture_t`; any
-/// scalar types) and element `face` (list property `vertex_indices` or
-/// `vertex_index`, any integer types; polygons are fan-triangulated
-/// `(0, k, k+1)`, faces with fewer than three vertices are skipped). Other
-/// elements and properties are read and skipped. `path` only names the file
-/// in errors.
-pub fn parse_ply(path: &Path, data: &[u8]) -> Result<Mesh, MeshError> {
-    let (enc, elements, body_start) =
-        parse_header(data).map_err(|m| malformed(path, format!("PLY header: {m}")))?;
-    let mut body = Body {
-        enc,
-        data,
-        pos: body_start,
-    };
-    let mut mesh = Mesh::default();
-    let mut have_vertices = false;
-    // Allocation guard against absurd counts in a corrupt header.
-    let cap = |n: usize| n.min(data.len() / 2 + 1);
-    for el in &elements {
-        if el.props.is_empty() {
-            continue;
-        }
-        let find = |names: &[&str]| {
-            el.props.iter().position(|p| {
-                names.contains(&p.name.as_str()) && matches!(p.kind, PropKind::Scalar(_))
-            })
-        };
-        let err =
-            |i: usize, m: String| malformed(path, format!("element '{}' item {i}: {m}", el.name));
-        match el.name.as_str() {
-            "vertex" => {
-                if have_vertices {
-                    return Err(malformed(path, "more than one 'vertex' element"));
-                }
-                have_vertices = true;
-                let (Some(x), Some(y), Some(z)) = (find(&["x"]), find(&["y"]), find(&["z"])) else {
-                    return Err(malformed(path, "vertex element lacks x, y or z"));
-                };
-                let normal = match (find(&["nx"]), find(&["ny"]), find(&["nz"])) {
-                    (Some(a), Some(b), Some(c)) => Some([a, b, c]),
-                    _ => None,
-                };
-                let uv = match (
-                    find(&["u", "s", "texture_u", "texture_s"]),
-                    find(&["v", "t", "texture_v", "texture_t"]),
-                ) {
-                    (Some(a), Some(b)) => Some([a, b]),
-                    _ => None,
-                };
-                mesh.positions.reserve(cap(el.count));
-                let mut vals = vec![0.0f64; el.props.len()];
-                for i in 0..el.count {
-                    for (k, p) in el.props.iter().enumerate() {
-                        match p.kind {
-                            PropKind::Scalar(s) => vals[k] = body.read(s).map_err(|m| err(i, m))?,
-                            kind => body.skip(kind).map_err(|m| err(i, m))?,
-                        }
-                    }
-                    let v3 = |[a, b, c]: [usize; 3]| {
-                        Vec3::new(vals[a] as f32, vals[b] as f32, vals[c] as f32)
-                    };
-                    mesh.positions.push(v3([x, y, z]));
-                    if let Some(n) = normal {
-                        mesh.normals.push(v3(n));
-                    }
-                    if let Some([a, b]) = uv {
-                        mesh.uvs.push(Vec2::new(vals[a] as f32, vals[b] as f32));
-                    }
-                }
-            }
-            "face" => {
-                let Some(li) = el
-                    .props
-                    .iter()
-                    .position(|p| matches!(p.name.as_str(), "vertex_indices" | "vertex_index"))
-                else {
-                    return Err(malformed(
-                        path,
-                        "face element lacks a 'vertex_indices' list",
-                    ));
-                };
-                let PropKind::List(ct, it) = el.props[li].kind else {
-                    return Err(malformed(path, "face 'vertex_indices' is not a list"));
-                };
-                if matches!(it, Scalar::F32 | Scalar::F64) {
-                    return Err(malformed(path, "face vertex indices must be integers"));
-                }
-                mesh.indices.reserve(cap(el.count));
-                let mut poly: Vec<u32> = Vec::new();
-                for i in 0..el.count {
-                    for (k, p) in el.props.iter().enumerate() {
-                        if k != li {
-                            body.skip(p.kind).map_err(|m| err(i, m))?;
-                            continue;
-                        }
-                        let n = body.read_count(ct).map_err(|m| err(i, m))?;
-                        poly.clear();
-                        for _ in 0..n {
-                            let v = body.read(it).map_err(|m| err(i, m))?;
-                            if !(v >= 0.0 && v < u32::MAX as f64) {
-                                return Err(err(i, format!("vertex index {v} out of range")));
-                            }
-                            poly.push(v as u32);
-                        }
-                        for k in 1..poly.len().saturating_sub(1) {
-                            mesh.indices.push([poly[0], poly[k], poly[k + 1]]);
-                        }
-                    }
-                }
-            }
-            _ => {
-                for i in 0..el.count {
-                    for p in &el.props {
-                        body.skip(p.kind).map_err(|m| err(i, m))?;
-                    }
-                }
-            }
-        }
-    }
-    if !have_vertices {
-        return Err(malformed(path, "PLY file has no 'vertex' element"));
-    }
-    validate(path, mesh)
-}
-
-// ---------------------------------------------------------------------------
-// Writers (tests, tools, benchmarks)
-
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), MeshError> {
     std::fs::write(path, bytes).map_err(|source| MeshError::Io {
         path: path.to_path_buf(),
@@ -584,101 +144,53 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<(), MeshError> {
     })
 }
 
-fn ply_header(mesh: &Mesh, format: &str) -> String {
-    let mut h = format!(
-        "ply\nformat {format} 1.0\ncomment written by dofray\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\n",
-        mesh.positions.len()
-    );
-    if !mesh.normals.is_empty() {
-        h += "property float nx\nproperty float ny\nproperty float nz\n";
-    }
-    if !mesh.uvs.is_empty() {
-        h += "property float u\nproperty float v\n";
-    }
-    h += &format!(
-        "element face {}\nproperty list uchar int vertex_indices\nend_header\n",
-        mesh.indices.len()
-    );
-    h
-}
-
-/// Writes `mesh` as binary little-endian PLY (float positions, normals and
-/// uvs when present, `list uchar int vertex_indices`).
-pub fn write_ply_binary(mesh: &Mesh, path: &Path) -> Result<(), MeshError> {
-    let mut out = ply_header(mesh, "binary_little_endian").into_bytes();
-    for (i, p) in mesh.positions.iter().enumerate() {
-        let mut vals = p.to_array().to_vec();
-        if let Some(n) = mesh.normals.get(i) {
-            vals.extend(n.to_array());
-        }
-        if let Some(uv) = mesh.uvs.get(i) {
-            vals.extend(uv.to_array());
-        }
-        for v in vals {
-            out.extend(v.to_le_bytes());
-        }
-    }
-    for t in &mesh.indices {
-        out.push(3);
-        for &i in t {
-            out.extend((i as i32).to_le_bytes());
-        }
-    }
-    write_file(path, &out)
-}
-
-/// Writes `mesh` as ASCII PLY (same layout as [`write_ply_binary`]).
-pub fn write_ply_ascii(mesh: &Mesh, path: &Path) -> Result<(), MeshError> {
-    use std::fmt::Write;
-    let mut out = ply_header(mesh, "ascii");
-    for (i, p) in mesh.positions.iter().enumerate() {
-        let _ = write!(out, "{} {} {}", p.x, p.y, p.z);
-        if let Some(n) = mesh.normals.get(i) {
-            let _ = write!(out, " {} {} {}", n.x, n.y, n.z);
-        }
-        if let Some(uv) = mesh.uvs.get(i) {
-            let _ = write!(out, " {} {}", uv.x, uv.y);
-        }
-        out.push('\n');
-    }
-    for t in &mesh.indices {
-        let _ = writeln!(out, "3 {} {} {}", t[0], t[1], t[2]);
-    }
-    write_file(path, out.as_bytes())
-}
-
-/// Writes `mesh` as Wavefront OBJ (`v`, `vt`, `vn`, 1-based `f` lines).
-pub fn write_obj(mesh: &Mesh, path: &Path) -> Result<(), MeshError> {
-    use std::fmt::Write;
-    let mut out = String::from("# written by dofray\n");
-    for p in &mesh.positions {
-        let _ = writeln!(out, "v {} {} {}", p.x, p.y, p.z);
-    }
-    for uv in &mesh.uvs {
-        let _ = writeln!(out, "vt {} {}", uv.x, uv.y);
-    }
-    for n in &mesh.normals {
-        let _ = writeln!(out, "vn {} {} {}", n.x, n.y, n.z);
-    }
-    let (hn, ht) = (!mesh.normals.is_empty(), !mesh.uvs.is_empty());
-    for t in &mesh.indices {
-        out.push('f');
-        for &i in t {
-            let i = i + 1;
-            let _ = match (ht, hn) {
-                (true, true) => write!(out, " {i}/{i}/{i}"),
-                (true, false) => write!(out, " {i}/{i}"),
-                (false, true) => write!(out, " {i}//{i}"),
-                (false, false) => write!(out, " {i}"),
-            };
-        }
-        out.push('\n');
-    }
-    write_file(path, out.as_bytes())
-}
-
 // ---------------------------------------------------------------------------
 // Procedural meshes
+
+/// The 12 corners of an icosahedron `(0, ±1, ±t)` and cyclic
+/// permutations, `t = (1 + √5)/2` (not normalized).
+fn icosahedron_corners() -> [[f64; 3]; 12] {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ]
+}
+
+/// The 20 faces of the icosahedron of [`icosahedron_corners`] (oriented
+/// outward by [`subdivided_sphere`] whatever the order here).
+const ICOSAHEDRON_FACES: [[u8; 3]; 20] = [
+    [0, 11, 5],
+    [0, 5, 1],
+    [0, 1, 7],
+    [0, 7, 10],
+    [0, 10, 11],
+    [1, 5, 9],
+    [5, 11, 4],
+    [11, 10, 2],
+    [10, 7, 6],
+    [7, 1, 8],
+    [3, 9, 4],
+    [3, 4, 2],
+    [3, 2, 6],
+    [3, 6, 8],
+    [3, 8, 9],
+    [4, 9, 5],
+    [2, 4, 11],
+    [6, 2, 10],
+    [8, 6, 7],
+    [9, 8, 1],
+];
 
 /// A geodesic unit sphere: each face of an icosahedron is split into
 /// `frequency²` triangles (`frequency ≥ 1`) and the vertices are projected
@@ -692,43 +204,8 @@ pub fn write_obj(mesh: &Mesh, path: &Path) -> Result<(), MeshError> {
 pub fn subdivided_sphere(frequency: u32) -> Mesh {
     use std::collections::HashMap;
     let n = frequency.max(1);
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let corners: [[f64; 3]; 12] = [
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ];
-    let faces: [[u8; 3]; 20] = [
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
+    let corners = icosahedron_corners();
+    let faces = ICOSAHEDRON_FACES;
     let c = |i: u8| glam::DVec3::from_array(corners[i as usize]);
     let nv = 10 * (n as usize).pow(2) + 2;
     let mut mesh = Mesh {

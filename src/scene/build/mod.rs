@@ -13,8 +13,8 @@ use crate::camera::{
     Camera, CameraFrame, FULL_FRAME_HEIGHT_MM, FULL_FRAME_WIDTH_MM, Lens, LensOptions, Sensor,
 };
 use crate::geometry::Transform;
-use crate::geometry::mesh::{self, Mesh};
-use crate::geometry::shapes::{Primitives, PrimitivesBuilder};
+use crate::geometry::mesh;
+use crate::geometry::shapes::{MeshAssets, Primitives, PrimitivesBuilder, ShapeSource};
 use crate::io::image::{self as image_io, RgbImage};
 use crate::render::aov::Aov;
 use crate::render::{Adaptive, Settings};
@@ -361,15 +361,8 @@ enum TexturePlan {
     },
 }
 
-enum ShapeKind {
-    Sphere { center: Vec3, radius: f32 },
-    Quad { corner: Vec3, u: Vec3, v: Vec3 },
-    MeshFile { file: PathBuf },
-    MeshInline(Mesh),
-}
-
 struct ShapePlan {
-    kind: ShapeKind,
+    kind: ShapeSource,
     transform: Transform,
     info: ShapeInfo,
     key: KeyPath,
@@ -385,7 +378,7 @@ enum LightPlan {
 
 struct Assets {
     images: HashMap<PathBuf, Arc<RgbImage>>,
-    meshes: HashMap<PathBuf, Arc<Mesh>>,
+    meshes: MeshAssets,
 }
 
 pub(crate) type R<T> = Result<T, SceneError>;
@@ -627,10 +620,7 @@ impl Ctx {
         let mesh_files: Vec<(PathBuf, KeyPath)> = plan
             .shapes
             .iter()
-            .filter_map(|s| match &s.kind {
-                ShapeKind::MeshFile { file } => Some((file.clone(), s.key.key("file"))),
-                _ => None,
-            })
+            .filter_map(|s| Some((s.kind.mesh_file()?.to_path_buf(), s.key.key("file"))))
             .collect();
         image_files.sort_by(|a, b| a.0.cmp(&b.0));
         image_files.dedup_by(|a, b| a.0 == b.0);
@@ -729,26 +719,10 @@ impl Ctx {
         let mut shapes = Vec::with_capacity(plan.shapes.len());
         for (i, s) in plan.shapes.into_iter().enumerate() {
             let id = i as u32;
-            let mesh = match &s.kind {
-                ShapeKind::MeshFile { file } => Some(&*assets.meshes[file]),
-                ShapeKind::MeshInline(m) => Some(m),
-                _ => None,
-            };
-            if let Some(m) = mesh {
-                self.in_world(&s.key, m.positions.iter().map(|p| s.transform.point(*p)))?;
-            }
-            match &s.kind {
-                ShapeKind::Sphere { center, radius } => {
-                    builder.add_sphere(*center, *radius, &s.transform, id)
-                }
-                ShapeKind::Quad { corner, u, v } => {
-                    builder.add_quad(*corner, *u, *v, &s.transform, id)
-                }
-                ShapeKind::MeshFile { file } => {
-                    builder.add_mesh(&assets.meshes[file], &s.transform, id)
-                }
-                ShapeKind::MeshInline(m) => builder.add_mesh(m, &s.transform, id),
-            }
+            s.kind
+                .check_assets(self, &s.key, &s.transform, &assets.meshes)?;
+            s.kind
+                .add_to(&mut builder, &s.transform, id, &assets.meshes);
             shapes.push(s.info);
         }
         let primitives = builder.build();

@@ -1,0 +1,439 @@
+//! Hit conventions of each primitive, watertightness, area sampling, and
+//! the BVH against brute force (proptest).
+
+use super::*;
+use crate::geometry::Transform;
+use crate::geometry::mesh::Mesh;
+use crate::geometry::offset_ray_origin;
+use crate::sampling::warp::square_to_triangle;
+use glam::{Mat4, Vec2};
+use proptest::prelude::*;
+use std::f32::consts::PI;
+
+/// Small deterministic generator for the non-proptest tests.
+struct Lcg(u64);
+impl Lcg {
+    fn f(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 40) as f32) / (1u64 << 24) as f32
+    }
+    fn v2(&mut self) -> Vec2 {
+        Vec2::new(self.f(), self.f())
+    }
+    fn dir(&mut self) -> Vec3 {
+        let z = 1.0 - 2.0 * self.f();
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let phi = 2.0 * PI * self.f();
+        Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    }
+}
+
+fn tri_mesh(p: [Vec3; 3]) -> Mesh {
+    Mesh {
+        positions: p.to_vec(),
+        indices: vec![[0, 1, 2]],
+        ..Default::default()
+    }
+}
+
+#[test]
+fn sphere_hit_conventions() {
+    let mut b = PrimitivesBuilder::new();
+    let xf = Transform::from_srt(Vec3::splat(2.0), Vec3::ZERO, Vec3::new(1.0, 2.0, 3.0)).unwrap();
+    b.add_sphere(Vec3::new(1.0, 2.0, 3.0), 2.0, &xf, 7);
+    let prims = b.build();
+    // From +x towards the centre: hits (3, 2, 3), φ = 0, θ = π/2.
+    let h = prims
+        .intersect(
+            &Ray::new(Vec3::new(10.0, 2.0, 3.0), -Vec3::X),
+            f32::INFINITY,
+        )
+        .unwrap();
+    assert!((h.t - 7.0).abs() < 1e-5);
+    assert!((h.p - Vec3::new(3.0, 2.0, 3.0)).length() < 1e-5);
+    assert!((h.ng - Vec3::X).length() < 1e-6 && (h.ns - Vec3::X).length() < 1e-6);
+    assert!(h.uv.x.abs() < 1e-6 && (h.uv.y - 0.5).abs() < 1e-6);
+    assert!((h.p_object - Vec3::new(1.0, 0.0, 0.0)).length() < 1e-5);
+    assert_eq!(h.shape, 7);
+    // From inside: ng still outward (not flipped toward the ray).
+    let h = prims
+        .intersect(&Ray::new(Vec3::new(1.0, 2.0, 3.0), Vec3::Z), f32::INFINITY)
+        .unwrap();
+    assert!((h.t - 2.0).abs() < 1e-5 && (h.ng - Vec3::Z).length() < 1e-6);
+    assert!(h.uv.y.abs() < 1e-3);
+    // From +y: φ = π/2.
+    let h = prims
+        .intersect(&Ray::new(Vec3::new(1.0, 9.0, 3.0), -Vec3::Y), f32::INFINITY)
+        .unwrap();
+    assert!((h.uv.x - 0.25).abs() < 1e-6);
+    assert!(
+        prims
+            .intersect(&Ray::new(Vec3::new(10.0, 2.0, 3.0), -Vec3::X), 6.9)
+            .is_none()
+    );
+    assert!((prims.shape_area(7) - 16.0 * PI).abs() < 1e-3);
+    assert_eq!(
+        prims.shape_bounds(7),
+        Aabb::from_points(Vec3::new(-1.0, 0.0, 1.0), Vec3::new(3.0, 4.0, 5.0))
+    );
+}
+
+#[test]
+fn quad_hit_conventions() {
+    let mut b = PrimitivesBuilder::new();
+    b.add_quad(
+        Vec3::ZERO,
+        Vec3::X * 2.0,
+        Vec3::Y * 4.0,
+        &Transform::IDENTITY,
+        3,
+    );
+    let prims = b.build();
+    // Hit from below: ng = u × v = +z regardless.
+    let h = prims
+        .intersect(&Ray::new(Vec3::new(0.5, 1.0, -3.0), Vec3::Z), f32::INFINITY)
+        .unwrap();
+    assert!((h.t - 3.0).abs() < 1e-6);
+    assert_eq!(h.ng, Vec3::Z);
+    assert_eq!(h.ns, Vec3::Z);
+    assert!((h.uv - Vec2::new(0.25, 0.25)).length() < 1e-6);
+    assert_eq!(h.shape, 3);
+    assert!(
+        prims
+            .intersect(&Ray::new(Vec3::new(2.5, 1.0, -3.0), Vec3::Z), f32::INFINITY)
+            .is_none()
+    );
+    assert!((prims.shape_area(3) - 8.0).abs() < 1e-6);
+}
+
+#[test]
+fn triangle_hit_conventions_and_mirroring() {
+    let mut m = tri_mesh([Vec3::ZERO, Vec3::X, Vec3::Y]);
+    // Shading normals tilted and pointing backwards: must be flipped.
+    m.normals = vec![Vec3::new(0.1, 0.0, -1.0).normalize(); 3];
+    let mut b = PrimitivesBuilder::new();
+    b.add_mesh(&m, &Transform::IDENTITY, 1);
+    let mirror = Transform::from_matrix(
+        Mat4::from_translation(Vec3::new(0.0, 0.0, 5.0))
+            * Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)),
+    )
+    .unwrap();
+    let mut m2 = tri_mesh([Vec3::ZERO, Vec3::X, Vec3::Y]);
+    m2.normals = vec![Vec3::Z; 3];
+    m2.uvs = vec![Vec2::ZERO, Vec2::X, Vec2::Y];
+    b.add_mesh(&m2, &mirror, 2);
+    let prims = b.build();
+    let h = prims
+        .intersect(
+            &Ray::new(Vec3::new(0.25, 0.5, 1.0), -Vec3::Z),
+            f32::INFINITY,
+        )
+        .unwrap();
+    assert_eq!(h.shape, 1);
+    assert!((h.ng - Vec3::Z).length() < 1e-6, "ng = e1 × e2");
+    assert!(h.ns.dot(h.ng) > 0.0);
+    assert!(
+        (h.uv - Vec2::new(0.25, 0.5)).length() < 1e-6,
+        "barycentrics"
+    );
+    assert!((h.p - Vec3::new(0.25, 0.5, 0.0)).length() < 1e-6);
+    // Mirrored copy at z = 5, x mirrored: object-space ng (+z) maps to +z.
+    let h = prims
+        .intersect(
+            &Ray::new(Vec3::new(-0.25, 0.5, 10.0), -Vec3::Z),
+            f32::INFINITY,
+        )
+        .unwrap();
+    assert_eq!(h.shape, 2);
+    assert!(
+        (h.ng - Vec3::Z).length() < 1e-6,
+        "mirroring keeps the front: {:?}",
+        h.ng
+    );
+    assert!((h.ns - Vec3::Z).length() < 1e-6);
+    assert!(
+        (h.uv - Vec2::new(0.25, 0.5)).length() < 1e-6,
+        "interpolated uv"
+    );
+    assert!((h.p_object - Vec3::new(0.25, 0.5, 0.0)).length() < 1e-5);
+    let s = prims.sample_shape(2, Vec2::new(0.3, 0.6));
+    assert!((s.n - Vec3::Z).length() < 1e-6 && (s.pdf_area - 2.0).abs() < 1e-5);
+}
+
+#[test]
+fn triangle_edges_are_watertight() {
+    // Two triangles sharing the diagonal of a square: rays through the
+    // diagonal never fall through the crack.
+    let m = Mesh {
+        positions: vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+        ..Default::default()
+    };
+    let mut b = PrimitivesBuilder::new();
+    b.add_mesh(&m, &Transform::IDENTITY, 0);
+    let prims = b.build();
+    let mut rng = Lcg(5);
+    for _ in 0..10_000 {
+        let s = rng.f();
+        let target = Vec3::new(s, s, 0.0);
+        let o = Vec3::new(rng.f() * 4.0 - 2.0, rng.f() * 4.0 - 2.0, 1.0 + rng.f());
+        let ray = Ray::new(o, target - o);
+        assert!(
+            prims.intersect(&ray, f32::INFINITY).is_some(),
+            "crack at {target}"
+        );
+    }
+}
+
+#[test]
+fn sample_shape_uniform_by_area() {
+    // Two triangles, areas 1:3.
+    let m = Mesh {
+        positions: vec![
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::Y,
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(5.0, 0.0, 0.0),
+            Vec3::new(2.0, 1.0, 0.0),
+        ],
+        indices: vec![[0, 1, 2], [3, 4, 5]],
+        ..Default::default()
+    };
+    let mut b = PrimitivesBuilder::new();
+    b.add_mesh(&m, &Transform::IDENTITY, 4);
+    b.add_sphere(Vec3::new(0.0, 0.0, 10.0), 1.5, &Transform::IDENTITY, 5);
+    b.add_quad(Vec3::ZERO, Vec3::X, Vec3::Z, &Transform::IDENTITY, 6);
+    let prims = b.build();
+    assert!((prims.shape_area(4) - 2.0).abs() < 1e-6);
+    let n = 40_000;
+    let mut first = 0;
+    let mut sampler = Lcg(11);
+    let mut sum_x_in_big = 0.0f64;
+    for _ in 0..n {
+        let s = prims.sample_shape(4, sampler.v2());
+        assert!((s.pdf_area - 0.5).abs() < 1e-6);
+        assert!(s.p.z == 0.0 && (s.n - Vec3::Z).length() < 1e-6);
+        if s.p.x < 1.0 + 1e-6 {
+            assert!(s.p.x >= 0.0 && s.p.y >= 0.0 && s.p.x + s.p.y <= 1.0 + 1e-5);
+            first += 1;
+        } else {
+            assert!(s.p.x >= 2.0 && s.p.y >= 0.0 && (s.p.x - 2.0) / 3.0 + s.p.y <= 1.0 + 1e-5);
+            sum_x_in_big += s.p.x as f64;
+        }
+    }
+    // Binomial p = 1/4: σ = √(n p (1−p)) ≈ 87; allow 5σ.
+    let expect = n as f64 / 4.0;
+    assert!(
+        (first as f64 - expect).abs() < 5.0 * (n as f64 * 0.25 * 0.75).sqrt(),
+        "{first}"
+    );
+    // Mean x of the big triangle = centroid (2+5+2)/3 = 3.
+    let mean = sum_x_in_big / (n - first) as f64;
+    assert!((mean - 3.0).abs() < 0.02, "mean {mean}");
+    // Sphere: points on the surface, mean z-offset ≈ 0.
+    let mut mz = 0.0f64;
+    for _ in 0..n {
+        let s = prims.sample_shape(5, sampler.v2());
+        let c = Vec3::new(0.0, 0.0, 10.0);
+        assert!(((s.p - c).length() - 1.5).abs() < 1e-5);
+        assert!((s.n - (s.p - c) / 1.5).length() < 1e-4);
+        mz += (s.n.z) as f64;
+    }
+    assert!((mz / n as f64).abs() < 0.02);
+    let s = prims.sample_shape(6, Vec2::new(0.5, 0.25));
+    assert!((s.p - Vec3::new(0.5, 0.0, 0.25)).length() < 1e-6);
+    assert!((s.n + Vec3::Y).length() < 1e-6 && s.pdf_area == 1.0);
+    assert_eq!(prims.sample_shape(99, Vec2::ZERO).pdf_area, 0.0);
+}
+
+#[test]
+fn stratified_u_stays_stratified() {
+    // With a 1:3 split, u.x < 0.25 selects the small triangle; the
+    // remapped u.x spans its whole range.
+    let m = Mesh {
+        positions: vec![
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::Y,
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(5.0, 0.0, 0.0),
+            Vec3::new(2.0, 1.0, 0.0),
+        ],
+        indices: vec![[0, 1, 2], [3, 4, 5]],
+        ..Default::default()
+    };
+    let mut b = PrimitivesBuilder::new();
+    b.add_mesh(&m, &Transform::IDENTITY, 0);
+    let prims = b.build();
+    assert!(prims.sample_shape(0, Vec2::new(0.2, 0.5)).p.x < 1.0);
+    assert!(prims.sample_shape(0, Vec2::new(0.3, 0.5)).p.x >= 2.0);
+}
+
+#[test]
+fn no_self_intersection() {
+    let mut b = PrimitivesBuilder::new();
+    // Large sphere and a far-away, large triangle.
+    b.add_sphere(Vec3::new(0.0, 0.0, 0.0), 1000.0, &Transform::IDENTITY, 0);
+    let far = Vec3::new(3.0e4, 1.0e4, -2.0e4);
+    let m = tri_mesh([
+        far,
+        far + Vec3::new(500.0, 100.0, 0.0),
+        far + Vec3::new(0.0, 700.0, 300.0),
+    ]);
+    b.add_mesh(&m, &Transform::IDENTITY, 1);
+    let prims = b.build();
+    let mut rng = Lcg(3);
+    let mut hits = 0;
+    for i in 0..20_000 {
+        let (o, target) = if i % 2 == 0 {
+            (rng.dir() * 3000.0, rng.dir() * 300.0)
+        } else {
+            let (b0, b1) = square_to_triangle(rng.v2());
+            let b2 = (1.0 - b0 - b1).max(0.0);
+            let p = m.positions[0] * b0 + m.positions[1] * b1 + m.positions[2] * b2;
+            (p + rng.dir() * 2000.0, p)
+        };
+        let ray = Ray::new(o, target - o);
+        let Some(h) = prims.intersect(&ray, f32::INFINITY) else {
+            continue;
+        };
+        hits += 1;
+        // Random direction on either side (reflection / transmission).
+        let w = rng.dir();
+        let o2 = offset_ray_origin(h.p, h.ng, w);
+        let r2 = Ray { o: o2, d: w };
+        match prims.intersect(&r2, f32::INFINITY) {
+            None => {}
+            Some(h2) => {
+                // Only a ray into the sphere may hit it again, and then
+                // far from its start (the chord).
+                assert!(
+                    h2.shape != h.shape || (h.shape == 0 && w.dot(h.ng) < 0.0 && h2.t > 1e-2),
+                    "self hit: shape {} t {}",
+                    h.shape,
+                    h2.t
+                );
+            }
+        }
+        // Shadow ray back toward the origin of the first ray.
+        let (sr, dist) = crate::geometry::spawn_ray_to(h.p, h.ng, o);
+        assert!(!prims.occluded(&sr, dist), "shadow acne");
+    }
+    assert!(hits > 10_000);
+}
+
+#[derive(Debug, Clone)]
+enum TestPrim {
+    Tri([Vec3; 3]),
+    Sphere(Vec3, f32),
+    Quad(Vec3, Vec3, Vec3),
+}
+
+fn v3(r: f32) -> impl Strategy<Value = Vec3> {
+    (-r..r, -r..r, -r..r).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+}
+
+/// Points that are sometimes on the integer grid (axis-aligned flat
+/// primitives and rays starting on their planes).
+fn v3g(r: f32) -> impl Strategy<Value = Vec3> {
+    (v3(r), any::<bool>()).prop_map(|(v, g)| if g { v.round() } else { v })
+}
+
+fn prim_strategy() -> impl Strategy<Value = TestPrim> {
+    prop_oneof![
+        6 => (v3g(10.0), v3g(3.0), v3g(3.0)).prop_map(|(a, e1, e2)| TestPrim::Tri([a, a + e1, a + e2])),
+        1 => (v3(10.0), 0.1f32..3.0).prop_map(|(c, r)| TestPrim::Sphere(c, r)),
+        1 => (v3g(10.0), v3g(3.0), v3g(3.0)).prop_map(|(c, u, v)| TestPrim::Quad(c, u, v)),
+    ]
+}
+
+fn scene(prims: &[TestPrim]) -> Primitives {
+    let mut b = PrimitivesBuilder::new();
+    let mut tris = Mesh::default();
+    for (i, p) in prims.iter().enumerate() {
+        match p {
+            TestPrim::Tri(v) => {
+                // Every other triangle goes into one shared mesh.
+                if i % 2 == 0 {
+                    let base = tris.positions.len() as u32;
+                    tris.positions.extend_from_slice(v);
+                    tris.indices.push([base, base + 1, base + 2]);
+                } else {
+                    b.add_mesh(&tri_mesh(*v), &Transform::IDENTITY, i as u32);
+                }
+            }
+            TestPrim::Sphere(c, r) => b.add_sphere(*c, *r, &Transform::IDENTITY, i as u32),
+            TestPrim::Quad(c, u, v) => b.add_quad(*c, *u, *v, &Transform::IDENTITY, i as u32),
+        }
+    }
+    b.add_mesh(&tris, &Transform::IDENTITY, 1000);
+    b.build()
+}
+
+proptest! {
+    // 256 cases by default; soak with `PROPTEST_CASES=100000 cargo test
+    // --release --lib bvh_matches`. Failures found in CI are kept in
+    // proptest-regressions/geometry/shapes/tests.txt and replayed first.
+    #![proptest_config(ProptestConfig::default())]
+    #[test]
+    fn bvh_matches_brute_force(
+        prims in prop::collection::vec(prim_strategy(), 1..120),
+        rays in prop::collection::vec((v3(15.0), v3(1.0), 1.0f32..40.0), 64),
+    ) {
+        let s = scene(&prims);
+        for (o, d, tmax) in rays {
+            if d.length_squared() < 1e-4 {
+                continue;
+            }
+            // Also the axis-aligned ray along the major axis of d (flat
+            // boxes and rays parallel to slabs).
+            let axis = Vec3::from_array(std::array::from_fn(|k| {
+                if k == d.abs().max_position() { d[k].signum() } else { 0.0 }
+            }));
+            for (ray, t_max) in [(Ray::new(o, d), f32::INFINITY), (Ray::new(o, d), tmax), (Ray { o: o.round(), d: axis }, f32::INFINITY)] {
+                let a = s.intersect(&ray, t_max);
+                let b = s.intersect_brute_force(&ray, t_max);
+                match (a, b) {
+                    (None, None) => {}
+                    (Some(a), Some(b)) => {
+                        prop_assert!((a.t - b.t).abs() <= 1e-5 * a.t.max(1.0), "t {} vs {}", a.t, b.t);
+                        prop_assert!(a.shape == b.shape || a.t == b.t, "shape {} vs {}", a.shape, b.shape);
+                        prop_assert!(a.t < t_max);
+                    }
+                    (a, b) => prop_assert!(false, "bvh {:?} brute {:?}", a.map(|h| h.t), b.map(|h| h.t)),
+                }
+                prop_assert_eq!(s.occluded(&ray, t_max), b.is_some());
+            }
+        }
+    }
+}
+
+#[test]
+fn empty_scene_and_stats() {
+    let prims = PrimitivesBuilder::new().build();
+    let r = Ray::new(Vec3::ZERO, Vec3::Z);
+    assert!(prims.intersect(&r, f32::INFINITY).is_none());
+    assert!(!prims.occluded(&r, f32::INFINITY));
+    assert!(prims.bounds().is_empty());
+    let mut b = PrimitivesBuilder::new();
+    b.add_mesh(
+        &crate::geometry::mesh::subdivided_sphere(8),
+        &Transform::IDENTITY,
+        0,
+    );
+    b.add_sphere(Vec3::ZERO, -1.0, &Transform::IDENTITY, 1); // dropped
+    let prims = b.build();
+    let st = prims.stats();
+    assert_eq!(st.triangles, 20 * 64);
+    assert_eq!(st.spheres, 0);
+    assert!(st.bvh_nodes > 0 && st.bytes > st.triangles * 12);
+    assert!((prims.shape_area(0) - 4.0 * PI).abs() < 0.1);
+    let h = prims
+        .intersect(&Ray::new(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z), f32::INFINITY)
+        .unwrap();
+    assert!((h.t - 4.0).abs() < 1e-2 && h.ng.z > 0.99 && h.ns.z > 0.99);
+}
