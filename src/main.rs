@@ -550,7 +550,7 @@ fn cmd_converge(args: ConvergeArgs) -> ExitCode {
         );
     }
     let mut samplers = samplers;
-    if let dofray::camera::Lens::ImagePlane { .. } = scene.camera.lens {
+    if let dofray::camera::Lens::ImagePlane(_) = scene.camera.lens() {
         let own = settings.sampler;
         if args.sampler.is_none() {
             eprintln!(

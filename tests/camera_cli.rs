@@ -357,9 +357,10 @@ fn autofocus_at_a_pixel_gives_the_sphere_depth_and_a_sharp_sphere() {
     let b = ray.d.dot(c - ray.o);
     let t = b - (b * b - ((c - ray.o).length_squared() - 0.36)).sqrt();
     let depth = cam.depth(ray.at(t));
-    let dofray::camera::Lens::Thin { focus_distance, .. } = cam.lens else {
+    let dofray::camera::Lens::Thin(t) = cam.lens() else {
         panic!()
     };
+    let focus_distance = t.focus_distance();
     eprintln!("autofocus: focus distance {focus_distance:.5}, analytic depth {depth:.5}");
     assert!((focus_distance - depth).abs() < 1e-4);
     // Sharp: close to the pinhole render; focused elsewhere it is not.
@@ -377,9 +378,10 @@ fn autofocus_at_a_pixel_gives_the_sphere_depth_and_a_sharp_sphere() {
         &sphere_scene("f_number = 1.4\nfocus_on = \"ball\""),
         Path::new("."),
     );
-    let dofray::camera::Lens::Thin { focus_distance, .. } = on.scene.camera.lens else {
+    let dofray::camera::Lens::Thin(t) = on.scene.camera.lens() else {
         panic!()
     };
+    let focus_distance = t.focus_distance();
     assert!((focus_distance - 4.4).abs() < 1e-4, "{focus_distance}");
 }
 

@@ -27,7 +27,7 @@
 //!   below independent.
 
 use dofray::camera::aperture::Aperture;
-use dofray::camera::{Camera, CameraFrame, Lens};
+use dofray::camera::{Camera, CameraFrame, Film, Lens, ThinLens, ThinOptions};
 use dofray::sampling::filter::Filter;
 use dofray::sampling::sampler::{Sampler, SamplerKind};
 use glam::{Vec2, Vec3};
@@ -43,17 +43,15 @@ const R: u32 = 4096;
 
 fn camera() -> Camera {
     let frame = CameraFrame::look_at(Vec3::ZERO, Vec3::Z, Vec3::Y).unwrap();
-    Camera::new(
-        frame,
-        W,
-        H,
-        FOV_DEG,
-        Lens::Thin {
-            aperture_radius: APERTURE,
-            focus_distance: FOCUS,
-            aperture: Aperture::Circle,
-        },
-    )
+    let film = Film::new(W, H, FOV_DEG, Vec2::ZERO);
+    let lens = ThinLens::new(
+        APERTURE,
+        FOCUS,
+        Aperture::Circle,
+        ThinOptions::default(),
+        1.0,
+    );
+    Camera::new(frame, film, film.full_frame_sensor(), Lens::thin(lens))
 }
 
 /// Radiance along a camera ray: 1 where it meets the plane z = EDGE_Z at

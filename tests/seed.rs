@@ -197,7 +197,7 @@ fn blur_of_a_small_emissive_sphere_matches_the_formula() {
         (5.0, 64.0, 2.5, 0.04),
     ] {
         let l = load(&glow_scene(w, h, 256, f, m, "", z, radius));
-        let Lens::ImagePlane { .. } = l.scene.camera.lens else {
+        let Lens::ImagePlane(_) = l.scene.camera.lens() else {
             panic!("not the image-plane model")
         };
         let formula = l.scene.camera.image_plane_blur_pixels(z).unwrap().abs() as f64;
@@ -294,12 +294,10 @@ intensity = 100
     let ip = load(&scene(
         "model = \"image-plane\"\nfocus_distance = 2\naperture_pixels = 12",
     ));
-    let Some(Lens::Thin {
-        aperture_radius, ..
-    }) = ip.scene.camera.equivalent_thin_lens()
-    else {
+    let Some(eq) = ip.scene.camera.equivalent_thin_lens() else {
         panic!()
     };
+    let aperture_radius = eq.aperture_radius();
     let thin = load(&scene(&format!(
         "model = \"thin\"\naperture = \"square\"\naperture_radius = {aperture_radius}\nfocus_distance = 2"
     )));

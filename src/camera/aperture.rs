@@ -197,13 +197,24 @@ pub struct ImageAperture {
     pub max_radius: f32,
 }
 
+/// Why an image cannot be an aperture ([`ImageAperture::new`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ApertureImageError {
+    /// No pixels (or fewer than `width × height`).
+    #[error("the aperture image is empty")]
+    Empty,
+    /// Every pixel is black (or negative, or not finite).
+    #[error("the aperture image is black: no light would pass")]
+    Black,
+}
+
 impl ImageAperture {
     /// From a linear RGB image; negative or non-finite values count as 0.
     /// Errors if no pixel lets light through.
-    pub fn new(img: &RgbImage) -> Result<Self, String> {
+    pub fn new(img: &RgbImage) -> Result<Self, ApertureImageError> {
         let (w, h) = (img.width as usize, img.height as usize);
         if w == 0 || h == 0 || img.pixels.len() != w * h {
-            return Err("the aperture image is empty".into());
+            return Err(ApertureImageError::Empty);
         }
         let clean = |c: Vec3| {
             let f = |x: f32| if x.is_finite() && x > 0.0 { x } else { 0.0 };
@@ -213,7 +224,7 @@ impl ImageAperture {
         let lum: Vec<f32> = pixels.iter().map(|&c| luminance(c)).collect();
         let total: f64 = lum.iter().map(|&l| l as f64).sum();
         if total <= 0.0 {
-            return Err("the aperture image is black: no light would pass".into());
+            return Err(ApertureImageError::Black);
         }
         let (mut cx, mut cy) = (0.0f64, 0.0f64);
         for (i, &l) in lum.iter().enumerate() {

@@ -8,7 +8,7 @@
 //!   view axis toward the scene, +x right, +y up. Depth means view-space z
 //!   (distance along the view axis), not distance from the eye.
 //! - The virtual image plane sits at z = 1 with half-height `tan(fov/2)`.
-//!   Lens shift moves the image window on that plane ([`LensOptions::shift`]).
+//!   Lens shift moves the image window on that plane ([`Film::new`]).
 //!
 //! Photographic units ([`Sensor`]): a focal length and a sensor in mm, and
 //! `units_per_meter` for the scene's scale (`world = mm/1000·units_per_meter`).
@@ -16,135 +16,122 @@
 //! every point of the plane `z = focus_distance` is sharp (a real lens's
 //! plane of focus), unlike radial focus (a sphere of constant distance from
 //! the eye, sharp only at the centre of a wide view). A tilted lens turns
-//! that plane about the hinge line (Scheimpflug; [`LensOptions::tilt`]).
+//! that plane about the hinge line (Scheimpflug; [`ThinOptions::tilt`]).
 
 pub mod aperture;
+pub mod image_plane;
 pub mod optics;
+pub mod pinhole;
+pub mod sensor;
+pub mod thin;
 
-use crate::camera::aperture::Aperture;
+pub use image_plane::ImagePlaneLens;
+pub use pinhole::Pinhole;
+pub use sensor::{FULL_FRAME_HEIGHT_MM, FULL_FRAME_WIDTH_MM, Sensor};
+pub use thin::{FocusError, ThinLens, ThinOptions};
+
+use crate::camera::aperture::ImageAperture;
 use crate::geometry::Ray;
+use crate::render::Settings;
+use crate::scene::build::{ApertureImagePlan, Ctx, R};
+use crate::scene::file::{KeyPath, LensDesc};
 use glam::{Vec2, Vec3};
+use thin::ThinPlan;
 
-/// Full-frame sensor width, mm (the default).
-pub const FULL_FRAME_WIDTH_MM: f32 = 36.0;
-/// Full-frame sensor height, mm (the default).
-pub const FULL_FRAME_HEIGHT_MM: f32 = 24.0;
-
-/// The photographic description of the camera: focal length and sensor in
-/// millimetres, and the scene's scale.
-///
-/// The film (the rendered image) is the largest rectangle of its own aspect
-/// ratio centred inside the sensor: if the film is wider than the sensor
-/// (`w/h ≥ W/H`) it spans the sensor's width and is cropped vertically,
-/// otherwise it spans the sensor's height. `film_height_mm` is the height
-/// of that rectangle, and the vertical field of view is
-/// `fov_y = 2·atan(film_height_mm / (2·focal_length_mm))`.
+/// The film: its size in pixels, the field of view and the lens shift,
+/// and the mapping between film positions and the image plane at z = 1.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sensor {
-    /// Focal length, mm.
-    pub focal_length_mm: f32,
-    /// Sensor width, mm (default 36).
-    pub width_mm: f32,
-    /// Sensor height, mm (default 24).
-    pub height_mm: f32,
-    /// Height of the part of the sensor the film covers, mm.
-    pub film_height_mm: f32,
-    /// World units per metre (default 1: the scene is in metres).
-    pub units_per_meter: f32,
+pub struct Film {
+    /// Pixels.
+    width: u32,
+    /// Pixels.
+    height: u32,
+    /// Vertical field of view, radians.
+    fov_y: f32,
+    /// Image-plane units (z = 1; positive x right, y up).
+    shift: Vec2,
+    /// Derived: `tan(fov_y/2)`, the half-height of the image plane at z = 1.
+    tan_half_y: f32,
+    /// Derived: image-plane units per pixel, `2·tan(fov_y/2)/height`.
+    plane_per_pixel: f32,
+    /// Derived: `1/half-diagonal` of the image window, image-plane units.
+    inv_half_diag: f32,
 }
 
-impl Sensor {
-    /// Height, mm, of the film (`film_w × film_h` pixels) fitted inside a
-    /// `width_mm × height_mm` sensor: `min(H, W·h/w)`.
-    pub fn fit_height_mm(width_mm: f32, height_mm: f32, film_w: u32, film_h: u32) -> f32 {
-        height_mm.min(width_mm * film_h as f32 / film_w as f32)
-    }
-
-    /// The sensor whose focal length gives vertical field of view `fov_y`
-    /// (radians) for the film fitted into `width_mm × height_mm`.
-    pub fn from_fov(
-        fov_y: f32,
-        width_mm: f32,
-        height_mm: f32,
-        film_w: u32,
-        film_h: u32,
-        units_per_meter: f32,
-    ) -> Self {
-        let film_height_mm = Self::fit_height_mm(width_mm, height_mm, film_w, film_h);
+impl Film {
+    /// A `width × height` pixel film with vertical field of view
+    /// `fov_y_deg` degrees and lens shift `shift` (image-plane units: the
+    /// image window moves by this much, the perspective stays).
+    pub fn new(width: u32, height: u32, fov_y_deg: f32, shift: Vec2) -> Self {
+        let fov_y = fov_y_deg.to_radians();
+        let tan_half_y = (fov_y * 0.5).tan();
+        let plane_per_pixel = 2.0 * tan_half_y / height as f32;
         Self {
-            focal_length_mm: film_height_mm / (2.0 * (0.5 * fov_y).tan()),
-            width_mm,
-            height_mm,
-            film_height_mm,
-            units_per_meter,
+            width,
+            height,
+            fov_y,
+            shift,
+            tan_half_y,
+            plane_per_pixel,
+            inv_half_diag: 2.0
+                / (plane_per_pixel * ((width as f32).powi(2) + (height as f32).powi(2)).sqrt()),
         }
     }
 
-    /// Vertical field of view, radians: `2·atan(film_height / (2f))`.
-    pub fn fov_y(&self) -> f32 {
-        2.0 * (self.film_height_mm / (2.0 * self.focal_length_mm)).atan()
+    /// The full-frame (36 × 24 mm) sensor whose focal length gives this
+    /// film's field of view, scene in metres.
+    pub fn full_frame_sensor(&self) -> Sensor {
+        Sensor::from_fov(
+            self.fov_y,
+            FULL_FRAME_WIDTH_MM,
+            FULL_FRAME_HEIGHT_MM,
+            self.width,
+            self.height,
+            1.0,
+        )
     }
 
-    /// Millimetres → world units: `mm/1000·units_per_meter`.
+    /// Image-plane units per pixel.
     #[inline]
-    pub fn mm_to_world(&self, mm: f32) -> f32 {
-        mm / 1000.0 * self.units_per_meter
+    pub fn plane_per_pixel(&self) -> f32 {
+        self.plane_per_pixel
     }
 
-    /// World units → millimetres.
+    /// `1/half-diagonal` of the image window, image-plane units.
     #[inline]
-    pub fn world_to_mm(&self, w: f32) -> f32 {
-        w * 1000.0 / self.units_per_meter
+    pub fn inv_half_diag(&self) -> f32 {
+        self.inv_half_diag
     }
 
-    /// Focal length, world units.
-    pub fn focal_length(&self) -> f32 {
-        self.mm_to_world(self.focal_length_mm)
+    /// Pixel size on the plane at depth `z` (world units per pixel).
+    #[inline]
+    pub fn pixel_footprint(&self, z: f32) -> f32 {
+        self.plane_per_pixel * z
     }
 
-    /// Aperture radius (world units) of f-number `n`: `f/(2N)`.
-    pub fn aperture_radius_for(&self, f_number: f32) -> f32 {
-        self.focal_length() / (2.0 * f_number)
+    /// Image-plane point (camera space, z = 1) of a film position,
+    /// including the lens shift.
+    #[inline]
+    pub fn to_plane(&self, film: Vec2) -> Vec3 {
+        Vec3::new(
+            (film.x - 0.5 * self.width as f32) * self.plane_per_pixel + self.shift.x,
+            (0.5 * self.height as f32 - film.y) * self.plane_per_pixel + self.shift.y,
+            1.0,
+        )
     }
-}
 
-/// Thin-lens options beyond the aperture shape. `Default` is a plain lens.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LensOptions {
-    /// Anamorphic squeeze of the aperture: lens x is multiplied by `aspect`
-    /// (y unchanged), so the bokeh is `aspect` times as wide as it is tall
-    /// (`0.5`: the tall ovals of a 2× anamorphic lens). Default 1.
-    pub aspect: f32,
-    /// Optical vignetting strength (cat's-eye bokeh), ≥ 0; 0 = off. A second
-    /// circular stop of the aperture's radius, displaced toward the image
-    /// centre by `cat_eye · ρ` aperture radii, where `ρ` is the film
-    /// position's distance from the optical axis relative to the image's
-    /// half-diagonal (1 in the corners). Lens points outside it are blocked
-    /// (ray weight 0): light is lost toward the frame edges, as in a real
-    /// lens, and the bokeh turns into the two stops' intersection.
-    pub cat_eye: f32,
-    /// Lens tilt, radians: `x` about the camera's horizontal axis (positive
-    /// swings the plane of focus so its near part lies below the camera —
-    /// a ground plane), `y` about the vertical axis (positive: near part to
-    /// the right). See [`Camera::generate_ray`] for the geometry.
-    pub tilt: Vec2,
-    /// Lens shift, image-plane units (z = 1; positive x right, y up): the
-    /// image window moves by this much, the perspective stays.
-    pub shift: Vec2,
-    /// Radiance factor of every camera ray (the exposure of an image
-    /// aperture, see [`crate::camera::aperture::ImageAperture::exposure`]). Default 1.
-    pub exposure: f32,
-}
-
-impl Default for LensOptions {
-    fn default() -> Self {
-        Self {
-            aspect: 1.0,
-            cat_eye: 0.0,
-            tilt: Vec2::ZERO,
-            shift: Vec2::ZERO,
-            exposure: 1.0,
+    /// The film position a camera-space point projects to through the lens
+    /// centre (`None` behind the eye).
+    pub fn from_camera_point(&self, p: Vec3) -> Option<Vec2> {
+        if p.z <= 0.0 {
+            return None;
         }
+        let x = p.x / p.z - self.shift.x;
+        let y = p.y / p.z - self.shift.y;
+        Some(Vec2::new(
+            x / self.plane_per_pixel + 0.5 * self.width as f32,
+            0.5 * self.height as f32 - y / self.plane_per_pixel,
+        ))
     }
 }
 
@@ -197,204 +184,287 @@ impl CameraFrame {
     }
 }
 
-/// The lens model.
+/// The lens models, by their scene-file names (`[camera.lens] model`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LensModel {
+    /// [`Pinhole`].
+    Pinhole,
+    /// [`ThinLens`].
+    Thin,
+    /// [`ImagePlaneLens`].
+    ImagePlane,
+}
+
+impl LensModel {
+    /// Every model, in the order of [`LensModel::NAMES`].
+    pub const ALL: [LensModel; 3] = [LensModel::Pinhole, LensModel::Thin, LensModel::ImagePlane];
+
+    /// All names, for error messages.
+    pub const NAMES: &'static [&'static str] = &["pinhole", "thin", "image-plane"];
+
+    /// Scene-file / CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            LensModel::Pinhole => "pinhole",
+            LensModel::Thin => "thin",
+            LensModel::ImagePlane => "image-plane",
+        }
+    }
+
+    /// Parses a scene-file / CLI name.
+    pub fn from_name(s: &str) -> Option<Self> {
+        Some(match s {
+            "pinhole" => LensModel::Pinhole,
+            "thin" => LensModel::Thin,
+            "image-plane" => LensModel::ImagePlane,
+            _ => return None,
+        })
+    }
+
+    /// The `[camera.lens]` keys the model accepts beyond the camera-wide
+    /// ones (`model`, focal length, sensor, `units_per_meter`, `shift_mm`).
+    pub fn keys(self) -> &'static [&'static str] {
+        match self {
+            LensModel::Pinhole => Pinhole::KEYS,
+            LensModel::Thin => ThinLens::KEYS,
+            LensModel::ImagePlane => ImagePlaneLens::KEYS,
+        }
+    }
+
+    /// The model of a `[camera.lens]` without `model`: `"thin"` if an
+    /// aperture radius or f-number is given, `"image-plane"` if
+    /// `aperture_pixels` is, else `"pinhole"`.
+    pub(crate) fn infer(l: &LensDesc) -> Self {
+        if l.aperture_radius.is_some() || l.f_number.is_some() {
+            LensModel::Thin
+        } else if l.aperture_pixels.is_some() {
+            LensModel::ImagePlane
+        } else {
+            LensModel::Pinhole
+        }
+    }
+
+    /// The error for a key of this model given to lens model `current`.
+    /// (The thin lens's message never named the current model; kept so.)
+    pub(crate) fn only_applies(self, current: LensModel) -> String {
+        match self {
+            LensModel::Thin => format!("only applies to model = \"{}\"", self.name()),
+            LensModel::Pinhole | LensModel::ImagePlane => format!(
+                "only applies to model = \"{}\" (the lens model is \"{}\")",
+                self.name(),
+                current.name()
+            ),
+        }
+    }
+
+    /// A model's own explanation of why a key of another model does not
+    /// apply to it (checked after the plain "only applies" keys).
+    pub(crate) fn rejection_note(self, key: &str) -> Option<&'static str> {
+        match self {
+            LensModel::Pinhole | LensModel::Thin => None,
+            LensModel::ImagePlane => ImagePlaneLens::rejection_note(key),
+        }
+    }
+}
+
+/// The lens model of a [`Camera`], each built whole by its constructor.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Lens {
     /// Every ray starts at the eye: everything is sharp.
-    Pinhole,
+    Pinhole(Pinhole),
     /// An ideal thin lens at the eye with planar focus.
-    Thin {
-        /// Radius of the aperture's circumscribed circle, world units (> 0;
-        /// a zero radius is turned into [`Lens::Pinhole`] by [`Camera::new`]).
-        aperture_radius: f32,
-        /// Distance from the lens to the plane in focus, along the view
-        /// axis, world units (> 0).
-        focus_distance: f32,
-        /// Shape of the aperture.
-        aperture: Aperture,
-    },
-    /// The classic "image-plane" depth of field of the write-up
-    /// *Depth Of Field Using Raytracing* (docs/seed-model.md): each ray
-    /// starts on a square grid of `aperture_pixels` pixels centred on the
-    /// pixel's point of the image plane at distance `image_plane_distance`
-    /// in front of the eye, and goes through the focal point
-    /// `P = e + (f·d'/d)·v` of the eye ray through the pixel.
-    ///
-    /// Build it with [`Lens::image_plane`]; [`Camera::new`] fills in the
-    /// derived constant `grid_side`. The model equals a thin lens at the
-    /// eye with a square aperture of side `grid_side·f/(f − d)` focused at
-    /// `f` ([`Camera::equivalent_thin_lens`]).
-    ImagePlane {
-        /// `d`: distance from the eye to the image plane along the view
-        /// axis, world units (> 0; default 1).
-        image_plane_distance: f32,
-        /// `f`, the write-up's "focal length": view-space z of the focal
-        /// plane, world units (> `image_plane_distance`).
-        focus_distance: f32,
-        /// `m`, the write-up's "aperture size": side of the square grid,
-        /// in pixels of the film (≥ 0; 0 is a pinhole whose rays start on
-        /// the image plane).
-        aperture_pixels: f32,
-        /// The write-up's jittered (`true`, default) or uniform (`false`)
-        /// grid. Informational here: the sampler pattern
-        /// ([`crate::sampling::sampler::SamplerKind::Stratified`] or
-        /// [`crate::sampling::sampler::SamplerKind::Uniform`]) chosen by the scene
-        /// builder realises it.
-        jitter: bool,
-        /// Derived by [`Camera::new`]: the grid side on the image plane,
-        /// world units, `m·d·2·tan(fov_y/2)/height` (any value passed in
-        /// is replaced).
-        grid_side: f32,
-    },
+    Thin(ThinLens),
+    /// The image-plane model of the write-up (docs/seed-model.md).
+    ImagePlane(ImagePlaneLens),
 }
 
 impl Lens {
-    /// The image-plane model with image-plane distance `d`, focal-plane
-    /// distance `f` (world units, `f > d > 0`), grid side `m` pixels and
-    /// jitter flag.
-    pub fn image_plane(d: f32, f: f32, m: f32, jitter: bool) -> Self {
-        Lens::ImagePlane {
-            image_plane_distance: d,
-            focus_distance: f,
-            aperture_pixels: m,
-            jitter,
-            grid_side: 0.0,
+    /// A thin lens, or a pinhole when `aperture_radius == 0` (bit-identical
+    /// rays).
+    pub fn thin(lens: ThinLens) -> Self {
+        if lens.aperture_radius() == 0.0 {
+            Lens::Pinhole(Pinhole)
+        } else {
+            Lens::Thin(lens)
+        }
+    }
+
+    /// Which model this is.
+    pub fn model(&self) -> LensModel {
+        match self {
+            Lens::Pinhole(_) => LensModel::Pinhole,
+            Lens::Thin(_) => LensModel::Thin,
+            Lens::ImagePlane(_) => LensModel::ImagePlane,
+        }
+    }
+
+    /// The thin lens of the figures of `dofray info`: the lens itself, the
+    /// image-plane model's equivalent thin lens, `None` for a pinhole.
+    pub fn thin_equivalent(&self) -> Option<ThinLens> {
+        match self {
+            Lens::Pinhole(_) => None,
+            Lens::Thin(t) => Some(t.clone()),
+            Lens::ImagePlane(ip) => Some(ip.equivalent_thin_lens()),
+        }
+    }
+
+    /// A short description for `dofray info`.
+    pub fn describe(&self) -> String {
+        match self {
+            Lens::Thin(t) => format!("thin, aperture {}", t.aperture().describe()),
+            Lens::ImagePlane(_) => {
+                "image-plane (figures of its equivalent square thin lens)".into()
+            }
+            Lens::Pinhole(_) => "pinhole".into(),
         }
     }
 }
 
-/// A camera with its per-camera constants.
+/// A validated lens model, before its assets and autofocus: the camera is
+/// built from it whole ([`LensPlan::build`]).
+pub(crate) enum LensPlan {
+    Pinhole,
+    Thin(ThinPlan),
+    ImagePlane(ImagePlaneLens),
+}
+
+impl LensPlan {
+    /// Reads the parameters of lens `model` from `[camera.lens]` (path
+    /// `lp`), each model next to its type.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn from_desc(
+        model: LensModel,
+        cx: &Ctx,
+        lp: &KeyPath,
+        l: &LensDesc,
+        sensor: &Sensor,
+        film: &Film,
+        s: &Settings,
+        look_at_distance: f32,
+    ) -> R<Self> {
+        Ok(match model {
+            LensModel::Pinhole => LensPlan::Pinhole,
+            LensModel::Thin => {
+                LensPlan::Thin(ThinLens::from_desc(cx, lp, l, sensor, s, look_at_distance)?)
+            }
+            LensModel::ImagePlane => LensPlan::ImagePlane(ImagePlaneLens::from_desc(
+                cx,
+                lp,
+                l,
+                film,
+                look_at_distance,
+            )?),
+        })
+    }
+
+    /// The aperture image to load with the other assets, if any.
+    pub(crate) fn aperture_image(&self) -> Option<&ApertureImagePlan> {
+        match self {
+            LensPlan::Pinhole | LensPlan::ImagePlane(_) => None,
+            LensPlan::Thin(t) => t.aperture_image(),
+        }
+    }
+
+    /// The lens, given the loaded aperture image and the autofocus
+    /// distance (each where the plan asked for one).
+    pub(crate) fn build(self, image: Option<ImageAperture>, focus: Option<f32>) -> Lens {
+        match self {
+            LensPlan::Pinhole => Lens::Pinhole(Pinhole),
+            LensPlan::Thin(t) => Lens::thin(t.build(image, focus)),
+            LensPlan::ImagePlane(ip) => Lens::ImagePlane(ip),
+        }
+    }
+}
+
+/// A camera: its frame, film, sensor and lens.
 #[derive(Clone, Debug)]
 pub struct Camera {
     pub frame: CameraFrame,
-    /// Film width, pixels.
-    pub width: u32,
-    /// Film height, pixels.
-    pub height: u32,
-    /// Vertical field of view, radians.
-    pub fov_y: f32,
-    pub lens: Lens,
-    /// `tan(fov_y/2)`: half-height of the image plane at z = 1.
-    tan_half_y: f32,
-    /// Image-plane units (at z = 1) per pixel: `2·tan(fov_y/2)/height`.
-    plane_per_pixel: f32,
-    /// Photographic description (derived from the fov and a full-frame
-    /// sensor unless set by [`Camera::with_optics`]).
-    pub sensor: Sensor,
-    /// Aspect, cat's eye, tilt, shift, exposure.
-    pub options: LensOptions,
-    /// Tilted plane of focus: `(n.x, n.y)/f` (1/world units) with `n` the
-    /// tilted lens axis and `f` the focal length; zero = no tilt.
-    tilt_g: Vec2,
-    /// `1/half-diagonal` of the image window, image-plane units.
-    inv_half_diag: f32,
+    film: Film,
+    /// Photographic description.
+    sensor: Sensor,
+    lens: Lens,
 }
 
 impl Camera {
-    /// A camera; a thin lens with `aperture_radius == 0` becomes a pinhole
-    /// (bit-identical rays). For [`Lens::ImagePlane`] it computes the grid
-    /// side `m·d·2·tan(fov_y/2)/height` (world units).
-    pub fn new(frame: CameraFrame, width: u32, height: u32, fov_y_deg: f32, lens: Lens) -> Self {
-        let fov_y = fov_y_deg.to_radians();
-        let tan_half_y = (fov_y * 0.5).tan();
-        let plane_per_pixel = 2.0 * tan_half_y / height as f32;
-        let lens = match lens {
-            Lens::Thin {
-                aperture_radius: 0.0,
-                ..
-            } => Lens::Pinhole,
-            Lens::ImagePlane {
-                image_plane_distance,
-                focus_distance,
-                aperture_pixels,
-                jitter,
-                ..
-            } => Lens::ImagePlane {
-                image_plane_distance,
-                focus_distance,
-                aperture_pixels,
-                jitter,
-                grid_side: aperture_pixels * image_plane_distance * plane_per_pixel,
-            },
-            l => l,
-        };
-        let plane_per_pixel = 2.0 * tan_half_y / height as f32;
+    /// A camera from its parts.
+    pub fn new(frame: CameraFrame, film: Film, sensor: Sensor, lens: Lens) -> Self {
         Self {
             frame,
-            width,
-            height,
-            fov_y,
+            film,
+            sensor,
             lens,
-            tan_half_y,
-            plane_per_pixel,
-            sensor: Sensor::from_fov(
-                fov_y,
-                FULL_FRAME_WIDTH_MM,
-                FULL_FRAME_HEIGHT_MM,
-                width,
-                height,
-                1.0,
-            ),
-            options: LensOptions::default(),
-            tilt_g: Vec2::ZERO,
-            inv_half_diag: 2.0
-                / (plane_per_pixel * ((width as f32).powi(2) + (height as f32).powi(2)).sqrt()),
         }
     }
 
-    /// Sets the photographic description and the lens options (the field
-    /// of view stays as given to [`Camera::new`]).
-    pub fn with_optics(mut self, sensor: Sensor, options: LensOptions) -> Self {
-        self.sensor = sensor;
-        self.options = options;
-        let t = options.tilt;
-        // Tilted lens axis: ẑ turned by tilt.y about y, then tilt.x about x.
-        let n = Vec2::new(t.x.cos() * t.y.sin(), -t.x.sin());
-        self.tilt_g = if t == Vec2::ZERO {
-            Vec2::ZERO
-        } else {
-            n / sensor.focal_length()
-        };
-        self
+    /// The same camera with the lens replaced by a pinhole (same frame,
+    /// film and sensor).
+    pub fn pinhole(&self) -> Camera {
+        Camera::new(self.frame, self.film, self.sensor, Lens::Pinhole(Pinhole))
+    }
+
+    /// Film width, pixels.
+    pub fn width(&self) -> u32 {
+        self.film.width
+    }
+
+    /// Film height, pixels.
+    pub fn height(&self) -> u32 {
+        self.film.height
+    }
+
+    /// Vertical field of view, radians.
+    pub fn fov_y(&self) -> f32 {
+        self.film.fov_y
+    }
+
+    /// The film mapping.
+    pub fn film(&self) -> &Film {
+        &self.film
+    }
+
+    /// The photographic description.
+    pub fn sensor(&self) -> &Sensor {
+        &self.sensor
+    }
+
+    /// The lens.
+    pub fn lens(&self) -> &Lens {
+        &self.lens
+    }
+
+    /// Lens shift, image-plane units.
+    pub fn shift(&self) -> Vec2 {
+        self.film.shift
     }
 
     /// Shift in mm on the sensor → image-plane units: the film's height
     /// `film_height_mm` spans `2·tan(fov_y/2)`.
     pub fn shift_mm_to_plane(&self, shift_mm: Vec2) -> Vec2 {
-        shift_mm * (2.0 * self.tan_half_y / self.sensor.film_height_mm)
+        shift_mm * (2.0 * self.film.tan_half_y / self.sensor.film_height_mm)
     }
 
-    /// Hinge line distance `J = f/sin θ` from the lens (world units) for
-    /// the current tilt; `None` without tilt.
+    /// Hinge line distance `J = f/sin θ` from the lens (world units) of a
+    /// tilted thin lens; `None` without tilt.
     pub fn hinge_distance(&self) -> Option<f32> {
-        let l = self.tilt_g.length();
-        if l == 0.0 { None } else { Some(1.0 / l) }
+        match &self.lens {
+            Lens::Thin(t) => t.hinge_distance(),
+            Lens::Pinhole(_) | Lens::ImagePlane(_) => None,
+        }
     }
 
-    /// Sets the focus distance so that the plane of focus passes through
-    /// the world point `p` (tilted or not). Errors if `p` is not in front
-    /// of the lens or a tilted plane through `p` would not cross the view
-    /// axis in front of the lens. No effect on a pinhole.
-    pub fn focus_through(&mut self, p: Vec3) -> Result<f32, String> {
-        let x = self.frame.to_camera_point(p);
-        if x.z <= 0.0 {
-            return Err(format!(
-                "the point {p} is not in front of the camera (depth {})",
-                x.z
-            ));
+    /// The focus distance whose plane of focus passes through the world
+    /// point `p` (tilted or not, for a thin lens; the point's depth for the
+    /// other models). Errors if `p` is not in front of the lens or a tilted
+    /// plane through `p` would not cross the view axis in front of the
+    /// lens. The camera is unchanged: build one with that distance.
+    pub fn focus_through(&self, p: Vec3) -> Result<f32, FocusError> {
+        match &self.lens {
+            Lens::Thin(t) => t.focus_through(&self.frame, p),
+            Lens::Pinhole(_) | Lens::ImagePlane(_) => {
+                thin::focus_through(Vec2::ZERO, &self.frame, p)
+            }
         }
-        // Plane of focus: g·X = 1 with g = (tilt_g, 1/s).
-        let inv_s = (1.0 - self.tilt_g.dot(x.truncate())) / x.z;
-        if inv_s.is_nan() || inv_s <= 0.0 || !(1.0 / inv_s).is_finite() {
-            return Err(format!(
-                "with this tilt no plane of focus through {p} crosses the view axis in front of the lens"
-            ));
-        }
-        let s = 1.0 / inv_s;
-        if let Lens::Thin { focus_distance, .. } = &mut self.lens {
-            *focus_distance = s;
-        }
-        Ok(s)
     }
 
     /// The primary ray from the lens centre (the chief ray) through a film
@@ -413,25 +483,13 @@ impl Camera {
     /// including the lens shift.
     #[inline]
     pub fn film_to_plane(&self, film: Vec2) -> Vec3 {
-        Vec3::new(
-            (film.x - 0.5 * self.width as f32) * self.plane_per_pixel + self.options.shift.x,
-            (0.5 * self.height as f32 - film.y) * self.plane_per_pixel + self.options.shift.y,
-            1.0,
-        )
+        self.film.to_plane(film)
     }
 
     /// The film position a camera-space point projects to through the lens
     /// centre (`None` behind the eye).
     pub fn camera_to_film(&self, p: Vec3) -> Option<Vec2> {
-        if p.z <= 0.0 {
-            return None;
-        }
-        let x = p.x / p.z - self.options.shift.x;
-        let y = p.y / p.z - self.options.shift.y;
-        Some(Vec2::new(
-            x / self.plane_per_pixel + 0.5 * self.width as f32,
-            0.5 * self.height as f32 - y / self.plane_per_pixel,
-        ))
+        self.film.from_camera_point(p)
     }
 
     /// The film position of a world point seen through the lens centre.
@@ -455,11 +513,12 @@ impl Camera {
     /// The primary ray for a film position and a lens sample `u` ∈ [0,1)²,
     /// and the RGB weight its radiance is multiplied by.
     ///
-    /// Thin lens: the lens point is `L = aperture_radius·(aspect·a.x, a.y)`
-    /// (z = 0) for the aperture point `a = aperture(u)`; the ray goes from
-    /// `L` through the point `P` where the chief ray (through the lens
-    /// centre and the image-plane point `q`, z = 1) meets the plane of
-    /// focus, so every lens point sees `P` at the same film position.
+    /// Thin lens ([`ThinLens`]): the lens point is
+    /// `L = aperture_radius·(aspect·a.x, a.y)` (z = 0) for the aperture
+    /// point `a = aperture(u)`; the ray goes from `L` through the point `P`
+    /// where the chief ray (through the lens centre and the image-plane
+    /// point `q`, z = 1) meets the plane of focus, so every lens point sees
+    /// `P` at the same film position.
     /// - Untilted: the plane is `z = focus_distance = s`, `P = q·s`.
     /// - Tilted by `θ` (Scheimpflug, hinge rule): the lens axis turns to
     ///   `n`; the plane of focus turns about the *hinge line*, where the
@@ -471,54 +530,16 @@ impl Camera {
     ///   aperture itself stays in the plane z = 0 (no cos θ foreshortening).
     ///
     /// Weight: `exposure` × the aperture's colour weight
-    /// ([`Aperture::sample_weighted`]), and 0 where the cat's-eye stop
-    /// blocks the lens point. A pinhole's weight is always 1.
+    /// ([`aperture::Aperture::sample_weighted`]), and 0 where the cat's-eye
+    /// stop blocks the lens point. A pinhole's and the image-plane model's
+    /// weight is always 1.
     #[inline]
     pub fn generate_ray_weighted(&self, film: Vec2, u: Vec2) -> (Ray, Vec3) {
         let q = self.film_to_plane(film);
         match &self.lens {
-            Lens::Pinhole => (
-                Ray {
-                    o: self.frame.position,
-                    d: self.frame.to_world_dir(q).normalize(),
-                },
-                Vec3::ONE,
-            ),
-            Lens::Thin {
-                aperture_radius,
-                focus_distance,
-                aperture,
-            } => {
-                let (a, mut weight) = aperture.sample_weighted(u);
-                let o = &self.options;
-                let a = Vec2::new(a.x * o.aspect, a.y);
-                if o.exposure != 1.0 {
-                    weight *= o.exposure;
-                }
-                if o.cat_eye > 0.0 {
-                    // The second stop's centre, unit lens radii.
-                    let c2 = -o.cat_eye * self.inv_half_diag * q.truncate();
-                    if (a - c2).length_squared() > 1.0 {
-                        weight = Vec3::ZERO;
-                    }
-                }
-                let l = a * *aperture_radius;
-                let lens_point = Vec3::new(l.x, l.y, 0.0);
-                let d = if self.tilt_g == Vec2::ZERO {
-                    q * *focus_distance - lens_point
-                } else {
-                    let gq = self.tilt_g.dot(q.truncate()) + q.z / *focus_distance;
-                    if gq > 1e-12 { q / gq - lens_point } else { q }
-                };
-                (
-                    Ray {
-                        o: self.frame.to_world_point(lens_point),
-                        d: self.frame.to_world_dir(d).normalize(),
-                    },
-                    weight,
-                )
-            }
-            Lens::ImagePlane { .. } => (self.image_plane_ray(film, u), Vec3::ONE),
+            Lens::Pinhole(p) => p.ray(&self.frame, q),
+            Lens::Thin(t) => t.ray(&self.frame, &self.film, q, u),
+            Lens::ImagePlane(ip) => ip.ray(&self.frame, q, u),
         }
     }
 
@@ -529,34 +550,19 @@ impl Camera {
     /// aperture at the eye (pinhole, image-plane model) and where a tilted
     /// plane of focus is at infinity for this film position.
     pub fn lens_focal_point(&self, film: Vec2) -> Option<Vec3> {
-        let Lens::Thin { focus_distance, .. } = &self.lens else {
+        let Lens::Thin(t) = &self.lens else {
             return None;
         };
-        let q = self.film_to_plane(film);
-        let p = if self.tilt_g == Vec2::ZERO {
-            q * *focus_distance
-        } else {
-            let gq = self.tilt_g.dot(q.truncate()) + q.z / *focus_distance;
-            if gq > 1e-12 {
-                q / gq
-            } else {
-                return None;
-            }
-        };
+        let p = t.focal_point(self.film_to_plane(film))?;
         Some(self.frame.to_world_point(p))
     }
 
     /// Radius of the circle around the lens centre that holds the whole
-    /// aperture, world units: `aperture_radius·max(aspect, 1)·`
-    /// [`Aperture::max_radius`] for a thin lens, 0 otherwise.
+    /// aperture, world units ([`ThinLens`]), 0 for the other models.
     pub fn lens_reach(&self) -> f32 {
         match &self.lens {
-            Lens::Thin {
-                aperture_radius,
-                aperture,
-                ..
-            } => aperture_radius * self.options.aspect.max(1.0) * aperture.max_radius(),
-            _ => 0.0,
+            Lens::Thin(t) => t.reach(),
+            Lens::Pinhole(_) | Lens::ImagePlane(_) => 0.0,
         }
     }
 
@@ -568,142 +574,51 @@ impl Camera {
     /// exposure, 0 where the cat's-eye stop blocks it). `None` outside the
     /// aperture or for another lens model.
     pub fn lens_pdf_weight(&self, film: Vec2, l: Vec2) -> Option<(f32, Vec3)> {
-        let Lens::Thin {
-            aperture_radius,
-            aperture,
-            ..
-        } = &self.lens
-        else {
+        let Lens::Thin(t) = &self.lens else {
             return None;
         };
-        let o = &self.options;
-        // Unit lens radii, after the anamorphic squeeze (as in
-        // `generate_ray_weighted`), then the aperture's own coordinates.
-        let a = l / *aperture_radius;
-        let (pdf, mut weight) = aperture.pdf_weight(Vec2::new(a.x / o.aspect, a.y))?;
-        if o.exposure != 1.0 {
-            weight *= o.exposure;
-        }
-        if o.cat_eye > 0.0 {
-            let c2 = -o.cat_eye * self.inv_half_diag * self.film_to_plane(film).truncate();
-            if (a - c2).length_squared() > 1.0 {
-                weight = Vec3::ZERO;
-            }
-        }
-        Some((pdf / (aperture_radius * aperture_radius * o.aspect), weight))
+        t.pdf_weight(&self.film, self.film_to_plane(film), l)
     }
 
-    /// The image-plane model's ray, built literally as the write-up does
-    /// (camera space, eye `e` at the origin, image plane at `z = d`):
-    ///
-    /// 1. the pixel's point on the image plane `p = d·q` (`q` the point at
-    ///    z = 1), its distance `d' = |p|` and unit direction `v = p/d'`;
-    /// 2. the focal point `P = e + (f·d'/d)·v` ([`Camera::image_plane_focal_point`]);
-    /// 3. the grid point `g = p + δ`, with the grid offset
-    ///    `δ = (u − ½)·m` pixels of the image plane (x right, y *up*, like
-    ///    lens coordinates), one pixel being `d·2·tan(fov_y/2)/height`
-    ///    world units;
-    /// 4. the ray starts at `g` (on the image plane, not at the eye) and
-    ///    goes through `P`.
-    #[inline]
-    fn image_plane_ray(&self, film: Vec2, u: Vec2) -> Ray {
-        let Lens::ImagePlane {
-            image_plane_distance: d,
-            grid_side,
-            ..
-        } = self.lens
-        else {
-            unreachable!("image_plane_ray on another lens model")
-        };
-        let p = self.film_to_plane(film) * d;
-        let focal = self.image_plane_focal_point(film);
-        let delta = (u - Vec2::splat(0.5)) * grid_side;
-        let g = p + Vec3::new(delta.x, delta.y, 0.0);
-        Ray {
-            o: self.frame.to_world_point(g),
-            d: self.frame.to_world_dir(focal - g).normalize(),
+    /// The thin lens the image-plane model equals
+    /// ([`ImagePlaneLens::equivalent_thin_lens`]); `None` for the other
+    /// models.
+    pub fn equivalent_thin_lens(&self) -> Option<ThinLens> {
+        match &self.lens {
+            Lens::ImagePlane(ip) => Some(ip.equivalent_thin_lens()),
+            Lens::Pinhole(_) | Lens::Thin(_) => None,
         }
     }
 
-    /// Image-plane model: the focal point of a film position in camera
-    /// space, by the write-up's similar triangles `P = e + (f·d'/d)·v`
-    /// (`e` the eye at the origin, `v` the unit direction and `d'` the
-    /// distance from the eye to the pixel's point on the image plane at
-    /// `z = d`, `f` the focal-plane distance). `P.z = f`.
-    ///
-    /// For the other models: the point seen through the lens centre on the
-    /// plane of focus (z = 1 for a pinhole).
-    pub fn image_plane_focal_point(&self, film: Vec2) -> Vec3 {
-        let q = self.film_to_plane(film);
-        match self.lens {
-            Lens::ImagePlane {
-                image_plane_distance: d,
-                focus_distance: f,
-                ..
-            } => {
-                let p = q * d;
-                let d_prime = p.length();
-                let v = p / d_prime;
-                v * (f * d_prime / d)
-            }
-            Lens::Thin { focus_distance, .. } => q * focus_distance,
-            Lens::Pinhole => q,
-        }
-    }
-
-    /// The thin lens the image-plane model equals: a ray from grid offset
-    /// `δ` through `P` crosses the eye plane (z = 0) at `δ·f/(f − d)`,
-    /// whatever the pixel, so the model is a thin lens at the eye with a
-    /// square aperture of side `S = grid_side·f/(f − d)` (circumradius
-    /// `S/√2`) focused at `f`; lens sample `u` maps to the same ray in
-    /// both. `None` for the other models.
-    pub fn equivalent_thin_lens(&self) -> Option<Lens> {
-        match self.lens {
-            Lens::ImagePlane {
-                image_plane_distance: d,
-                focus_distance: f,
-                grid_side,
-                ..
-            } => Some(Lens::Thin {
-                aperture_radius: grid_side * f / (f - d) * std::f32::consts::FRAC_1_SQRT_2,
-                focus_distance: f,
-                aperture: Aperture::Square,
-            }),
-            _ => None,
-        }
-    }
-
-    /// Image-plane model: the side, in pixels, of the square blur of a
-    /// point at view depth `z` (world units):
-    ///
-    /// `c(z) = m·d·|z − f| / (z·(f − d))`
-    ///
-    /// (from the equivalent thin lens: `S·|z − f|/z` on the focal plane,
-    /// one pixel there being `f·2·tan(fov_y/2)/height`, and
-    /// `S = m·d·2·tan(fov_y/2)/height·f/(f − d)`). Independent of fov and
-    /// resolution: `c(d) = m`, `c(∞) = m·d/(f − d)`. Signed like
-    /// [`Camera::coc_pixels`] (negative for `z < f`). `None` for the
-    /// other models.
+    /// Image-plane model: the signed side, in pixels, of the square blur of
+    /// a point at view depth `z` ([`ImagePlaneLens::blur_pixels`]). `None`
+    /// for the other models.
     pub fn image_plane_blur_pixels(&self, z: f32) -> Option<f32> {
-        match self.lens {
-            Lens::ImagePlane {
-                image_plane_distance: d,
-                focus_distance: f,
-                aperture_pixels: m,
-                ..
-            } => Some(m * d * (z - f) / (z * (f - d))),
-            _ => None,
+        match &self.lens {
+            Lens::ImagePlane(ip) => Some(ip.blur_pixels(z)),
+            Lens::Pinhole(_) | Lens::Thin(_) => None,
         }
     }
 
     /// `tan(fov_y/2)`: half-height of the image plane at z = 1.
     pub fn tan_half_fov_y(&self) -> f32 {
-        self.tan_half_y
+        self.film.tan_half_y
     }
 
     /// Lens and camera parameters as `dofray:*` key–value text, for the EXR
-    /// header and PNG text chunks.
+    /// header and PNG text chunks: the camera's, then the lens model's.
     pub fn metadata(&self) -> Vec<(String, String)> {
+        let mut m = self.camera_metadata();
+        match &self.lens {
+            Lens::Pinhole(p) => p.metadata(&mut m),
+            Lens::Thin(t) => t.metadata(self.sensor.focal_length(), &mut m),
+            Lens::ImagePlane(ip) => ip.metadata(&mut m),
+        }
+        m
+    }
+
+    /// The frame, field of view, sensor and shift as `dofray:*` metadata.
+    fn camera_metadata(&self) -> Vec<(String, String)> {
         let mut m = vec![
             (
                 "dofray:camera_position".into(),
@@ -713,7 +628,7 @@ impl Camera {
             ("dofray:camera_up".into(), fmt_vec(self.frame.up)),
             (
                 "dofray:fov_y_deg".into(),
-                format!("{}", self.fov_y.to_degrees()),
+                format!("{}", self.film.fov_y.to_degrees()),
             ),
             (
                 "dofray:focal_length_mm".into(),
@@ -728,75 +643,19 @@ impl Camera {
                 format!("{}", self.sensor.units_per_meter),
             ),
         ];
-        let o = &self.options;
-        if o.shift != Vec2::ZERO {
+        let shift = self.film.shift;
+        if shift != Vec2::ZERO {
             m.push((
                 "dofray:shift_plane".into(),
-                format!("{} {}", o.shift.x, o.shift.y),
+                format!("{} {}", shift.x, shift.y),
             ));
-        }
-        match &self.lens {
-            Lens::Pinhole => m.push(("dofray:lens_model".into(), "pinhole".into())),
-            Lens::Thin {
-                aperture_radius,
-                focus_distance,
-                aperture,
-            } => {
-                m.push(("dofray:lens_model".into(), "thin".into()));
-                m.push((
-                    "dofray:aperture_radius".into(),
-                    format!("{aperture_radius}"),
-                ));
-                m.push(("dofray:focus_distance".into(), format!("{focus_distance}")));
-                m.push(("dofray:aperture_shape".into(), aperture.describe()));
-                let n = self.sensor.focal_length() / (2.0 * aperture_radius);
-                m.push(("dofray:f_number".into(), format!("{n}")));
-                if o.aspect != 1.0 {
-                    m.push(("dofray:aperture_aspect".into(), format!("{}", o.aspect)));
-                }
-                if o.cat_eye != 0.0 {
-                    m.push(("dofray:cat_eye".into(), format!("{}", o.cat_eye)));
-                }
-                if o.tilt != Vec2::ZERO {
-                    m.push((
-                        "dofray:tilt_deg".into(),
-                        format!("{} {}", o.tilt.x.to_degrees(), o.tilt.y.to_degrees()),
-                    ));
-                }
-            }
-            Lens::ImagePlane {
-                image_plane_distance,
-                focus_distance,
-                aperture_pixels,
-                jitter,
-                grid_side,
-            } => {
-                let f = *focus_distance;
-                let d = *image_plane_distance;
-                m.push(("dofray:lens_model".into(), "image-plane".into()));
-                m.push(("dofray:image_plane_distance".into(), format!("{d}")));
-                m.push(("dofray:focus_distance".into(), format!("{f}")));
-                m.push((
-                    "dofray:aperture_pixels".into(),
-                    format!("{aperture_pixels}"),
-                ));
-                m.push(("dofray:jitter".into(), format!("{jitter}")));
-                m.push(("dofray:grid_side".into(), format!("{grid_side}")));
-                m.push((
-                    "dofray:equivalent_thin_lens".into(),
-                    format!(
-                        "square aperture of side {} focused at {f}",
-                        grid_side * f / (f - d)
-                    ),
-                ));
-            }
         }
         m
     }
 
     /// Pixel size on the plane at depth `z` (world units per pixel).
     pub fn pixel_footprint(&self, z: f32) -> f32 {
-        self.plane_per_pixel * z
+        self.film.pixel_footprint(z)
     }
 
     /// Thin-lens circle-of-confusion diameter in pixels of a point at
@@ -813,20 +672,9 @@ impl Camera {
     /// `√2·`[`Camera::image_plane_blur_pixels`]).
     pub fn coc_pixels(&self, z: f32) -> f32 {
         match &self.lens {
-            Lens::Pinhole => 0.0,
-            Lens::ImagePlane { .. } => {
-                let side = self.image_plane_blur_pixels(z).unwrap_or(0.0);
-                side * std::f32::consts::SQRT_2
-            }
-            Lens::Thin {
-                aperture_radius,
-                focus_distance,
-                ..
-            } => {
-                2.0 * aperture_radius * (z - focus_distance)
-                    / z
-                    / self.pixel_footprint(*focus_distance)
-            }
+            Lens::Pinhole(_) => 0.0,
+            Lens::ImagePlane(ip) => ip.blur_pixels(z) * std::f32::consts::SQRT_2,
+            Lens::Thin(t) => t.coc_pixels(&self.film, z),
         }
     }
 
@@ -845,53 +693,10 @@ impl Camera {
     /// of focus (`g·p < 1`). This is exact for tilt; `coc_pixels` alone
     /// would use the untilted plane.
     pub fn coc_pixels_at(&self, p: Vec3) -> f32 {
-        let Lens::Thin {
-            aperture_radius,
-            focus_distance,
-            ..
-        } = &self.lens
-        else {
-            return self.coc_pixels(p.z);
-        };
-        if self.tilt_g == Vec2::ZERO || !p.is_finite() || p.z <= 0.0 {
-            return self.coc_pixels(p.z);
+        match &self.lens {
+            Lens::Thin(t) => t.coc_pixels_at(&self.film, p),
+            Lens::Pinhole(_) | Lens::ImagePlane(_) => self.coc_pixels(p.z),
         }
-        let g = Vec3::new(self.tilt_g.x, self.tilt_g.y, 1.0 / *focus_distance);
-        // Film position (z = 1 plane units) where the ray from rim point
-        // `l` through `p` is recorded: through the tilted plane where the
-        // film position meets it, or, where it is focused at infinity
-        // (g·q ≤ 0, rays parallel to q), along `p − l` itself.
-        let image = |a: f32| -> Option<Vec2> {
-            let l = Vec3::new(a.cos(), a.sin(), 0.0) * *aperture_radius;
-            let gd = g.dot(p - l);
-            if gd.abs() > 1e-12 {
-                let t = (1.0 - g.dot(l)) / gd;
-                let pp = l + t * (p - l);
-                if t > 0.0 && pp.z > 0.0 {
-                    let q = pp / pp.z;
-                    if g.dot(q) > 1e-12 {
-                        return Some(q.truncate());
-                    }
-                }
-            }
-            let v = p - l;
-            let q = v / v.z;
-            (v.z > 0.0 && g.dot(q) <= 1e-12).then(|| q.truncate())
-        };
-        const N: usize = 64;
-        let pts: [Option<Vec2>; N] =
-            std::array::from_fn(|k| image(std::f32::consts::TAU * k as f32 / N as f32));
-        // The blur's diameter: the largest distance between rim images.
-        let mut d = 0.0f32;
-        for (i, a) in pts.iter().enumerate() {
-            for b in &pts[i + 1..] {
-                if let (Some(a), Some(b)) = (a, b) {
-                    d = d.max((*a - *b).length());
-                }
-            }
-        }
-        let px = d / self.plane_per_pixel;
-        if g.dot(p) < 1.0 { -px } else { px }
     }
 }
 
@@ -902,39 +707,46 @@ fn fmt_vec(v: Vec3) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::camera::aperture::Aperture;
+
+    /// A camera at `frame()` on a `width × height` film, full-frame sensor.
+    fn simple(width: u32, height: u32, fov_deg: f32, lens: impl FnOnce(&Film) -> Lens) -> Camera {
+        let film = Film::new(width, height, fov_deg, Vec2::ZERO);
+        Camera::new(frame(), film, film.full_frame_sensor(), lens(&film))
+    }
+
+    /// A plain thin lens.
+    fn thin_lens(aperture_radius: f32, focus_distance: f32, aperture: Aperture) -> Lens {
+        Lens::thin(ThinLens::new(
+            aperture_radius,
+            focus_distance,
+            aperture,
+            ThinOptions::default(),
+            1.0,
+        ))
+    }
+
+    /// The thin lens of a camera.
+    fn thin_of(cam: &Camera) -> &ThinLens {
+        let Lens::Thin(t) = cam.lens() else {
+            panic!("not a thin lens")
+        };
+        t
+    }
 
     fn frame() -> CameraFrame {
         CameraFrame::look_at(Vec3::new(1.0, 2.0, 3.0), Vec3::new(0.0, 1.5, -4.0), Vec3::Y).unwrap()
     }
 
     fn thin(aperture: Aperture) -> Camera {
-        Camera::new(
-            frame(),
-            320,
-            200,
-            40.0,
-            Lens::Thin {
-                aperture_radius: 0.25,
-                focus_distance: 5.0,
-                aperture,
-            },
-        )
+        simple(320, 200, 40.0, |_| thin_lens(0.25, 5.0, aperture))
     }
 
     #[test]
     fn zero_aperture_is_exactly_pinhole() {
-        let pin = Camera::new(frame(), 64, 48, 50.0, Lens::Pinhole);
-        let zero = Camera::new(
-            frame(),
-            64,
-            48,
-            50.0,
-            Lens::Thin {
-                aperture_radius: 0.0,
-                focus_distance: 3.0,
-                aperture: Aperture::Circle,
-            },
-        );
+        let pin = simple(64, 48, 50.0, |_| Lens::Pinhole(Pinhole));
+        let zero = simple(64, 48, 50.0, |_| thin_lens(0.0, 3.0, Aperture::Circle));
+        assert_eq!(zero.lens().model(), LensModel::Pinhole);
         for (x, y, u) in [(0.5, 0.5, 0.1), (63.9, 10.2, 0.7), (31.0, 47.5, 0.99)] {
             let f = Vec2::new(x, y);
             let uv = Vec2::new(u, 1.0 - u);
@@ -1005,7 +817,11 @@ mod tests {
         }
     }
 
-    fn photographic(options: LensOptions, focus: f32) -> Camera {
+    fn photographic(options: ThinOptions, focus: f32) -> Camera {
+        photographic_shifted(options, Vec2::ZERO, focus)
+    }
+
+    fn photographic_shifted(options: ThinOptions, shift: Vec2, focus: f32) -> Camera {
         let sensor = Sensor {
             focal_length_mm: 50.0,
             width_mm: 36.0,
@@ -1013,18 +829,15 @@ mod tests {
             film_height_mm: 24.0,
             units_per_meter: 1.0,
         };
-        Camera::new(
-            frame(),
-            300,
-            200,
-            sensor.fov_y().to_degrees(),
-            Lens::Thin {
-                aperture_radius: sensor.aperture_radius_for(1.4),
-                focus_distance: focus,
-                aperture: Aperture::Circle,
-            },
-        )
-        .with_optics(sensor, options)
+        let film = Film::new(300, 200, sensor.fov_y().to_degrees(), shift);
+        let lens = ThinLens::new(
+            sensor.aperture_radius_for(1.4),
+            focus,
+            Aperture::Circle,
+            options,
+            sensor.focal_length(),
+        );
+        Camera::new(frame(), film, sensor, Lens::thin(lens))
     }
 
     /// Film position and the spread of the lens rays at a world point: all
@@ -1045,14 +858,14 @@ mod tests {
     #[test]
     fn tilted_plane_of_focus_is_sharp_and_passes_the_hinge_line() {
         let tilt = Vec2::new(8f32.to_radians(), -5f32.to_radians());
-        let opts = LensOptions {
+        let opts = ThinOptions {
             tilt,
             ..Default::default()
         };
         let s = 2.0;
         let cam = photographic(opts, s);
         // The plane g·X = 1 with g = (n.x/f, n.y/f, 1/s), camera space.
-        let f = cam.sensor.focal_length();
+        let f = cam.sensor().focal_length();
         let n = Vec2::new(tilt.x.cos() * tilt.y.sin(), -tilt.x.sin());
         let g = Vec3::new(n.x / f, n.y / f, 1.0 / s);
         assert!((cam.hinge_distance().unwrap() - f / n.length()).abs() < 1e-5);
@@ -1074,9 +887,9 @@ mod tests {
         let hinge = Vec3::new(0.0, f / n.y, 0.0) + Vec3::new(-n.y, n.x, 0.0) * 0.3;
         assert!((g.dot(hinge) - 1.0).abs() < 1e-4);
         // focus_through puts a chosen point on the tilted plane.
-        let mut c2 = cam.clone();
         let target = cam.frame.to_world_point(Vec3::new(0.3, -0.2, 3.0));
-        c2.focus_through(target).unwrap();
+        let s2 = cam.focus_through(target).unwrap();
+        let c2 = photographic(opts, s2);
         assert!(max_miss(&c2, target) < 1e-5);
     }
 
@@ -1085,21 +898,16 @@ mod tests {
         let tilt = Vec2::new(6f32.to_radians(), 3f32.to_radians());
         let s = 2.0;
         let cam = photographic(
-            LensOptions {
+            ThinOptions {
                 tilt,
                 ..Default::default()
             },
             s,
         );
-        let f = cam.sensor.focal_length();
+        let f = cam.sensor().focal_length();
         let n = Vec2::new(tilt.x.cos() * tilt.y.sin(), -tilt.x.sin());
         let g = Vec3::new(n.x / f, n.y / f, 1.0 / s);
-        let Lens::Thin {
-            aperture_radius, ..
-        } = cam.lens
-        else {
-            unreachable!()
-        };
+        let aperture_radius = thin_of(&cam).aperture_radius();
         let mut tested = 0;
         for (fx, fy) in [
             (20.0, 20.0),
@@ -1147,11 +955,11 @@ mod tests {
             .find(|q| g.dot(*q) < -0.05)
             .expect("a film position focused at infinity");
         let p = q * 3.0;
-        let want = 2.0 * aperture_radius / p.z / cam.plane_per_pixel;
+        let want = 2.0 * aperture_radius / p.z / cam.film.plane_per_pixel;
         let got = cam.coc_pixels_at(p);
         assert!((got + want).abs() < 0.01 * want, "{got} vs -{want}");
         // Untilted: the depth formula.
-        let plain = photographic(LensOptions::default(), s);
+        let plain = photographic(ThinOptions::default(), s);
         for z in [0.5f32, 1.5, 2.0, 5.0] {
             let p = Vec3::new(0.1, -0.2, z);
             assert!((plain.coc_pixels_at(p) - plain.coc_pixels(z)).abs() < 1e-4);
@@ -1160,17 +968,11 @@ mod tests {
 
     #[test]
     fn shift_moves_the_image_window_not_the_perspective() {
-        let plain = photographic(LensOptions::default(), 3.0);
+        let plain = photographic(ThinOptions::default(), 3.0);
         let shift = plain.shift_mm_to_plane(Vec2::new(0.0, 6.0));
         // 6 mm on a 24 mm-high film = a quarter of the image height.
         assert!((shift.y / (2.0 * plain.tan_half_fov_y()) - 0.25).abs() < 1e-6);
-        let shifted = photographic(
-            LensOptions {
-                shift,
-                ..Default::default()
-            },
-            3.0,
-        );
+        let shifted = photographic_shifted(ThinOptions::default(), shift, 3.0);
         let p = plain.frame.to_world_point(Vec3::new(0.1, 0.2, 3.0));
         let a = plain.world_to_film(p).unwrap();
         let b = shifted.world_to_film(p).unwrap();
@@ -1192,7 +994,7 @@ mod tests {
     #[test]
     fn cat_eye_blocks_lens_points_toward_the_edges_only() {
         let cam = photographic(
-            LensOptions {
+            ThinOptions {
                 cat_eye: 0.8,
                 ..Default::default()
             },
@@ -1225,18 +1027,13 @@ mod tests {
     #[test]
     fn anamorphic_aspect_scales_lens_x() {
         let cam = photographic(
-            LensOptions {
+            ThinOptions {
                 aspect: 0.5,
                 ..Default::default()
             },
             3.0,
         );
-        let Lens::Thin {
-            aperture_radius, ..
-        } = cam.lens
-        else {
-            panic!()
-        };
+        let aperture_radius = thin_of(&cam).aperture_radius();
         let (mut mx, mut my) = (0.0f32, 0.0f32);
         for i in 0..400 {
             let u = Vec2::new(
@@ -1256,7 +1053,16 @@ mod tests {
     }
 
     fn image_plane(d: f32, f: f32, m: f32) -> Camera {
-        Camera::new(frame(), 400, 300, 55.0, Lens::image_plane(d, f, m, true))
+        simple(400, 300, 55.0, |film| {
+            Lens::ImagePlane(ImagePlaneLens::new(d, f, m, true, film))
+        })
+    }
+
+    fn image_plane_of(cam: &Camera) -> &ImagePlaneLens {
+        let Lens::ImagePlane(ip) = cam.lens() else {
+            panic!("not the image-plane model")
+        };
+        ip
     }
 
     /// Film positions spread over the whole film, corners included.
@@ -1293,7 +1099,7 @@ mod tests {
                 let dir = pixel_point.normalize();
                 let t = f / dir.z;
                 let direct = dir * t;
-                let p = cam.image_plane_focal_point(film);
+                let p = image_plane_of(&cam).focal_point(cam.film_to_plane(film));
                 assert!((p - direct).length() < 1e-5 * f, "{film}: {p} vs {direct}");
                 assert!((p.z - f).abs() < 1e-5 * f);
                 // And in world space, the focal point is at depth f.
@@ -1309,7 +1115,9 @@ mod tests {
         let pixel = cam.pixel_footprint(d);
         for film in films() {
             let pixel_point = cam.film_to_plane(film) * d;
-            let target = cam.frame.to_world_point(cam.image_plane_focal_point(film));
+            let target = cam
+                .frame
+                .to_world_point(image_plane_of(&cam).focal_point(cam.film_to_plane(film)));
             for u in lens_samples() {
                 let ray = cam.generate_ray(film, u);
                 // The origin is on the image plane, inside the m-pixel square.
@@ -1340,21 +1148,10 @@ mod tests {
         ] {
             let cam = image_plane(d, f, m);
             let thin_lens = cam.equivalent_thin_lens().unwrap();
-            let Lens::Thin {
-                aperture_radius, ..
-            } = thin_lens
-            else {
-                unreachable!()
-            };
+            let aperture_radius = thin_lens.aperture_radius();
             let side = m * cam.pixel_footprint(d) * f / (f - d);
             assert!((aperture_radius * std::f32::consts::SQRT_2 - side).abs() < 1e-6 * side);
-            let thin = Camera::new(
-                cam.frame,
-                cam.width,
-                cam.height,
-                cam.fov_y.to_degrees(),
-                thin_lens,
-            );
+            let thin = Camera::new(cam.frame, cam.film, cam.sensor, Lens::thin(thin_lens));
             for film in films() {
                 let pixel_point = cam.film_to_plane(film) * d;
                 for u in lens_samples() {
@@ -1420,7 +1217,7 @@ mod tests {
     #[test]
     fn image_plane_with_zero_grid_is_a_pinhole_from_the_image_plane() {
         let cam = image_plane(1.0, 3.0, 0.0);
-        let pin = Camera::new(cam.frame, 400, 300, 55.0, Lens::Pinhole);
+        let pin = cam.pinhole();
         for film in films() {
             let a = cam.generate_ray(film, Vec2::new(0.1, 0.9));
             let b = pin.generate_ray(film, Vec2::ZERO);

@@ -64,24 +64,14 @@ pub struct DofFigures {
 /// `coc_px` pixels; `None` for a pinhole.
 pub fn dof_figures(camera: &Camera, coc_px: f64) -> Option<DofFigures> {
     // The image-plane model is reported as its equivalent thin lens.
-    let lens = match &camera.lens {
-        Lens::ImagePlane { .. } => camera.equivalent_thin_lens()?,
-        l => l.clone(),
-    };
-    let Lens::Thin {
-        aperture_radius,
-        focus_distance,
-        ..
-    } = &lens
-    else {
-        return None;
-    };
-    let sensor = &camera.sensor;
+    let lens = camera.lens().thin_equivalent()?;
+    let (aperture_radius, focus_distance) = (&lens.aperture_radius(), &lens.focus_distance());
+    let sensor = camera.sensor();
     let mm = |w: f64| w * 1000.0 / sensor.units_per_meter as f64;
     let world = |m: f64| m / 1000.0 * sensor.units_per_meter as f64;
     let f_mm = sensor.focal_length_mm as f64;
     let n = f_mm / mm(*aperture_radius as f64) / 2.0;
-    let coc_mm = coc_px * sensor.film_height_mm as f64 / camera.height as f64;
+    let coc_mm = coc_px * sensor.film_height_mm as f64 / camera.height() as f64;
     let h_mm = hyperfocal(f_mm, n, coc_mm);
     let s_mm = mm(*focus_distance as f64);
     let (near, far) = near_far(s_mm, f_mm, h_mm);
@@ -111,51 +101,69 @@ pub fn camera_report(
     shapes: &[(Option<String>, (f32, f32))],
 ) -> String {
     let mut o = String::new();
-    let s = &camera.sensor;
-    let upm = s.units_per_meter as f64;
-    let both = |w: f64| -> String {
-        if w.is_infinite() {
-            "infinity".into()
-        } else {
-            format!("{:.6} world units = {:.2} mm", w, w * 1000.0 / upm)
-        }
+    report_sensor(&mut o, camera);
+    let Some(d) = dof_figures(camera, coc_px) else {
+        let _ = writeln!(o, "  lens              pinhole: everything is sharp");
+        return o;
     };
-    let _ = writeln!(o, "camera ({}x{} px)", camera.width, camera.height);
+    report_lens(&mut o, camera, coc_px, &d);
+    report_shapes(&mut o, camera, shapes);
+    o
+}
+
+/// A length in world units and in mm (`infinity` if infinite).
+fn both(camera: &Camera, w: f64) -> String {
+    let upm = camera.sensor().units_per_meter as f64;
+    if w.is_infinite() {
+        "infinity".into()
+    } else {
+        format!("{:.6} world units = {:.2} mm", w, w * 1000.0 / upm)
+    }
+}
+
+/// The report's film, sensor, field of view and focal length lines.
+fn report_sensor(o: &mut String, camera: &Camera) {
+    let s = camera.sensor();
+    let _ = writeln!(o, "camera ({}x{} px)", camera.width(), camera.height());
     let _ = writeln!(
         o,
         "  sensor            {} x {} mm (the film covers {:.3} x {:.3} mm), {} world units per metre",
         s.width_mm,
         s.height_mm,
-        s.film_height_mm * camera.width as f32 / camera.height as f32,
+        s.film_height_mm * camera.width() as f32 / camera.height() as f32,
         s.film_height_mm,
         s.units_per_meter
     );
     let _ = writeln!(
         o,
         "  field of view     {:.4} deg vertical",
-        camera.fov_y.to_degrees()
+        camera.fov_y().to_degrees()
     );
-    let _ = writeln!(o, "  focal length      {}", both(s.focal_length() as f64));
-    let Some(d) = dof_figures(camera, coc_px) else {
-        let _ = writeln!(o, "  lens              pinhole: everything is sharp");
-        return o;
-    };
-    let _ = writeln!(o, "  lens              {}", aperture_name(camera));
+    let _ = writeln!(
+        o,
+        "  focal length      {}",
+        both(camera, s.focal_length() as f64)
+    );
+}
+
+/// The report's lens and depth-of-field lines.
+fn report_lens(o: &mut String, camera: &Camera, coc_px: f64, d: &DofFigures) {
+    let _ = writeln!(o, "  lens              {}", camera.lens().describe());
     let _ = writeln!(o, "  f-number          f/{:.3}", d.f_number);
-    let _ = writeln!(o, "  aperture radius   {}", both(d.aperture_radius));
+    let _ = writeln!(o, "  aperture radius   {}", both(camera, d.aperture_radius));
     let _ = writeln!(
         o,
         "  focus distance    {} (along the view axis)",
-        both(d.focus_distance)
+        both(camera, d.focus_distance)
     );
-    if let Some(j) = camera.hinge_distance() {
-        let t = camera.options.tilt;
+    if let (Some(j), Lens::Thin(t)) = (camera.hinge_distance(), camera.lens()) {
+        let t = t.options().tilt;
         let _ = writeln!(
             o,
             "  tilt              {:.3} / {:.3} deg, hinge line at {} from the lens (figures below are for the untilted lens)",
             t.x.to_degrees(),
             t.y.to_degrees(),
-            both(j as f64)
+            both(camera, j as f64)
         );
     }
     let _ = writeln!(
@@ -163,41 +171,35 @@ pub fn camera_report(
         "  circle of confusion {coc_px} px = {:.5} mm on the sensor",
         d.coc_mm
     );
-    let _ = writeln!(o, "  hyperfocal        {}", both(d.hyperfocal));
-    let _ = writeln!(o, "  near limit        {}", both(d.near));
-    let _ = writeln!(o, "  far limit         {}", both(d.far));
-    if !shapes.is_empty() {
-        let _ = writeln!(
-            o,
-            "shapes: view-axis depth (world units) and circle of confusion (px) at the nearest / farthest point"
-        );
-        for (i, (name, (z0, z1))) in shapes.iter().enumerate() {
-            let name = name.clone().unwrap_or_else(|| format!("shapes[{i}]"));
-            let coc = |z: f32| {
-                if z > 0.0 {
-                    format!("{:.2} px", camera.coc_pixels(z).abs())
-                } else {
-                    "behind the lens".into()
-                }
-            };
-            let _ = writeln!(
-                o,
-                "  {name:<24} depth {z0:.4} .. {z1:.4}   CoC {} .. {}",
-                coc(*z0),
-                coc(*z1)
-            );
-        }
-    }
-    o
+    let _ = writeln!(o, "  hyperfocal        {}", both(camera, d.hyperfocal));
+    let _ = writeln!(o, "  near limit        {}", both(camera, d.near));
+    let _ = writeln!(o, "  far limit         {}", both(camera, d.far));
 }
 
-fn aperture_name(camera: &Camera) -> String {
-    match &camera.lens {
-        Lens::Thin { aperture, .. } => format!("thin, aperture {}", aperture.describe()),
-        Lens::ImagePlane { .. } => {
-            "image-plane (figures of its equivalent square thin lens)".into()
-        }
-        Lens::Pinhole => "pinhole".into(),
+/// The report's per-shape depth and circle-of-confusion lines.
+fn report_shapes(o: &mut String, camera: &Camera, shapes: &[(Option<String>, (f32, f32))]) {
+    if shapes.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        o,
+        "shapes: view-axis depth (world units) and circle of confusion (px) at the nearest / farthest point"
+    );
+    for (i, (name, (z0, z1))) in shapes.iter().enumerate() {
+        let name = name.clone().unwrap_or_else(|| format!("shapes[{i}]"));
+        let coc = |z: f32| {
+            if z > 0.0 {
+                format!("{:.2} px", camera.coc_pixels(z).abs())
+            } else {
+                "behind the lens".into()
+            }
+        };
+        let _ = writeln!(
+            o,
+            "  {name:<24} depth {z0:.4} .. {z1:.4}   CoC {} .. {}",
+            coc(*z0),
+            coc(*z1)
+        );
     }
 }
 
@@ -205,7 +207,7 @@ fn aperture_name(camera: &Camera) -> String {
 mod tests {
     use super::*;
     use crate::camera::aperture::Aperture;
-    use crate::camera::{CameraFrame, LensOptions, Sensor};
+    use crate::camera::{CameraFrame, Film, Sensor, ThinLens, ThinOptions};
     use glam::Vec3;
 
     /// A 50 mm f/2 lens on a full-frame sensor, scene in metres.
@@ -218,18 +220,15 @@ mod tests {
             units_per_meter: 1.0,
         };
         let frame = CameraFrame::look_at(Vec3::ZERO, Vec3::NEG_Z, Vec3::Y).unwrap();
-        Camera::new(
-            frame,
-            width,
-            height,
-            sensor.fov_y().to_degrees(),
-            Lens::Thin {
-                aperture_radius: sensor.aperture_radius_for(2.0),
-                focus_distance: focus,
-                aperture: Aperture::Circle,
-            },
-        )
-        .with_optics(sensor, LensOptions::default())
+        let film = Film::new(width, height, sensor.fov_y().to_degrees(), glam::Vec2::ZERO);
+        let lens = ThinLens::new(
+            sensor.aperture_radius_for(2.0),
+            focus,
+            Aperture::Circle,
+            ThinOptions::default(),
+            sensor.focal_length(),
+        );
+        Camera::new(frame, film, sensor, Lens::thin(lens))
     }
 
     #[test]
@@ -237,27 +236,23 @@ mod tests {
         let cam = fifty(3600, 2400, 5.0);
         // fov: 2·atan(24/100) = 26.99°; horizontal 2·atan(36/100) = 39.60°.
         assert!(
-            (cam.fov_y.to_degrees() - 26.9915).abs() < 1e-3,
+            (cam.fov_y().to_degrees() - 26.9915).abs() < 1e-3,
             "{}",
-            cam.fov_y.to_degrees()
+            cam.fov_y().to_degrees()
         );
         let fov_x = 2.0 * (cam.tan_half_fov_y() * 1.5).atan();
         assert!((fov_x.to_degrees() - 39.5978).abs() < 1e-3);
         // Aperture radius f/(2N) = 12.5 mm = 0.0125 m.
-        let Lens::Thin {
-            aperture_radius, ..
-        } = cam.lens
-        else {
-            panic!()
-        };
+        let Lens::Thin(t) = cam.lens() else { panic!() };
+        let aperture_radius = t.aperture_radius();
         assert!((aperture_radius - 0.0125).abs() < 1e-7);
         // A wider film than the sensor is cropped vertically.
         let wide = fifty(200, 50, 5.0);
-        assert!((wide.sensor.film_height_mm - 9.0).abs() < 1e-5);
+        assert!((wide.sensor().film_height_mm - 9.0).abs() < 1e-5);
         // units_per_meter: a scene in centimetres.
         let cm = Sensor {
             units_per_meter: 100.0,
-            ..cam.sensor
+            ..*cam.sensor()
         };
         assert!((cm.aperture_radius_for(2.0) - 1.25).abs() < 1e-6);
     }

@@ -24,7 +24,7 @@
 //!   positive behind it, 0 on it.
 //! - **`focus`**: the beauty render of the same scene and settings (film,
 //!   filter, sampler, seed, spp, adaptive sampling) with the lens replaced by
-//!   [`Lens::Pinhole`]; it is bit-identical to a separate render of the same
+//!   [`crate::camera::Lens::Pinhole`]; it is bit-identical to a separate render of the same
 //!   scene with `model = "pinhole"`.
 //! - **`normal`, `albedo`**: averages over *all* camera samples of the pixel
 //!   (the same rays as the beauty image, so they are blurred exactly like
@@ -35,8 +35,7 @@
 //! - **`spp`**: the number of camera samples of the pixel; constant without
 //!   adaptive sampling, the per-pixel count with it.
 
-use crate::camera::{Camera, Lens};
-use crate::geometry::Ray;
+use crate::camera::Camera;
 use crate::io::image::{Layer, OutputImage};
 use crate::render::{Rendered, Settings};
 use crate::scene::Scene;
@@ -131,9 +130,7 @@ pub(crate) fn layer(aov: Aov, data: Vec<f32>) -> Layer {
 /// The same camera with the lens replaced by a pinhole (same frame, field
 /// of view and film): the camera of the `focus` AOV.
 pub fn pinhole_of(camera: &Camera) -> Camera {
-    let mut c = camera.clone();
-    c.lens = Lens::Pinhole;
-    c
+    camera.pinhole()
 }
 
 /// Geometry of the pinhole ray through one pixel centre.
@@ -151,11 +148,7 @@ pub struct CentreSample {
 /// `(x, y)`, and what it sees.
 pub fn centre_sample(scene: &Scene, x: u32, y: u32) -> CentreSample {
     let cam = &scene.camera;
-    let q = cam.film_to_plane(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
-    let ray = Ray {
-        o: cam.frame.position,
-        d: cam.frame.to_world_dir(q).normalize(),
-    };
+    let ray = cam.chief_ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
     match scene.primitives.intersect(&ray, f32::INFINITY) {
         Some(hit) => {
             let depth = cam.depth(hit.p);

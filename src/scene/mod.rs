@@ -179,7 +179,7 @@ impl Scene {
     /// the lens centre); the scene centre if it sees nothing.
     fn reference_points(&self) -> Vec<Vec3> {
         let mut pts = Vec::new();
-        let (w, h) = (self.camera.width as f32, self.camera.height as f32);
+        let (w, h) = (self.camera.width() as f32, self.camera.height() as f32);
         for j in 0..8 {
             for i in 0..8 {
                 let film = Vec2::new((i as f32 + 0.5) / 8.0 * w, (j as f32 + 0.5) / 8.0 * h);

@@ -1,13 +1,45 @@
-//! `[camera]` and `[camera.lens]`: frame, sensor, lens model, aperture,
-//! autofocus.
+//! `[camera]` and `[camera.lens]`: frame, sensor, film and the common lens
+//! keys here; each lens model reads its own keys next to its type
+//! ([`LensPlan::from_desc`]). The camera is built whole at assembly
+//! ([`Ctx::build_camera`]), once the aperture image is loaded and the
+//! autofocus distance known.
 
 use super::*;
+use crate::camera::aperture::ApertureImageError;
+use crate::camera::{Film, LensModel, LensPlan};
 
 impl Ctx {
     pub(super) fn camera(&self, d: &SceneDescription, s: &Settings) -> R<CameraPlan> {
         let path = KeyPath::root().key("camera");
         let default = Default::default();
         let c = d.camera.as_ref().unwrap_or(&default);
+        let (frame, look_at_distance) = self.camera_frame(&path, c)?;
+        let lp = path.key("lens");
+        let l = &c.lens;
+        let sensor = self.sensor(&path, c, s)?;
+        let fov = self.fov(&path, c, &sensor)?;
+        let model = match &l.model {
+            Some(m) => {
+                let name = self.choice(&lp.key("model"), m, LensModel::NAMES)?;
+                LensModel::from_name(name).expect("a name of LensModel::NAMES")
+            }
+            None => LensModel::infer(l),
+        };
+        self.reject_foreign_lens_keys(&lp, model)?;
+        let shift = self.shift(&lp, l, &sensor)?;
+        let film = Film::new(s.width, s.height, fov, shift);
+        let lens = LensPlan::from_desc(model, self, &lp, l, &sensor, &film, s, look_at_distance)?;
+        Ok(CameraPlan {
+            frame,
+            film,
+            sensor,
+            lens,
+        })
+    }
+
+    /// `position`, `look_at`, `up` (defaults `[0, 0, 5]`, the origin, +y):
+    /// the frame, and the distance to `look_at` (the default focus).
+    fn camera_frame(&self, path: &KeyPath, c: &scene_file::CameraDesc) -> R<(CameraFrame, f32)> {
         let position = self.vec3(&path.key("position"), c.position.unwrap_or([0.0, 0.0, 5.0]))?;
         let look_at = self.vec3(&path.key("look_at"), c.look_at.unwrap_or([0.0, 0.0, 0.0]))?;
         let up = self.vec3(&path.key("up"), c.up.unwrap_or([0.0, 1.0, 0.0]))?;
@@ -23,12 +55,16 @@ impl Ctx {
                 )
             }
         })?;
+        Ok((frame, (look_at - position).length()))
+    }
+
+    /// The vertical field of view of `sensor`, degrees, in
+    /// [`MIN_FOV_DEG`, 180).
+    fn fov(&self, path: &KeyPath, c: &scene_file::CameraDesc, sensor: &Sensor) -> R<f32> {
         let lp = path.key("lens");
-        let l = &c.lens;
-        let sensor = self.sensor(&path, c, s)?;
         let fov = sensor.fov_y().to_degrees();
         if !(MIN_FOV_DEG..180.0).contains(&fov) {
-            return Err(if l.focal_length_mm.is_some() {
+            return Err(if c.lens.focal_length_mm.is_some() {
                 self.err(
                     &lp.key("focal_length_mm"),
                     format!(
@@ -47,275 +83,68 @@ impl Ctx {
                 )
             });
         }
-        let model = match &l.model {
-            Some(m) => self.choice(&lp.key("model"), m, &["pinhole", "thin", "image-plane"])?,
-            None if l.aperture_radius.is_some() || l.f_number.is_some() => "thin",
-            None if l.aperture_pixels.is_some() => "image-plane",
-            None => "pinhole",
+        Ok(fov)
+    }
+
+    /// `shift_mm` (any model): within ±10 sensor sides, in image-plane
+    /// units (the film height in mm spans `2·tan(fov/2)`); zero if absent.
+    fn shift(&self, lp: &KeyPath, l: &scene_file::LensDesc, sensor: &Sensor) -> R<Vec2> {
+        let Some(sh) = l.shift_mm else {
+            return Ok(Vec2::ZERO);
         };
-        if model != "image-plane" {
-            self.reject_image_plane_keys(&lp, model)?;
+        let k = lp.key("shift_mm");
+        let mm = Vec2::new(
+            self.finite(&k.index(0), sh[0])?,
+            self.finite(&k.index(1), sh[1])?,
+        );
+        // A shift moves the film within the lens's image circle: ten
+        // times the sensor's larger side is far past any real lens.
+        let limit = 10.0 * sensor.width_mm.max(sensor.film_height_mm);
+        if let Some(i) = (0..2).find(|&i| mm[i].abs() > limit) {
+            return Err(self.err(
+                &k.index(i),
+                format!(
+                    "must be within ±{limit} mm (ten times the sensor's larger side; got {})",
+                    show(mm[i] as f64)
+                ),
+            ));
         }
-        let mut options = LensOptions::default();
-        if let Some(sh) = l.shift_mm {
-            let k = lp.key("shift_mm");
-            let mm = Vec2::new(
-                self.finite(&k.index(0), sh[0])?,
-                self.finite(&k.index(1), sh[1])?,
-            );
-            // A shift moves the film within the lens's image circle: ten
-            // times the sensor's larger side is far past any real lens.
-            let limit = 10.0 * sensor.width_mm.max(sensor.film_height_mm);
-            if let Some(i) = (0..2).find(|&i| mm[i].abs() > limit) {
-                return Err(self.err(
-                    &k.index(i),
-                    format!(
-                        "must be within ±{limit} mm (ten times the sensor's larger side; got {})",
-                        show(mm[i] as f64)
-                    ),
-                ));
-            }
-            // Image-plane units: the film height (mm) spans 2·tan(fov/2).
-            options.shift = mm * (2.0 * (0.5 * sensor.fov_y()).tan() / sensor.film_height_mm);
-        }
-        let mut focus = None;
-        let mut image = None;
-        let lens = match model {
-            "image-plane" => {
-                for k in [
-                    "f_number", "focus_at", "focus_on", "aspect", "cat_eye", "tilt_deg",
-                ] {
-                    if self.lens_key_given(&lp, k) {
-                        return Err(self.err(&lp.key(k), "only applies to model = \"thin\""));
-                    }
-                }
-                self.image_plane_lens(&lp, l, (look_at - position).length())?
-            }
-            "pinhole" => {
-                for k in [
-                    "aperture_radius",
-                    "f_number",
-                    "focus_distance",
-                    "focus_at",
-                    "focus_on",
-                    "aperture",
-                    "aspect",
-                    "cat_eye",
-                    "tilt_deg",
-                ] {
-                    if self.locator.keys(&lp).iter().any(|x| x == k)
-                        || self.overridden.iter().any(|(o, _)| o.ends_with(k))
-                    {
-                        return Err(self.err(&lp.key(k), "only applies to model = \"thin\""));
-                    }
-                }
-                Lens::Pinhole
-            }
-            _ => {
-                let aperture_radius = match (l.aperture_radius, l.f_number) {
-                    (Some(_), Some(_)) => {
-                        return Err(self.err(
-                            &lp.key("f_number"),
-                            "give either aperture_radius (world units) or f_number, not both",
-                        ));
-                    }
-                    (Some(r), None) => self.non_negative(&lp.key("aperture_radius"), r)?,
-                    (None, Some(n)) => {
-                        let n = self.positive(&lp.key("f_number"), n)?;
-                        let r = sensor.aperture_radius_for(n);
-                        if !(r.is_finite() && r <= MAX_WORLD_COORD) {
-                            return Err(self.err(
-                                &lp.key("f_number"),
-                                format!(
-                                    "gives an aperture radius (focal length / 2N) of {} world units, out of range",
-                                    show(r as f64)
-                                ),
-                            ));
-                        }
-                        r
-                    }
-                    (None, None) => {
-                        return Err(self.err(
-                            &lp.key("aperture_radius"),
-                            "missing (a thin lens needs aperture_radius or f_number)",
-                        ));
-                    }
-                };
-                let given = [
-                    l.focus_distance.is_some(),
-                    l.focus_at.is_some(),
-                    l.focus_on.is_some(),
-                ];
-                if given.iter().filter(|g| **g).count() > 1 {
-                    let k = if l.focus_on.is_some() {
-                        "focus_on"
-                    } else {
-                        "focus_at"
-                    };
-                    return Err(self.err(
-                        &lp.key(k),
-                        "give only one of focus_distance, focus_at and focus_on",
-                    ));
-                }
-                let focus_distance = match l.focus_distance {
-                    Some(f) => self.positive(&lp.key("focus_distance"), f)?,
-                    // Default: focus on the look_at point (its depth).
-                    None => (look_at - position).length(),
-                };
-                if let Some(p) = l.focus_at {
-                    let k = lp.key("focus_at");
-                    let (x, y) = (
-                        self.finite(&k.index(0), p[0])?,
-                        self.finite(&k.index(1), p[1])?,
-                    );
-                    if !(x >= 0.0 && x < s.width as f32 && y >= 0.0 && y < s.height as f32) {
-                        return Err(self.err(
-                            &k,
-                            format!(
-                                "pixel [{x}, {y}] is outside the {}×{} image",
-                                s.width, s.height
-                            ),
-                        ));
-                    }
-                    focus = Some(FocusPlan::At(Vec2::new(x, y), k));
-                }
-                if let Some(name) = &l.focus_on {
-                    focus = Some(FocusPlan::On(name.clone(), lp.key("focus_on")));
-                }
-                if let Some(a) = l.aspect {
-                    options.aspect = self.positive(&lp.key("aspect"), a)?;
-                    if !(0.05..=20.0).contains(&options.aspect) {
-                        return Err(self.err(
-                            &lp.key("aspect"),
-                            format!("must be between 0.05 and 20 (got {a})"),
-                        ));
-                    }
-                }
-                if let Some(ce) = l.cat_eye {
-                    options.cat_eye = self.non_negative(&lp.key("cat_eye"), ce)?;
-                    if options.cat_eye > 2.0 {
-                        return Err(self.err(
-                            &lp.key("cat_eye"),
-                            format!("must be between 0 and 2 (got {ce})"),
-                        ));
-                    }
-                }
-                if let Some(t) = l.tilt_deg {
-                    let k = lp.key("tilt_deg");
-                    for (i, &ti) in t.iter().enumerate() {
-                        let v = self.finite(&k.index(i), ti)?;
-                        if v.abs() >= 45.0 {
-                            return Err(self.err(
-                                &k.index(i),
-                                format!("must be between -45 and 45 degrees (got {v})"),
-                            ));
-                        }
-                    }
-                    options.tilt =
-                        Vec2::new(t[0] as f32, t[1] as f32) * (std::f32::consts::PI / 180.0);
-                }
-                let (aperture, img) = self.aperture(&lp.key("aperture"), l.aperture.as_ref())?;
-                image = img;
-                Lens::Thin {
-                    aperture_radius,
-                    focus_distance,
-                    aperture,
-                }
-            }
-        };
-        let camera = Camera::new(frame, s.width, s.height, fov, lens).with_optics(sensor, options);
-        Ok(CameraPlan {
-            camera,
-            focus,
-            image,
-        })
+        // Image-plane units: the film height (mm) spans 2·tan(fov/2).
+        Ok(mm * (2.0 * (0.5 * sensor.fov_y()).tan() / sensor.film_height_mm))
     }
 
     /// Whether `[camera.lens] key` is given in the file or on the command
     /// line.
-    pub(super) fn lens_key_given(&self, lp: &KeyPath, key: &str) -> bool {
+    pub(crate) fn lens_key_given(&self, lp: &KeyPath, key: &str) -> bool {
         let full = lp.key(key).to_string();
         self.locator.keys(lp).iter().any(|x| x == key)
             || self.overridden.iter().any(|(o, _)| *o == full)
     }
 
-    /// The image-plane keys belong to `model = "image-plane"` only.
-    pub(super) fn reject_image_plane_keys(&self, lp: &KeyPath, model: &str) -> R<()> {
-        for k in ["image_plane_distance", "aperture_pixels", "jitter"] {
-            if self.lens_key_given(lp, k) {
-                return Err(self.err(
-                    &lp.key(k),
-                    format!(
-                        "only applies to model = \"image-plane\" (the lens model is \"{model}\")"
-                    ),
-                ));
+    /// A key of another lens model given to `model` is an error: "only
+    /// applies to" the first model (in [`LensModel::ALL`] order) whose
+    /// `KEYS` hold it, except where `model` explains itself
+    /// ([`LensModel::rejection_note`], checked last).
+    fn reject_foreign_lens_keys(&self, lp: &KeyPath, model: LensModel) -> R<()> {
+        let mut noted = None;
+        for (i, owner) in LensModel::ALL.into_iter().enumerate() {
+            for &k in owner.keys() {
+                let earlier = LensModel::ALL[..i].iter().any(|m| m.keys().contains(&k));
+                if earlier || model.keys().contains(&k) || !self.lens_key_given(lp, k) {
+                    continue;
+                }
+                match model.rejection_note(k) {
+                    Some(note) => {
+                        noted.get_or_insert((k, note));
+                    }
+                    None => return Err(self.err(&lp.key(k), owner.only_applies(model))),
+                }
             }
         }
-        Ok(())
-    }
-
-    /// `model = "image-plane"` (docs/seed-model.md): `image_plane_distance`
-    /// d > 0 (default 1), `focus_distance` f > d (default: the depth of
-    /// `look_at`), `aperture_pixels` m ≥ 0 (required), `jitter` (default
-    /// true).
-    pub(super) fn image_plane_lens(
-        &self,
-        lp: &KeyPath,
-        l: &scene_file::LensDesc,
-        look_at_distance: f32,
-    ) -> R<Lens> {
-        for k in ["aperture_radius", "aperture"] {
-            if self.lens_key_given(lp, k) {
-                return Err(self.err(
-                    &lp.key(k),
-                    "does not apply to model = \"image-plane\" (its aperture is the square grid of aperture_pixels pixels on the image plane)",
-                ));
-            }
+        match noted {
+            Some((k, note)) => Err(self.err(&lp.key(k), note)),
+            None => Ok(()),
         }
-        let d = self.positive(
-            &lp.key("image_plane_distance"),
-            l.image_plane_distance.unwrap_or(1.0),
-        )?;
-        let f = match l.focus_distance {
-            Some(f) => self.positive(&lp.key("focus_distance"), f)?,
-            None => look_at_distance,
-        };
-        if f <= d {
-            return Err(if l.focus_distance.is_some() {
-                self.err(
-                    &lp.key("focus_distance"),
-                    format!("the focal plane must lie beyond the image plane: focus_distance (f = {f}) must be greater than image_plane_distance (d = {d})"),
-                )
-            } else {
-                self.err(
-                    &lp.key("image_plane_distance"),
-                    format!("the focal plane must lie beyond the image plane: without focus_distance it is at the depth of camera.look_at (f = {f}), which must be greater than image_plane_distance (d = {d}); set focus_distance or move look_at"),
-                )
-            });
-        }
-        let m = self.required(
-            &lp.key("aperture_pixels"),
-            &l.aperture_pixels,
-            "model = \"image-plane\"",
-        )?;
-        let m = self.finite(&lp.key("aperture_pixels"), *m)?;
-        if m < 0.0 {
-            return Err(self.err(
-                &lp.key("aperture_pixels"),
-                format!("the grid side must not be negative (got {m} pixels)"),
-            ));
-        }
-        if m > MAX_IMAGE_SIDE as f32 * 16.0 {
-            return Err(self.err(
-                &lp.key("aperture_pixels"),
-                format!(
-                    "the grid side must be at most {} pixels, 16 times the largest image side (got {})",
-                    MAX_IMAGE_SIDE * 16,
-                    show(m as f64)
-                ),
-            ));
-        }
-        Ok(Lens::image_plane(d, f, m, l.jitter.unwrap_or(true)))
     }
 
     /// The image-plane model takes its n grid points from the sampler's
@@ -326,12 +155,13 @@ impl Ctx {
     pub(super) fn image_plane_sampler(
         &self,
         d: &SceneDescription,
-        camera: &Camera,
+        lens: &LensPlan,
         s: &mut Settings,
     ) -> R<()> {
-        let Lens::ImagePlane { jitter, .. } = camera.lens else {
+        let LensPlan::ImagePlane(ip) = lens else {
             return Ok(());
         };
+        let jitter = ip.jitter();
         let wanted = if jitter {
             SamplerKind::Stratified
         } else {
@@ -417,16 +247,15 @@ impl Ctx {
         }
     }
 
-    pub(super) fn aperture(
-        &self,
-        path: &KeyPath,
-        a: Option<&ApertureDesc>,
-    ) -> R<(Aperture, Option<ApertureImagePlan>)> {
-        Ok(match a {
-            None => (Aperture::Circle, None),
+    /// `[camera.lens] aperture`: `"circle"` (default), `"square"`, a
+    /// polygon `{ blades, rotation_deg, roundness }` or `{ image,
+    /// keep_exposure }` (loaded with the other assets).
+    pub(crate) fn aperture(&self, path: &KeyPath, a: Option<&ApertureDesc>) -> R<ApertureSpec> {
+        Ok(ApertureSpec::Shape(match a {
+            None => Aperture::Circle,
             Some(ApertureDesc::Named(n)) => match self.choice(path, n, &["circle", "square"])? {
-                "circle" => (Aperture::Circle, None),
-                _ => (Aperture::Square, None),
+                "circle" => Aperture::Circle,
+                _ => Aperture::Square,
             },
             Some(ApertureDesc::Polygon(p)) => {
                 let keys = self.locator.keys(path);
@@ -442,7 +271,7 @@ impl Ctx {
                         keep_exposure: p.keep_exposure.unwrap_or(false),
                     };
                     // The image is loaded with the other assets.
-                    return Ok((Aperture::Circle, Some(plan)));
+                    return Ok(ApertureSpec::Image(plan));
                 }
                 if keys.iter().any(|x| x == "keep_exposure") {
                     return Err(self.err(
@@ -471,7 +300,7 @@ impl Ctx {
                         format!("must be between 0 and 1 (got {k})"),
                     ));
                 }
-                let ap = if k == 0.0 {
+                if k == 0.0 {
                     Aperture::Polygon {
                         blades: blades as u32,
                         rotation: rot,
@@ -482,28 +311,75 @@ impl Ctx {
                         rotation: rot,
                         roundness: k,
                     }
-                };
-                (ap, None)
+                }
             }
-        })
+        }))
     }
 
-    /// Resolves `focus_at` / `focus_on` against the built primitives.
-    pub(super) fn autofocus(
+    /// The aperture image the lens asks for, loaded and checked
+    /// ([`ImageAperture::new`]).
+    pub(super) fn aperture_image(
         &self,
-        camera: &mut Camera,
+        plan: &CameraPlan,
+        assets: &Assets,
+    ) -> R<Option<ImageAperture>> {
+        let Some(a) = plan.lens.aperture_image() else {
+            return Ok(None);
+        };
+        ImageAperture::new(&assets.images[&a.file])
+            .map(Some)
+            .map_err(|e: ApertureImageError| self.err(&a.key, e.to_string()))
+    }
+
+    /// The camera without its lens model (a pinhole): for the shapes'
+    /// depths and autofocus, which need only the frame and the film.
+    pub(super) fn provisional_camera(plan: &CameraPlan) -> Camera {
+        Camera::new(plan.frame, plan.film, plan.sensor, Lens::Pinhole(Pinhole))
+    }
+
+    /// The camera, built whole from its plan, the loaded aperture image
+    /// and the primitives: autofocus runs on the provisional camera (the
+    /// chief ray does not depend on the lens), then the lens is built with
+    /// the focus distance it found.
+    pub(super) fn build_camera(
+        &self,
+        plan: CameraPlan,
+        image: Option<ImageAperture>,
+        primitives: &Primitives,
+        shapes: &[ShapeInfo],
+        depths: &[(f32, f32)],
+    ) -> R<Camera> {
+        let provisional = Self::provisional_camera(&plan);
+        let focus = match &plan.lens {
+            LensPlan::Thin(t) => match &t.focus {
+                Some(f) => Some(self.autofocus(&provisional, t, f, primitives, shapes, depths)?),
+                None => None,
+            },
+            LensPlan::Pinhole | LensPlan::ImagePlane(_) => None,
+        };
+        let lens = plan.lens.build(image, focus);
+        Ok(Camera::new(plan.frame, plan.film, plan.sensor, lens))
+    }
+
+    /// Resolves `focus_at` / `focus_on` against the built primitives: the
+    /// focus distance.
+    fn autofocus(
+        &self,
+        camera: &Camera,
+        thin: &ThinPlan,
         focus: &FocusPlan,
         primitives: &Primitives,
         shapes: &[ShapeInfo],
         depths: &[(f32, f32)],
-    ) -> R<()> {
+    ) -> R<f32> {
         match focus {
             FocusPlan::At(px, key) => {
                 let ray = camera.chief_ray(*px + Vec2::splat(0.5));
                 let hit = primitives.intersect(&ray, f32::INFINITY).ok_or_else(|| {
                     self.err(key, format!("pixel [{}, {}] sees nothing: the ray from the lens centre through it hits no surface", px.x, px.y))
                 })?;
-                camera.focus_through(hit.p).map_err(|e| self.err(key, e))?;
+                thin.focus_through(&camera.frame, hit.p)
+                    .map_err(|e| self.err(key, e.to_string()))
             }
             FocusPlan::On(name, key) => {
                 let ids: Vec<usize> = shapes
@@ -529,11 +405,8 @@ impl Ctx {
                 if near.is_nan() || near <= 0.0 {
                     return Err(self.err(key, format!("shape '{name}' reaches behind the lens (nearest depth {near}); cannot focus on it")));
                 }
-                if let Lens::Thin { focus_distance, .. } = &mut camera.lens {
-                    *focus_distance = near;
-                }
+                Ok(near)
             }
         }
-        Ok(())
     }
 }

@@ -9,8 +9,10 @@ mod textures;
 mod values;
 
 use crate::camera::aperture::{Aperture, ImageAperture};
+use crate::camera::thin::ThinPlan;
 use crate::camera::{
-    Camera, CameraFrame, FULL_FRAME_HEIGHT_MM, FULL_FRAME_WIDTH_MM, Lens, LensOptions, Sensor,
+    Camera, CameraFrame, FULL_FRAME_HEIGHT_MM, FULL_FRAME_WIDTH_MM, Film, Lens, LensPlan, Pinhole,
+    Sensor,
 };
 use crate::geometry::Transform;
 use crate::geometry::mesh::{self, Mesh};
@@ -53,7 +55,7 @@ pub const MAX_DEPTH: i32 = 1024;
 
 /// A number for an error message: plain in [1e-4, 1e9), else in
 /// scientific notation (not 300 digits of 1e300).
-fn show(v: f64) -> String {
+pub(crate) fn show(v: f64) -> String {
     if v == 0.0 || (1e-4..1e9).contains(&v.abs()) || !v.is_finite() {
         format!("{v}")
     } else {
@@ -320,7 +322,7 @@ pub(crate) struct Ctx {
 }
 
 /// Autofocus requests, resolved once the primitives are built.
-enum FocusPlan {
+pub(crate) enum FocusPlan {
     /// `focus_at`: pixel `(x, y)` (its centre), and the key.
     At(Vec2, KeyPath),
     /// `focus_on`: a shape name, and the key.
@@ -328,18 +330,28 @@ enum FocusPlan {
 }
 
 /// A custom aperture image to load.
-struct ApertureImagePlan {
-    file: PathBuf,
-    key: KeyPath,
-    keep_exposure: bool,
+pub(crate) struct ApertureImagePlan {
+    pub(crate) file: PathBuf,
+    pub(crate) key: KeyPath,
+    /// Keep exposure 1 instead of the image's [`ImageAperture::exposure`].
+    pub(crate) keep_exposure: bool,
 }
 
-/// The validated camera and what it still needs from the assets and the
-/// primitives.
+/// A validated `[camera.lens] aperture`.
+pub(crate) enum ApertureSpec {
+    /// A shape, ready.
+    Shape(Aperture),
+    /// An image, loaded with the other assets.
+    Image(ApertureImagePlan),
+}
+
+/// The validated camera: frame, film and sensor, and the lens model with
+/// what it still needs from the assets and the primitives.
 struct CameraPlan {
-    camera: Camera,
-    focus: Option<FocusPlan>,
-    image: Option<ApertureImagePlan>,
+    frame: CameraFrame,
+    film: Film,
+    sensor: Sensor,
+    lens: LensPlan,
 }
 
 /// What validation produces: runtime values, plus the assets to load.
@@ -397,7 +409,7 @@ impl Ctx {
     fn validate(&self, d: &SceneDescription) -> R<Plan> {
         let mut settings = self.settings(d)?;
         let camera = self.camera(d, &settings)?;
-        self.image_plane_sampler(d, &camera.camera, &mut settings)?;
+        self.image_plane_sampler(d, &camera.lens, &mut settings)?;
         // Textures: named ones first, then anonymous constants.
         let root = KeyPath::root();
         let mut textures = Vec::new();
@@ -613,7 +625,7 @@ impl Ctx {
                 image_files.push((file.clone(), key.clone()));
             }
         }
-        if let Some(a) = &plan.camera.image {
+        if let Some(a) = plan.camera.lens.aperture_image() {
             image_files.push((a.file.clone(), a.key.clone()));
         }
         for l in &plan.lights {
@@ -685,21 +697,7 @@ impl Ctx {
                 },
             })
             .collect();
-        let CameraPlan {
-            mut camera,
-            focus,
-            image,
-        } = plan.camera;
-        if let Some(a) = image {
-            let img =
-                ImageAperture::new(&assets.images[&a.file]).map_err(|e| self.err(&a.key, e))?;
-            if !a.keep_exposure {
-                camera.options.exposure = img.exposure();
-            }
-            if let Lens::Thin { aperture, .. } = &mut camera.lens {
-                *aperture = Aperture::Image(Arc::new(img));
-            }
-        }
+        let aperture_image = self.aperture_image(&plan.camera, &assets)?;
         // The environment map takes its image by value: moved out of the
         // asset table when nothing else holds it (no copy of what can be
         // 0.8 GB), copied when a texture shares the file.
@@ -720,10 +718,11 @@ impl Ctx {
             })
             .collect();
         let assets = Assets { images, meshes };
+        let provisional = Self::provisional_camera(&plan.camera);
         let shape_depths: Vec<(f32, f32)> = plan
             .shapes
             .iter()
-            .map(|s| shapes::shape_depth_range(&camera, s, &assets))
+            .map(|s| shapes::shape_depth_range(&provisional, s, &assets))
             .collect();
         let mut builder = PrimitivesBuilder::new();
         let mut shapes = Vec::with_capacity(plan.shapes.len());
@@ -752,9 +751,13 @@ impl Ctx {
             shapes.push(s.info);
         }
         let primitives = builder.build();
-        if let Some(f) = focus {
-            self.autofocus(&mut camera, &f, &primitives, &shapes, &shape_depths)?;
-        }
+        let camera = self.build_camera(
+            plan.camera,
+            aperture_image,
+            &primitives,
+            &shapes,
+            &shape_depths,
+        )?;
         let scene = Scene::new(camera, primitives, shapes, plan.materials, textures, lights);
         Ok((scene, plan.settings, shape_depths))
     }
