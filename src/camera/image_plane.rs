@@ -247,3 +247,40 @@ impl ImagePlaneLens {
         Ok(Self::new(d, f, m, l.jitter.unwrap_or(true), film))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::camera::Lens;
+    use crate::scene::build::load_scene_text;
+
+    #[test]
+    fn image_plane_lens_from_a_desc_derives_its_grid_side() {
+        let l = load_scene_text(
+            "[camera]\nfov = 40\n[camera.lens]\nmodel = \"image-plane\"\nimage_plane_distance = 0.5\nfocus_distance = 2\naperture_pixels = 8\njitter = false\n[film]\nwidth = 40\nheight = 20\n",
+        )
+        .unwrap();
+        let cam = &l.scene.camera;
+        let Lens::ImagePlane(ip) = cam.lens() else {
+            panic!("not the image-plane model")
+        };
+        assert_eq!(
+            (
+                ip.image_plane_distance(),
+                ip.focus_distance(),
+                ip.aperture_pixels()
+            ),
+            (0.5, 2.0, 8.0)
+        );
+        assert!(!ip.jitter());
+        // m·d pixels of the image plane at z = 1: m·d·2·tan(fov/2)/height.
+        let want = 8.0 * 0.5 * (2.0 * 20f32.to_radians().tan() / 20.0);
+        assert!((ip.grid_side() - want).abs() < 1e-6 * want);
+        // The equivalent thin lens: side grid·f/(f − d), focused at f.
+        let eq = ip.equivalent_thin_lens();
+        let side = ip.grid_side() * 2.0 / 1.5;
+        assert!((eq.aperture_radius() * std::f32::consts::SQRT_2 - side).abs() < 1e-6);
+        assert_eq!(eq.focus_distance(), 2.0);
+        // The uniform grid picks the uniform sampler.
+        assert_eq!(l.settings.sampler.name(), "uniform");
+    }
+}

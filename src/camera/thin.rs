@@ -538,3 +538,98 @@ impl ThinPlan {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::camera::{Lens, LensModel};
+    use crate::scene::build::load_scene_text;
+
+    fn lens_scene(lens: &str) -> String {
+        format!(
+            "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 1]\n[camera.lens]\n{lens}\n[film]\nwidth = 32\nheight = 24\n"
+        )
+    }
+
+    fn error(lens: &str) -> String {
+        match load_scene_text(&lens_scene(lens)) {
+            Ok(_) => panic!("{lens}: accepted"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn thin_lens_from_a_desc_derives_its_constants() {
+        let l = load_scene_text(&lens_scene(
+            "focal_length_mm = 50\nf_number = 2\ncat_eye = 0.5\naspect = 0.5",
+        ))
+        .unwrap();
+        let cam = &l.scene.camera;
+        assert_eq!(cam.lens().model(), LensModel::Thin);
+        let Lens::Thin(t) = cam.lens() else {
+            unreachable!()
+        };
+        // f/(2N) = 50 mm / 4 in a scene in metres; focus at look_at (4).
+        assert!((t.aperture_radius() - 0.0125).abs() < 1e-7);
+        assert_eq!(t.focus_distance(), 4.0);
+        assert_eq!(t.options().cat_eye, 0.5);
+        assert_eq!(t.options().aspect, 0.5);
+        assert_eq!(t.options().exposure, 1.0);
+        assert_eq!(t.hinge_distance(), None);
+        // Reach: radius × max(aspect, 1) × the circle's unit radius.
+        assert_eq!(cam.lens_reach(), t.aperture_radius());
+    }
+
+    #[test]
+    fn tilt_gives_the_hinge_line_of_the_focal_length() {
+        let l = load_scene_text(&lens_scene(
+            "focal_length_mm = 50\nf_number = 2\ntilt_deg = [10, 0]",
+        ))
+        .unwrap();
+        let j = l.scene.camera.hinge_distance().unwrap();
+        // J = f/sin θ.
+        let want = 0.05 / 10f32.to_radians().sin();
+        assert!((j - want).abs() < 1e-5 * want, "{j} vs {want}");
+    }
+
+    #[test]
+    fn a_zero_aperture_is_a_pinhole() {
+        let l = load_scene_text(&lens_scene("model = \"thin\"\naperture_radius = 0")).unwrap();
+        assert_eq!(l.scene.camera.lens().model(), LensModel::Pinhole);
+    }
+
+    #[test]
+    fn keys_of_other_models_give_the_same_errors_as_before() {
+        assert_eq!(
+            error("model = \"thin\"\naperture_radius = 0.1\njitter = false"),
+            "<inline>:7:1: key 'camera.lens.jitter': only applies to model = \"image-plane\" (the lens model is \"thin\")"
+        );
+        assert_eq!(
+            error("model = \"pinhole\"\nfocus_distance = 3"),
+            "<inline>:6:1: key 'camera.lens.focus_distance': only applies to model = \"thin\""
+        );
+        assert_eq!(
+            error(
+                "model = \"image-plane\"\naperture_pixels = 4\nf_number = 2\naperture_radius = 1"
+            ),
+            "<inline>:7:1: key 'camera.lens.f_number': only applies to model = \"thin\""
+        );
+        assert_eq!(
+            error("model = \"image-plane\"\naperture_pixels = 4\naperture_radius = 1"),
+            "<inline>:7:1: key 'camera.lens.aperture_radius': does not apply to model = \"image-plane\" (its aperture is the square grid of aperture_pixels pixels on the image plane)"
+        );
+        assert_eq!(
+            error("model = \"zoom\""),
+            "<inline>:5:1: key 'camera.lens.model': unknown value 'zoom' (expected one of: pinhole, thin, image-plane)"
+        );
+    }
+
+    #[test]
+    fn model_names_round_trip() {
+        for m in LensModel::ALL {
+            assert_eq!(LensModel::from_name(m.name()), Some(m));
+            assert!(LensModel::NAMES.contains(&m.name()));
+        }
+        assert_eq!(LensModel::NAMES.len(), LensModel::ALL.len());
+        assert_eq!(LensModel::from_name("zoom"), None);
+    }
+}
