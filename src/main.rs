@@ -50,7 +50,7 @@ struct InfoArgs {
     #[arg(long, default_value_t = 1.0)]
     coc_px: f64,
     #[command(flatten)]
-    overrides: OverrideArgs,
+    overrides: Overrides,
 }
 
 #[derive(Args)]
@@ -66,7 +66,7 @@ struct RenderArgs {
     #[arg(short, long)]
     output: Option<PathBuf>,
     #[command(flatten)]
-    overrides: OverrideArgs,
+    overrides: Overrides,
     /// AOV layers, comma-separated: depth, distance, coc, focus, normal,
     /// albedo, spp (replaces the scene's [film] aovs; "" for none). A
     /// non-EXR output gets them in NAME.aovs.exr next to it.
@@ -80,93 +80,6 @@ struct RenderArgs {
     stats: bool,
 }
 
-#[derive(Args)]
-struct OverrideArgs {
-    /// Rays (camera samples) per pixel.
-    #[arg(long)]
-    spp: Option<i64>,
-    /// Image width, pixels.
-    #[arg(long)]
-    width: Option<i64>,
-    /// Image height, pixels.
-    #[arg(long)]
-    height: Option<i64>,
-    /// Random seed.
-    #[arg(long)]
-    seed: Option<i64>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    threads: Option<i64>,
-    /// Sampler: independent, stratified, uniform, sobol, zsobol.
-    #[arg(long)]
-    sampler: Option<String>,
-    /// Thin-lens aperture radius, world units.
-    #[arg(long, allow_negative_numbers = true)]
-    aperture_radius: Option<f64>,
-    /// Distance to the plane in focus along the view axis, world units.
-    #[arg(long, allow_negative_numbers = true)]
-    focus_distance: Option<f64>,
-    /// Lens model: pinhole, thin, image-plane (the classic image-plane
-    /// depth of field, docs/seed-model.md).
-    #[arg(long)]
-    lens_model: Option<String>,
-    /// Image-plane model: side of the square sampling grid, pixels (the
-    /// write-up's "aperture size").
-    #[arg(long, allow_negative_numbers = true)]
-    aperture_pixels: Option<f64>,
-    /// Image-plane model: distance from the eye to the image plane, world
-    /// units (default 1).
-    #[arg(long, allow_negative_numbers = true)]
-    image_plane_distance: Option<f64>,
-    /// Image-plane model: jitter the grid points (true, default) or use the
-    /// cell centres (false: uniform sampling, banded).
-    #[arg(long, value_name = "true|false")]
-    jitter: Option<bool>,
-    /// Thin-lens f-number (aperture radius = focal length / (2N)).
-    #[arg(long, allow_negative_numbers = true)]
-    f_number: Option<f64>,
-    /// Lens light sampling: connect the lens to the area lights for
-    /// cleaner bokeh of small bright lights (true, default) or lens
-    /// sampling alone (false).
-    #[arg(long, value_name = "true|false")]
-    lens_light_sampling: Option<bool>,
-    /// Autofocus on the surface seen through pixel X,Y.
-    #[arg(long, value_name = "X,Y", value_parser = parse_pixel, allow_negative_numbers = true)]
-    focus_at: Option<[f64; 2]>,
-}
-
-fn parse_pixel(s: &str) -> Result<[f64; 2], String> {
-    let (x, y) = s
-        .split_once(',')
-        .ok_or_else(|| format!("expected X,Y (got '{s}')"))?;
-    let p = |v: &str| v.trim().parse::<f64>().map_err(|e| format!("'{v}': {e}"));
-    Ok([p(x)?, p(y)?])
-}
-
-impl OverrideArgs {
-    fn to_overrides(&self) -> Overrides {
-        Overrides {
-            spp: self.spp,
-            width: self.width,
-            height: self.height,
-            seed: self.seed,
-            threads: self.threads,
-            sampler: self.sampler.clone(),
-            aperture_radius: self.aperture_radius,
-            focus_distance: self.focus_distance,
-            f_number: self.f_number,
-            focus_at: self.focus_at,
-            lens_model: self.lens_model.clone(),
-            aperture_pixels: self.aperture_pixels,
-            image_plane_distance: self.image_plane_distance,
-            jitter: self.jitter,
-            lens_light_sampling: self.lens_light_sampling,
-            // Set by `render --aov`.
-            aovs: None,
-        }
-    }
-}
-
 /// Exit code for bad input (scene, flags, assets).
 const EXIT_BAD_INPUT: u8 = 2;
 /// Exit code for failures while rendering or writing.
@@ -178,7 +91,7 @@ fn main() -> ExitCode {
         Command::Render(args) => cmd_render(*args),
         Command::Check { scene } => cmd_check(&scene),
         Command::Converge(args) => cmd_converge(*args),
-        Command::Info(a) => cmd_info(&a.scene, a.coc_px, &a.overrides.to_overrides()),
+        Command::Info(a) => cmd_info(&a.scene, a.coc_px, &a.overrides),
     }
 }
 
@@ -233,7 +146,7 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
         return ExitCode::from(EXIT_BAD_INPUT);
     }
     let t_load = Instant::now();
-    let mut overrides = args.overrides.to_overrides();
+    let mut overrides = args.overrides.clone();
     if let Some(l) = &args.aov {
         match dofray::tools::converge::list_items(l) {
             Ok(items) => overrides.aovs = Some(items.iter().map(|s| s.to_string()).collect()),
@@ -252,7 +165,10 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     };
     let load_seconds = t_load.elapsed().as_secs_f64();
     let LoadedScene {
-        scene, settings, ..
+        scene,
+        settings,
+        warnings,
+        ..
     } = loaded;
     if !settings.aovs.is_empty()
         && !aov::is_exr(&output)
@@ -260,6 +176,11 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     {
         eprintln!("error: {e} (the AOV layers of a non-EXR output go there)");
         return ExitCode::from(EXIT_BAD_INPUT);
+    }
+    if !args.quiet {
+        for w in &warnings {
+            eprintln!("warning: {w}");
+        }
     }
     if !args.quiet
         && let Some(a) = settings.sampler.advice(settings.spp)
@@ -361,6 +282,9 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
 fn cmd_check(path: &Path) -> ExitCode {
     match scene_build::load_scene_file(path, &Overrides::default()) {
         Ok(l) => {
+            for w in &l.warnings {
+                eprintln!("warning: {w}");
+            }
             let s = &l.settings;
             let st = l.scene.primitives.stats();
             println!("{}: OK", path.display());

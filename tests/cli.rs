@@ -536,3 +536,38 @@ fn help_for_every_subcommand() {
         assert!(String::from_utf8_lossy(&r.stdout).contains("Usage"));
     }
 }
+
+#[test]
+fn an_empty_scene_renders_black_with_a_warning() {
+    let d = temp_dir("empty");
+    let scene = d.join("empty.toml");
+    std::fs::write(&scene, "").unwrap();
+    let out = d.join("empty.png");
+    let r = bin()
+        .args([
+            "render", "--width", "8", "--height", "6", "--spp", "1", "-o",
+        ])
+        .arg(&out)
+        .arg(&scene)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert_eq!(png_size(&out), (8, 6));
+    assert!(err.contains("warning: the scene has no shapes"), "{err}");
+    assert!(err.contains("warning: the scene has no lights"), "{err}");
+    // `check` says it too; `--quiet` silences the render's warnings.
+    let r = bin().arg("check").arg(&scene).output().unwrap();
+    assert!(r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("warning: the scene has no lights"));
+    let r = bin()
+        .args([
+            "render", "-q", "--width", "8", "--height", "6", "--spp", "1", "-o",
+        ])
+        .arg(&out)
+        .arg(&scene)
+        .output()
+        .unwrap();
+    assert!(r.status.success());
+    assert_eq!(String::from_utf8_lossy(&r.stderr), "");
+}

@@ -3,6 +3,7 @@
 
 pub mod build;
 pub mod file;
+pub mod overrides;
 
 use crate::camera::Camera;
 use crate::geometry::shapes::Primitives;

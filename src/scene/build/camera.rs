@@ -103,9 +103,7 @@ impl Ctx {
                     "cat_eye",
                     "tilt_deg",
                 ] {
-                    if self.locator.keys(&lp).iter().any(|x| x == k)
-                        || self.overridden.iter().any(|(o, _)| o.ends_with(k))
-                    {
+                    if self.lens_key_given(&lp, k) {
                         return Err(self.err(&lp.key(k), "only applies to model = \"thin\""));
                     }
                 }
@@ -229,14 +227,6 @@ impl Ctx {
             focus,
             image,
         })
-    }
-
-    /// Whether `[camera.lens] key` is given in the file or on the command
-    /// line.
-    pub(super) fn lens_key_given(&self, lp: &KeyPath, key: &str) -> bool {
-        let full = lp.key(key).to_string();
-        self.locator.keys(lp).iter().any(|x| x == key)
-            || self.overridden.iter().any(|(o, _)| *o == full)
     }
 
     /// The image-plane keys belong to `model = "image-plane"` only.

@@ -3,10 +3,18 @@
 //! then loading of heavy assets (meshes, images), then assembly.
 
 mod camera;
+mod lights;
+mod materials;
 mod settings;
 mod shapes;
 mod textures;
 mod values;
+mod warnings;
+
+use lights::LightPlan;
+use materials::MaterialTable;
+use textures::TexturePlan;
+use values::{Kind, Origin};
 
 use crate::camera::aperture::{Aperture, ImageAperture};
 use crate::camera::{
@@ -24,6 +32,8 @@ use crate::scene::file::{
     self as scene_file, AdaptiveDesc, ApertureDesc, ColorOrTexture, ColorValue, KeyPath, Locator,
     ScaleValue, SceneDescription,
 };
+use crate::scene::overrides::FlagKeys;
+pub use crate::scene::overrides::Overrides;
 use crate::scene::{Scene, ShapeInfo};
 use crate::shading::light::{EnvMap, Environment, Light};
 use crate::shading::material::Material;
@@ -89,47 +99,19 @@ impl fmt::Display for SceneError {
 
 impl std::error::Error for SceneError {}
 
-/// Values given on the command line; they replace the file's.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Overrides {
-    pub spp: Option<i64>,
-    pub width: Option<i64>,
-    pub height: Option<i64>,
-    pub seed: Option<i64>,
-    pub threads: Option<i64>,
-    pub sampler: Option<String>,
-    /// World units.
-    pub aperture_radius: Option<f64>,
-    /// World units along the view axis.
-    pub focus_distance: Option<f64>,
-    /// AOV names (`--aov depth,coc`); replaces `[film] aovs`.
-    pub aovs: Option<Vec<String>>,
-    /// f-number (replaces the file's aperture_radius / f_number).
-    pub f_number: Option<f64>,
-    /// Autofocus pixel `[x, y]` (replaces the file's focus_distance /
-    /// focus_at / focus_on).
-    pub focus_at: Option<[f64; 2]>,
-    /// `--lens-model`: `pinhole`, `thin`, `image-plane`.
-    pub lens_model: Option<String>,
-    /// `--aperture-pixels`: image-plane grid side, pixels.
-    pub aperture_pixels: Option<f64>,
-    /// `--image-plane-distance`: world units.
-    pub image_plane_distance: Option<f64>,
-    /// `--jitter`: image-plane grid jittered or uniform.
-    pub jitter: Option<bool>,
-    /// `--lens-light-sampling`.
-    pub lens_light_sampling: Option<bool>,
-}
-
 /// A scene ready to render, with its settings.
 pub struct LoadedScene {
     pub scene: Scene,
     pub settings: Settings,
+    /// The file's values with the command-line overrides laid over them.
     pub description: SceneDescription,
     /// For each shape, its nearest and farthest view-axis depth (camera
     /// space z, world units): exact for spheres, quads and meshes (over
     /// their vertices).
     pub shape_depths: Vec<(f32, f32)>,
+    /// Why the image will be black or empty, if it will (no shapes, no
+    /// lights, ...): the scene is valid and renders; print these.
+    pub warnings: Vec<String>,
 }
 
 /// Reads and builds a scene file. Relative asset paths are relative to the
@@ -187,7 +169,7 @@ pub fn load_scene_str(
     overrides: &Overrides,
 ) -> Result<LoadedScene, SceneError> {
     let locator = Locator::new(text);
-    let mut desc = scene_file::parse(text).map_err(|e| SceneError {
+    let file_desc = scene_file::parse(text).map_err(|e| SceneError {
         file: file.to_path_buf(),
         position: e.span.clone().map(|s| locator.line_col(s.start)),
         // Type errors come with a position only: name the key there.
@@ -197,126 +179,32 @@ pub fn load_scene_str(
             .map(|k| k.to_string()),
         message: e.message,
     })?;
-    let overridden = apply_overrides(&mut desc, overrides);
+    let (desc, flags) = overrides.layer(&file_desc);
     let cx = Ctx {
         file: file.to_path_buf(),
         base_dir: base_dir.to_path_buf(),
         locator,
-        overridden,
+        flags,
     };
     let plan = cx.validate(&desc)?;
     let assets = cx.load_assets(&plan)?;
     let (scene, settings, shape_depths) = cx.assemble(plan, assets)?;
+    let warnings = warnings::scene_warnings(&scene, &settings, &shape_depths, &desc);
     Ok(LoadedScene {
         scene,
         settings,
         description: desc,
         shape_depths,
+        warnings,
     })
-}
-
-/// Applies overrides; returns the key paths they replaced with the flag
-/// that did it.
-fn apply_overrides(d: &mut SceneDescription, o: &Overrides) -> Vec<(String, &'static str)> {
-    let mut out = Vec::new();
-    macro_rules! set {
-        ($src:expr, $dst:expr, $key:literal, $flag:literal) => {
-            if let Some(v) = $src.clone() {
-                $dst = Some(v);
-                out.push(($key.to_string(), $flag));
-            }
-        };
-    }
-    set!(o.spp, d.render.spp, "render.spp", "--spp");
-    set!(o.seed, d.render.seed, "render.seed", "--seed");
-    set!(o.threads, d.render.threads, "render.threads", "--threads");
-    set!(o.sampler, d.render.sampler, "render.sampler", "--sampler");
-    set!(
-        o.lens_light_sampling,
-        d.render.lens_light_sampling,
-        "render.lens_light_sampling",
-        "--lens-light-sampling"
-    );
-    set!(o.width, d.film.width, "film.width", "--width");
-    set!(o.height, d.film.height, "film.height", "--height");
-    set!(o.aovs, d.film.aovs, "film.aovs", "--aov");
-    if o.aperture_radius.is_some()
-        || o.focus_distance.is_some()
-        || o.f_number.is_some()
-        || o.focus_at.is_some()
-    {
-        let cam = d.camera.get_or_insert_with(Default::default);
-        // A flag replaces the file's equivalent keys.
-        if o.aperture_radius.is_some() {
-            cam.lens.f_number = None;
-        }
-        if o.f_number.is_some() {
-            cam.lens.aperture_radius = None;
-        }
-        if o.focus_distance.is_some() || o.focus_at.is_some() {
-            cam.lens.focus_distance = None;
-            cam.lens.focus_at = None;
-            cam.lens.focus_on = None;
-        }
-        set!(
-            o.f_number,
-            cam.lens.f_number,
-            "camera.lens.f_number",
-            "--f-number"
-        );
-        set!(
-            o.focus_at,
-            cam.lens.focus_at,
-            "camera.lens.focus_at",
-            "--focus-at"
-        );
-        set!(
-            o.aperture_radius,
-            cam.lens.aperture_radius,
-            "camera.lens.aperture_radius",
-            "--aperture-radius"
-        );
-        set!(
-            o.focus_distance,
-            cam.lens.focus_distance,
-            "camera.lens.focus_distance",
-            "--focus-distance"
-        );
-    }
-    if o.lens_model.is_some()
-        || o.aperture_pixels.is_some()
-        || o.image_plane_distance.is_some()
-        || o.jitter.is_some()
-    {
-        let cam = d.camera.get_or_insert_with(Default::default);
-        set!(
-            o.lens_model,
-            cam.lens.model,
-            "camera.lens.model",
-            "--lens-model"
-        );
-        set!(
-            o.aperture_pixels,
-            cam.lens.aperture_pixels,
-            "camera.lens.aperture_pixels",
-            "--aperture-pixels"
-        );
-        set!(
-            o.image_plane_distance,
-            cam.lens.image_plane_distance,
-            "camera.lens.image_plane_distance",
-            "--image-plane-distance"
-        );
-        set!(o.jitter, cam.lens.jitter, "camera.lens.jitter", "--jitter");
-    }
-    out
 }
 
 pub(crate) struct Ctx {
     file: PathBuf,
     base_dir: PathBuf,
     locator: Locator,
-    overridden: Vec<(String, &'static str)>,
+    /// Which keys the command line gave ([`Ctx::origin`] asks it).
+    flags: FlagKeys,
 }
 
 /// Autofocus requests, resolved once the primitives are built.
@@ -352,15 +240,6 @@ struct Plan {
     lights: Vec<LightPlan>,
 }
 
-enum TexturePlan {
-    Ready(Texture),
-    Image {
-        file: PathBuf,
-        key: KeyPath,
-        scale: Vec2,
-    },
-}
-
 enum ShapeKind {
     Sphere { center: Vec3, radius: f32 },
     Quad { corner: Vec3, u: Vec3, v: Vec3 },
@@ -375,14 +254,6 @@ struct ShapePlan {
     key: KeyPath,
 }
 
-enum LightPlan {
-    Ready(Light),
-    Environment {
-        radiance: Vec3,
-        map: Option<(PathBuf, KeyPath)>,
-    },
-}
-
 struct Assets {
     images: HashMap<PathBuf, Arc<RgbImage>>,
     meshes: HashMap<PathBuf, Arc<Mesh>>,
@@ -394,121 +265,18 @@ pub(crate) type R<T> = Result<T, SceneError>;
 type Assembled = (Scene, Settings, Vec<(f32, f32)>);
 
 impl Ctx {
+    /// Every table checked, in the order errors are reported: settings,
+    /// camera, textures, materials, shapes, lights.
     fn validate(&self, d: &SceneDescription) -> R<Plan> {
         let mut settings = self.settings(d)?;
         let camera = self.camera(d, &settings)?;
         self.image_plane_sampler(d, &camera.camera, &mut settings)?;
-        // Textures: named ones first, then anonymous constants.
         let root = KeyPath::root();
-        let mut textures = Vec::new();
-        let mut tex_ids = HashMap::new();
-        for (name, t) in &d.textures {
-            let path = root.key("textures").key(name);
-            tex_ids.insert(name.clone(), textures.len() as u32);
-            textures.push(self.texture(&path, t)?);
-        }
-        let color_tex =
-            |path: &KeyPath, c: &ColorOrTexture, textures: &mut Vec<TexturePlan>| -> R<u32> {
-                let v = match c {
-                    ColorOrTexture::Texture(name) => {
-                        return tex_ids.get(name).copied().ok_or_else(|| {
-                            self.err(
-                                path,
-                                format!(
-                                    "unknown texture '{name}' (textures defined: {})",
-                                    list(d.textures.keys())
-                                ),
-                            )
-                        });
-                    }
-                    ColorOrTexture::Grey(g) => self.color(path, &ColorValue::Grey(*g))?,
-                    ColorOrTexture::Rgb(c) => self.color(path, &ColorValue::Rgb(*c))?,
-                };
-                textures.push(TexturePlan::Ready(Texture::Constant(v)));
-                Ok(textures.len() as u32 - 1)
-            };
-        let mut materials = Vec::new();
-        let mut mat_ids = HashMap::new();
-        for (name, m) in &d.materials {
-            let path = root.key("materials").key(name);
-            let kind = self.required(&path.key("type"), &m.kind, "a material")?;
-            let kind = self.choice(
-                &path.key("type"),
-                kind,
-                &[
-                    "diffuse",
-                    "mirror",
-                    "conductor",
-                    "dielectric",
-                    "glass",
-                    "emissive",
-                ],
-            )?;
-            let mat = match kind {
-                "diffuse" => {
-                    self.only_keys(&path, kind, &["albedo"])?;
-                    let a = m.albedo.clone().unwrap_or(ColorOrTexture::Grey(0.5));
-                    self.at_most_one(&path.key("albedo"), &a)?;
-                    Material::Diffuse {
-                        albedo: color_tex(&path.key("albedo"), &a, &mut textures)?,
-                    }
-                }
-                "mirror" | "conductor" => {
-                    self.only_keys(&path, kind, &["reflectance"])?;
-                    let r = m.reflectance.clone().unwrap_or(ColorOrTexture::Grey(1.0));
-                    self.at_most_one(&path.key("reflectance"), &r)?;
-                    Material::Conductor {
-                        reflectance: color_tex(&path.key("reflectance"), &r, &mut textures)?,
-                    }
-                }
-                "dielectric" | "glass" => {
-                    self.only_keys(&path, kind, &["ior"])?;
-                    let ior = self.positive(&path.key("ior"), m.ior.unwrap_or(1.5))?;
-                    if ior == 1.0 || ior > 10.0 {
-                        return Err(self.err(
-                            &path.key("ior"),
-                            format!("must be in (0, 10] and not 1 (got {ior})"),
-                        ));
-                    }
-                    Material::Dielectric { ior }
-                }
-                _ => {
-                    self.only_keys(&path, kind, &["radiance"])?;
-                    let r =
-                        self.required(&path.key("radiance"), &m.radiance, "an emissive material")?;
-                    // Light sampling evaluates the emission at a world-space
-                    // point with no surface parameterization, so only
-                    // textures that depend on the world position alone are
-                    // consistent between light sampling and BSDF sampling.
-                    if let ColorOrTexture::Texture(name) = r {
-                        let world_only = match d.textures.get(name) {
-                            Some(t) => match t.kind.as_deref() {
-                                Some("constant") => true,
-                                Some("solid_checker" | "marble" | "wood") => {
-                                    t.space.as_deref().unwrap_or("world") == "world"
-                                }
-                                _ => false,
-                            },
-                            None => true, // reported as unknown below
-                        };
-                        if !world_only {
-                            return Err(self.err(
-                                &path.key("radiance"),
-                                format!(
-                                    "texture '{name}' cannot drive an emitter: emissive radiance takes a colour, \
-                                     a constant texture, or a solid texture in world space"
-                                ),
-                            ));
-                        }
-                    }
-                    Material::Emissive {
-                        radiance: color_tex(&path.key("radiance"), r, &mut textures)?,
-                    }
-                }
-            };
-            mat_ids.insert(name.clone(), materials.len() as u32);
-            materials.push(mat);
-        }
+        let mut textures = self.textures(d)?;
+        let MaterialTable {
+            materials,
+            ids: mat_ids,
+        } = self.materials(d, &mut textures)?;
         let mut shapes = Vec::new();
         for (i, s) in d.shapes.iter().enumerate() {
             let path = root.key("shapes").index(i);
@@ -530,73 +298,11 @@ impl Ctx {
             }
             shapes.push(self.shape(&path, s, &mat_ids, d)?);
         }
-        let mut lights = Vec::new();
-        let mut env_seen = false;
-        for (i, l) in d.lights.iter().enumerate() {
-            let path = root.key("lights").index(i);
-            let kind = self.required(&path.key("type"), &l.kind, "a light")?;
-            let kind = self.choice(
-                &path.key("type"),
-                kind,
-                &["point", "directional", "environment"],
-            )?;
-            let lp = match kind {
-                "point" => {
-                    self.only_keys(&path, kind, &["position", "intensity"])?;
-                    let p = self.required(&path.key("position"), &l.position, "a point light")?;
-                    let i = self.required(&path.key("intensity"), &l.intensity, "a point light")?;
-                    let position = self.vec3(&path.key("position"), *p)?;
-                    self.in_world(&path.key("position"), [position])?;
-                    LightPlan::Ready(Light::Point {
-                        position,
-                        intensity: self.color(&path.key("intensity"), i)?,
-                    })
-                }
-                "directional" => {
-                    self.only_keys(&path, kind, &["direction", "irradiance"])?;
-                    let dir =
-                        self.required(&path.key("direction"), &l.direction, "a directional light")?;
-                    let e = self.required(
-                        &path.key("irradiance"),
-                        &l.irradiance,
-                        "a directional light",
-                    )?;
-                    let dir = self.vec3(&path.key("direction"), *dir)?;
-                    let Some(direction) = dir.try_normalize() else {
-                        return Err(self.err(&path.key("direction"), "must not be the zero vector"));
-                    };
-                    LightPlan::Ready(Light::Directional {
-                        direction,
-                        irradiance: self.color(&path.key("irradiance"), e)?,
-                    })
-                }
-                _ => {
-                    self.only_keys(&path, kind, &["radiance", "map"])?;
-                    if env_seen {
-                        return Err(
-                            self.err(&path.key("type"), "only one environment light is allowed")
-                        );
-                    }
-                    env_seen = true;
-                    let radiance = match &l.radiance {
-                        Some(c) => self.color(&path.key("radiance"), c)?,
-                        None => Vec3::ONE,
-                    };
-                    LightPlan::Environment {
-                        radiance,
-                        map: l
-                            .map
-                            .as_ref()
-                            .map(|m| (self.asset_path(m), path.key("map"))),
-                    }
-                }
-            };
-            lights.push(lp);
-        }
+        let lights = self.lights(d)?;
         Ok(Plan {
             settings,
             camera,
-            textures,
+            textures: textures.plans,
             materials,
             shapes,
             lights,
@@ -677,13 +383,7 @@ impl Ctx {
         let textures = plan
             .textures
             .into_iter()
-            .map(|t| match t {
-                TexturePlan::Ready(t) => t,
-                TexturePlan::Image { file, scale, .. } => Texture::Image {
-                    image: assets.images[&file].clone(),
-                    scale,
-                },
-            })
+            .map(|t| t.finish(&assets.images))
             .collect();
         let CameraPlan {
             mut camera,
@@ -700,24 +400,11 @@ impl Ctx {
                 *aperture = Aperture::Image(Arc::new(img));
             }
         }
-        // The environment map takes its image by value: moved out of the
-        // asset table when nothing else holds it (no copy of what can be
-        // 0.8 GB), copied when a texture shares the file.
         let Assets { mut images, meshes } = assets;
         let lights = plan
             .lights
             .into_iter()
-            .map(|l| match l {
-                LightPlan::Ready(l) => l,
-                LightPlan::Environment { radiance, map } => Light::Environment(Environment {
-                    radiance,
-                    map: map.and_then(|(f, _)| images.remove(&f)).map(|img| {
-                        Arc::new(EnvMap::new(
-                            Arc::try_unwrap(img).unwrap_or_else(|shared| (*shared).clone()),
-                        ))
-                    }),
-                }),
-            })
+            .map(|l| l.finish(&mut images))
             .collect();
         let assets = Assets { images, meshes };
         let shape_depths: Vec<(f32, f32)> = plan

@@ -3,12 +3,76 @@
 
 use super::*;
 
+/// `[film] filter`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum FilterKind {
+    Box,
+    Gaussian,
+}
+
+impl Kind for FilterKind {
+    const NAMES: &'static [&'static str] = &["box", "gaussian"];
+
+    fn from_name(name: &str) -> Option<Self> {
+        Some(match name {
+            "box" => Self::Box,
+            "gaussian" => Self::Gaussian,
+            _ => return None,
+        })
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Box => "box",
+            Self::Gaussian => "gaussian",
+        }
+    }
+}
+
 impl Ctx {
+    /// `[film]` and `[render]`, checked in the order errors are reported.
     pub(super) fn settings(&self, d: &SceneDescription) -> R<Settings> {
-        let root = KeyPath::root();
-        let film = root.key("film");
-        let render = root.key("render");
+        let render = KeyPath::root().key("render");
         let mut s = Settings::default();
+        (s.width, s.height) = self.image_size(d, (s.width, s.height))?;
+        s.filter = self.filter(d)?;
+        self.counts(d, &mut s)?;
+        if let Some(name) = &d.render.sampler {
+            s.sampler = SamplerKind::from_name(name).ok_or_else(|| {
+                self.err(
+                    &render.key("sampler"),
+                    format!(
+                        "unknown sampler '{name}' (expected one of: {})",
+                        SamplerKind::NAMES.join(", ")
+                    ),
+                )
+            })?;
+        }
+        s.aovs = self.aovs(
+            &KeyPath::root().key("film").key("aovs"),
+            d.film.aovs.as_deref(),
+        )?;
+        if let Some(on) = d.render.lens_light_sampling {
+            s.lens_light_sampling = on;
+        }
+        if let Some(a) = &d.render.adaptive {
+            let adaptive = self.adaptive(&render.key("adaptive"), a)?;
+            if d.render.spp.is_some() {
+                return Err(self.err(
+                    &render.key("spp"),
+                    "has no effect with render.adaptive (each pixel takes between adaptive.min_spp and adaptive.max_spp samples)",
+                ));
+            }
+            s.spp = adaptive.max_spp;
+            s.adaptive = Some(adaptive);
+        }
+        Ok(s)
+    }
+
+    /// `[film] width, height`: each 1 to [`MAX_IMAGE_SIDE`], together at
+    /// most [`MAX_IMAGE_PIXELS`]; `default` when absent.
+    fn image_size(&self, d: &SceneDescription, default: (u32, u32)) -> R<(u32, u32)> {
+        let film = KeyPath::root().key("film");
         let side = |key: &str, v: Option<i64>, default: u32| -> R<u32> {
             match v {
                 None => Ok(default),
@@ -19,20 +83,27 @@ impl Ctx {
                 )),
             }
         };
-        s.width = side("width", d.film.width, s.width)?;
-        s.height = side("height", d.film.height, s.height)?;
-        if s.width as i64 * s.height as i64 > MAX_IMAGE_PIXELS {
+        let width = side("width", d.film.width, default.0)?;
+        let height = side("height", d.film.height, default.1)?;
+        if width as i64 * height as i64 > MAX_IMAGE_PIXELS {
             return Err(self.err(
                 &film.key("width"),
                 format!(
-                    "image of {}×{} pixels is larger than the limit of {MAX_IMAGE_PIXELS} pixels",
-                    s.width, s.height
+                    "image of {width}×{height} pixels is larger than the limit of {MAX_IMAGE_PIXELS} pixels"
                 ),
             ));
         }
+        Ok((width, height))
+    }
+
+    /// `[film] filter` (default box) and, for the gaussian,
+    /// `filter_sigma` (default 0.5 pixels) and `filter_radius` (default
+    /// 3·sigma).
+    fn filter(&self, d: &SceneDescription) -> R<Filter> {
+        let film = KeyPath::root().key("film");
         let filter = d.film.filter.as_deref().unwrap_or("box");
-        s.filter = match self.choice(&film.key("filter"), filter, &["box", "gaussian"])? {
-            "box" => {
+        Ok(match self.kind(&film.key("filter"), filter)? {
+            FilterKind::Box => {
                 for k in ["filter_sigma", "filter_radius"] {
                     if self.locator.keys(&film).iter().any(|x| x == k) {
                         return Err(self.err(&film.key(k), "only applies to filter = \"gaussian\""));
@@ -40,7 +111,7 @@ impl Ctx {
                 }
                 Filter::Box
             }
-            _ => {
+            FilterKind::Gaussian => {
                 let sigma = self.positive(
                     &film.key("filter_sigma"),
                     d.film.filter_sigma.unwrap_or(0.5),
@@ -51,7 +122,13 @@ impl Ctx {
                 )?;
                 Filter::Gaussian { sigma, radius }
             }
-        };
+        })
+    }
+
+    /// `[render] spp`, `max_depth`, `seed`, `threads`, each within its
+    /// range.
+    fn counts(&self, d: &SceneDescription, s: &mut Settings) -> R<()> {
+        let render = KeyPath::root().key("render");
         if let Some(spp) = d.render.spp {
             if !(1..=MAX_SPP).contains(&spp) {
                 return Err(self.err(
@@ -88,39 +165,13 @@ impl Ctx {
             }
             s.threads = Some(t as usize);
         }
-        if let Some(name) = &d.render.sampler {
-            s.sampler = SamplerKind::from_name(name).ok_or_else(|| {
-                self.err(
-                    &render.key("sampler"),
-                    format!(
-                        "unknown sampler '{name}' (expected one of: {})",
-                        SamplerKind::NAMES.join(", ")
-                    ),
-                )
-            })?;
-        }
-        s.aovs = self.aovs(&film.key("aovs"), d.film.aovs.as_deref())?;
-        if let Some(on) = d.render.lens_light_sampling {
-            s.lens_light_sampling = on;
-        }
-        if let Some(a) = &d.render.adaptive {
-            let adaptive = self.adaptive(&render.key("adaptive"), a)?;
-            if d.render.spp.is_some() {
-                return Err(self.err(
-                    &render.key("spp"),
-                    "has no effect with render.adaptive (each pixel takes between adaptive.min_spp and adaptive.max_spp samples)",
-                ));
-            }
-            s.spp = adaptive.max_spp;
-            s.adaptive = Some(adaptive);
-        }
-        Ok(s)
+        Ok(())
     }
 
     /// `[film] aovs`: known names, no repeats.
     pub(super) fn aovs(&self, path: &KeyPath, names: Option<&[String]>) -> R<Vec<Aov>> {
         // A list given by --aov has no position in the file.
-        let from_cli = self.overridden.iter().any(|(k, _)| *k == path.to_string());
+        let from_cli = matches!(self.origin(path), Origin::Flag(_));
         let mut out = Vec::new();
         for (i, name) in names.unwrap_or_default().iter().enumerate() {
             let item = if from_cli {

@@ -1,90 +1,361 @@
-//! `[textures.NAME]`.
+//! `[textures.NAME]`: the texture kinds, each with its keys and defaults,
+//! and the scene's texture table (named textures first, then the constant
+//! textures that plain colours of materials become).
 
 use super::*;
+use crate::scene::file::TextureDesc;
+use crate::shading::material::TextureId;
+use std::collections::BTreeMap;
+
+/// The `type` of a texture.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum TextureKind {
+    Constant,
+    Checker,
+    SolidChecker,
+    Image,
+    Marble,
+    Wood,
+}
+
+impl Kind for TextureKind {
+    const NAMES: &'static [&'static str] = &[
+        "constant",
+        "checker",
+        "solid_checker",
+        "image",
+        "marble",
+        "wood",
+    ];
+
+    fn from_name(name: &str) -> Option<Self> {
+        Some(match name {
+            "constant" => Self::Constant,
+            "checker" => Self::Checker,
+            "solid_checker" => Self::SolidChecker,
+            "image" => Self::Image,
+            "marble" => Self::Marble,
+            "wood" => Self::Wood,
+            _ => return None,
+        })
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Constant => "constant",
+            Self::Checker => "checker",
+            Self::SolidChecker => "solid_checker",
+            Self::Image => "image",
+            Self::Marble => "marble",
+            Self::Wood => "wood",
+        }
+    }
+}
+
+impl TextureKind {
+    /// The keys a texture of this kind takes besides `type`.
+    pub(super) fn keys(self) -> &'static [&'static str] {
+        match self {
+            Self::Constant => &["color"],
+            Self::Checker => &["even", "odd", "scale"],
+            Self::SolidChecker => &["even", "odd", "scale", "space"],
+            Self::Image => &["file", "uv_scale"],
+            Self::Marble | Self::Wood => &["a", "b", "scale", "turbulence", "space"],
+        }
+    }
+
+    /// Whether a texture of this kind in `space` depends on the world
+    /// position alone (what an emitter's radiance needs: light sampling
+    /// evaluates it with no surface parameterization).
+    pub(super) fn world_only(self, space: SolidSpace) -> bool {
+        match self {
+            Self::Constant => true,
+            Self::SolidChecker | Self::Marble | Self::Wood => space == SolidSpace::World,
+            Self::Checker | Self::Image => false,
+        }
+    }
+}
+
+/// `space = "world" | "object"` of a solid texture.
+impl Kind for SolidSpace {
+    const NAMES: &'static [&'static str] = &["world", "object"];
+
+    fn from_name(name: &str) -> Option<Self> {
+        Some(match name {
+            "world" => Self::World,
+            "object" => Self::Object,
+            _ => return None,
+        })
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::World => "world",
+            Self::Object => "object",
+        }
+    }
+}
+
+/// A texture as validated: ready, or waiting for its image.
+pub(super) enum TexturePlan {
+    Ready(Texture),
+    Image {
+        file: PathBuf,
+        key: KeyPath,
+        scale: Vec2,
+    },
+}
+
+impl TexturePlan {
+    /// The texture, its image (if any) taken from the loaded ones.
+    pub(super) fn finish(self, images: &HashMap<PathBuf, Arc<RgbImage>>) -> Texture {
+        match self {
+            TexturePlan::Ready(t) => t,
+            TexturePlan::Image { file, scale, .. } => Texture::Image {
+                image: images[&file].clone(),
+                scale,
+            },
+        }
+    }
+}
+
+/// The scene's textures: the named ones (ids in name order), then one
+/// constant per plain colour a material gives.
+pub(super) struct TextureTable<'d> {
+    pub(super) plans: Vec<TexturePlan>,
+    ids: HashMap<&'d str, TextureId>,
+    named: &'d BTreeMap<String, TextureDesc>,
+}
+
+impl<'d> TextureTable<'d> {
+    /// The texture a colour key gives: the named texture, or a new
+    /// constant one.
+    pub(super) fn color_or_texture(
+        &mut self,
+        cx: &Ctx,
+        path: &KeyPath,
+        c: &ColorOrTexture,
+    ) -> R<TextureId> {
+        let v = match c {
+            ColorOrTexture::Texture(name) => {
+                return self.ids.get(name.as_str()).copied().ok_or_else(|| {
+                    cx.err(
+                        path,
+                        format!(
+                            "unknown texture '{name}' (textures defined: {})",
+                            list(self.named.keys())
+                        ),
+                    )
+                });
+            }
+            ColorOrTexture::Grey(g) => cx.color(path, &ColorValue::Grey(*g))?,
+            ColorOrTexture::Rgb(c) => cx.color(path, &ColorValue::Rgb(*c))?,
+        };
+        self.plans.push(TexturePlan::Ready(Texture::Constant(v)));
+        Ok(self.plans.len() as u32 - 1)
+    }
+
+    /// Whether the texture named `name` depends on the world position
+    /// alone (see [`TextureKind::world_only`]); an unknown name is
+    /// reported where it is resolved, so it passes here.
+    pub(super) fn world_only(&self, name: &str) -> bool {
+        let Some(t) = self.named.get(name) else {
+            return true;
+        };
+        // Named textures are validated before any material reads them.
+        let kind = t.kind.as_deref().and_then(TextureKind::from_name);
+        let space = SolidSpace::from_name(t.space.as_deref().unwrap_or("world"));
+        match (kind, space) {
+            (Some(k), Some(s)) => k.world_only(s),
+            _ => false,
+        }
+    }
+}
 
 impl Ctx {
-    pub(super) fn texture(&self, path: &KeyPath, t: &scene_file::TextureDesc) -> R<TexturePlan> {
-        let kind = self.required(&path.key("type"), &t.kind, "a texture")?;
-        let kind = self.choice(
-            &path.key("type"),
-            kind,
-            &[
-                "constant",
-                "checker",
-                "solid_checker",
-                "image",
-                "marble",
-                "wood",
-            ],
-        )?;
-        let col = |k: &str, v: &Option<ColorValue>, def: f64| -> R<Vec3> {
-            self.color(&path.key(k), v.as_ref().unwrap_or(&ColorValue::Grey(def)))
+    /// Every `[textures.NAME]`, validated in name order.
+    pub(super) fn textures<'d>(&self, d: &'d SceneDescription) -> R<TextureTable<'d>> {
+        let root = KeyPath::root();
+        let mut table = TextureTable {
+            plans: Vec::new(),
+            ids: HashMap::new(),
+            named: &d.textures,
         };
-        let space = |v: &Option<String>| -> R<SolidSpace> {
-            Ok(match v.as_deref() {
-                None => SolidSpace::World,
-                Some(s) => match self.choice(&path.key("space"), s, &["world", "object"])? {
-                    "world" => SolidSpace::World,
-                    _ => SolidSpace::Object,
-                },
-            })
-        };
+        for (name, t) in &d.textures {
+            let path = root.key("textures").key(name);
+            table.ids.insert(name.as_str(), table.plans.len() as u32);
+            table.plans.push(self.texture(&path, t)?);
+        }
+        Ok(table)
+    }
+
+    pub(super) fn texture(&self, path: &KeyPath, t: &TextureDesc) -> R<TexturePlan> {
+        let (kind, spelled) = self.kind_of::<TextureKind>(path, &t.kind, "a texture")?;
+        self.only_keys(path, spelled, kind.keys())?;
         Ok(match kind {
-            "constant" => {
-                self.only_keys(path, kind, &["color"])?;
-                TexturePlan::Ready(Texture::Constant(col("color", &t.color, 0.5)?))
-            }
-            "checker" => {
-                self.only_keys(path, kind, &["even", "odd", "scale"])?;
-                TexturePlan::Ready(Texture::Checker {
-                    even: col("even", &t.even, 0.8)?,
-                    odd: col("odd", &t.odd, 0.2)?,
-                    scale: self.positive(&path.key("scale"), t.scale.unwrap_or(8.0))?,
-                })
-            }
-            "solid_checker" => {
-                self.only_keys(path, kind, &["even", "odd", "scale", "space"])?;
-                TexturePlan::Ready(Texture::SolidChecker {
-                    even: col("even", &t.even, 0.8)?,
-                    odd: col("odd", &t.odd, 0.2)?,
-                    scale: self.positive(&path.key("scale"), t.scale.unwrap_or(1.0))?,
-                    space: space(&t.space)?,
-                })
-            }
-            "image" => {
-                self.only_keys(path, kind, &["file", "uv_scale"])?;
-                let f = self.required(&path.key("file"), &t.file, "an image texture")?;
-                let s = t.uv_scale.unwrap_or([1.0, 1.0]);
-                let scale = Vec2::new(
-                    self.positive(&path.key("uv_scale").index(0), s[0])?,
-                    self.positive(&path.key("uv_scale").index(1), s[1])?,
-                );
-                TexturePlan::Image {
-                    file: self.asset_path(f),
-                    key: path.key("file"),
-                    scale,
-                }
-            }
-            _ => {
-                self.only_keys(path, kind, &["a", "b", "scale", "turbulence", "space"])?;
-                let pattern = if kind == "marble" {
-                    NoisePattern::Marble
-                } else {
-                    NoisePattern::Wood
-                };
-                TexturePlan::Ready(Texture::Noise {
-                    pattern,
-                    a: col("a", &t.a, if kind == "marble" { 0.9 } else { 0.55 })?,
-                    b: col("b", &t.b, if kind == "marble" { 0.2 } else { 0.3 })?,
-                    scale: self.positive(&path.key("scale"), t.scale.unwrap_or(1.0))?,
-                    turbulence: self.non_negative(
-                        &path.key("turbulence"),
-                        t.turbulence
-                            .unwrap_or(if kind == "marble" { 5.0 } else { 1.0 }),
-                    )?,
-                    space: space(&t.space)?,
-                })
-            }
+            TextureKind::Constant => TexturePlan::Ready(Texture::Constant(
+                self.tex_color(path, "color", &t.color, 0.5)?,
+            )),
+            TextureKind::Checker => TexturePlan::Ready(Texture::Checker {
+                even: self.tex_color(path, "even", &t.even, 0.8)?,
+                odd: self.tex_color(path, "odd", &t.odd, 0.2)?,
+                scale: self.positive(&path.key("scale"), t.scale.unwrap_or(8.0))?,
+            }),
+            TextureKind::SolidChecker => TexturePlan::Ready(Texture::SolidChecker {
+                even: self.tex_color(path, "even", &t.even, 0.8)?,
+                odd: self.tex_color(path, "odd", &t.odd, 0.2)?,
+                scale: self.positive(&path.key("scale"), t.scale.unwrap_or(1.0))?,
+                space: self.solid_space(path, &t.space)?,
+            }),
+            TextureKind::Image => self.image_texture(path, t)?,
+            TextureKind::Marble => self.noise_texture(path, t, NoisePattern::Marble)?,
+            TextureKind::Wood => self.noise_texture(path, t, NoisePattern::Wood)?,
         })
+    }
+
+    /// A colour key of a texture, `def` (grey) when absent.
+    fn tex_color(&self, path: &KeyPath, k: &str, v: &Option<ColorValue>, def: f64) -> R<Vec3> {
+        self.color(&path.key(k), v.as_ref().unwrap_or(&ColorValue::Grey(def)))
+    }
+
+    /// `space = "world"` (default) or `"object"`.
+    fn solid_space(&self, path: &KeyPath, v: &Option<String>) -> R<SolidSpace> {
+        match v.as_deref() {
+            None => Ok(SolidSpace::World),
+            Some(s) => self.kind(&path.key("space"), s),
+        }
+    }
+
+    /// `type = "image"`: `file` (required), `uv_scale` (default [1, 1]).
+    fn image_texture(&self, path: &KeyPath, t: &TextureDesc) -> R<TexturePlan> {
+        let f = self.required(&path.key("file"), &t.file, "an image texture")?;
+        let s = t.uv_scale.unwrap_or([1.0, 1.0]);
+        let scale = Vec2::new(
+            self.positive(&path.key("uv_scale").index(0), s[0])?,
+            self.positive(&path.key("uv_scale").index(1), s[1])?,
+        );
+        Ok(TexturePlan::Image {
+            file: self.asset_path(f),
+            key: path.key("file"),
+            scale,
+        })
+    }
+
+    /// `type = "marble"` (a 0.9, b 0.2, turbulence 5) or `"wood"` (a 0.55,
+    /// b 0.3, turbulence 1); scale 1, space world.
+    fn noise_texture(
+        &self,
+        path: &KeyPath,
+        t: &TextureDesc,
+        pattern: NoisePattern,
+    ) -> R<TexturePlan> {
+        let (a, b, turbulence) = match pattern {
+            NoisePattern::Marble => (0.9, 0.2, 5.0),
+            NoisePattern::Wood => (0.55, 0.3, 1.0),
+        };
+        Ok(TexturePlan::Ready(Texture::Noise {
+            pattern,
+            a: self.tex_color(path, "a", &t.a, a)?,
+            b: self.tex_color(path, "b", &t.b, b)?,
+            scale: self.positive(&path.key("scale"), t.scale.unwrap_or(1.0))?,
+            turbulence: self
+                .non_negative(&path.key("turbulence"), t.turbulence.unwrap_or(turbulence))?,
+            space: self.solid_space(path, &t.space)?,
+        }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::build::load_scene_text;
+
+    /// The first texture of a scene with `[textures.t]` holding these keys.
+    fn texture(keys: &str) -> Texture {
+        let text = format!("[textures.t]\n{keys}\n");
+        let l = load_scene_text(&text).unwrap_or_else(|e| panic!("{e}"));
+        l.scene.textures[0].clone()
+    }
+
+    fn error(text: &str) -> String {
+        match load_scene_text(text) {
+            Ok(_) => panic!("accepted:\n{text}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn defaults_of_each_kind() {
+        assert!(
+            matches!(texture("type = 'constant'"), Texture::Constant(c) if c == Vec3::splat(0.5))
+        );
+        assert!(
+            matches!(texture("type = 'checker'"), Texture::Checker { even, odd, scale }
+            if even == Vec3::splat(0.8) && odd == Vec3::splat(0.2) && scale == 8.0)
+        );
+        assert!(matches!(texture("type = 'solid_checker'"),
+            Texture::SolidChecker { scale, space: SolidSpace::World, .. } if scale == 1.0));
+        assert!(matches!(texture("type = 'marble'"),
+            Texture::Noise { pattern: NoisePattern::Marble, a, b, scale, turbulence, space: SolidSpace::World }
+            if a == Vec3::splat(0.9) && b == Vec3::splat(0.2) && scale == 1.0 && turbulence == 5.0));
+        assert!(matches!(texture("type = 'wood'\nspace = 'object'"),
+            Texture::Noise { pattern: NoisePattern::Wood, a, b, turbulence, space: SolidSpace::Object, .. }
+            if a == Vec3::splat(0.55) && b == Vec3::splat(0.3) && turbulence == 1.0));
+        assert_eq!(
+            error("[textures.t]\ntype = 'image'\n"),
+            "<inline>:1:11: key 'textures.t.file': missing (required for an image texture)"
+        );
+    }
+
+    #[test]
+    fn a_wrong_key_per_kind() {
+        for (kind, wrong, allowed) in [
+            ("constant", "even = 1", "color"),
+            ("checker", "space = 'world'", "even, odd, scale"),
+            ("solid_checker", "color = 1", "even, odd, scale, space"),
+            ("image", "scale = 1", "file, uv_scale"),
+            ("marble", "color = 1", "a, b, scale, turbulence, space"),
+            (
+                "wood",
+                "uv_scale = [1, 1]",
+                "a, b, scale, turbulence, space",
+            ),
+        ] {
+            let key = wrong.split(' ').next().unwrap();
+            assert_eq!(
+                error(&format!("[textures.t]\ntype = '{kind}'\n{wrong}\n")),
+                format!(
+                    "<inline>:3:1: key 'textures.t.{key}': is not a key of type '{kind}' (allowed: type, {allowed})"
+                )
+            );
+        }
+        assert_eq!(
+            error("[textures.t]\ntype = 'marble'\nspace = 'camera'\n"),
+            "<inline>:3:1: key 'textures.t.space': unknown value 'camera' (expected one of: world, object)"
+        );
+        assert_eq!(
+            error("[textures.t]\ntype = 'noise'\n"),
+            "<inline>:2:1: key 'textures.t.type': unknown value 'noise' (expected one of: constant, checker, solid_checker, image, marble, wood)"
+        );
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for n in TextureKind::NAMES {
+            assert_eq!(TextureKind::from_name(n).map(TextureKind::name), Some(*n));
+        }
+        for n in <SolidSpace as Kind>::NAMES {
+            assert_eq!(<SolidSpace as Kind>::from_name(n).map(Kind::name), Some(*n));
+        }
+    }
+
+    #[test]
+    fn a_material_names_an_unknown_texture() {
+        assert_eq!(
+            error(
+                "[textures.a]\ntype = 'constant'\n[materials.m]\ntype = 'diffuse'\nalbedo = 'b'\n"
+            ),
+            "<inline>:5:1: key 'materials.m.albedo': unknown texture 'b' (textures defined: a)"
+        );
     }
 }

@@ -3,18 +3,59 @@
 
 use super::*;
 
+/// Where a scene value came from: the one provenance query of scene
+/// building ([`Ctx::origin`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Origin {
+    /// Given on the command line by this flag.
+    Flag(&'static str),
+    /// Written in the scene file, at this 1-based (line, column) when
+    /// known, even if a flag then cleared it (`--f-number` clears
+    /// `aperture_radius`).
+    File(Option<(usize, usize)>),
+    /// Given by neither: the default applies.
+    Default,
+}
+
+/// A closed set of kinds named by a scene key (`type = "..."`): each
+/// parsed once, and every match over them exhaustive.
+pub(crate) trait Kind: Copy + Sized + 'static {
+    /// Every accepted name, aliases included, in the order error messages
+    /// list them.
+    const NAMES: &'static [&'static str];
+    /// The kind a name (or alias) stands for.
+    fn from_name(name: &str) -> Option<Self>;
+    /// The kind's own name.
+    fn name(self) -> &'static str;
+}
+
 impl Ctx {
+    /// Where the value at `path` came from: a flag (for the key or an array
+    /// holding it), the file, or the default.
+    pub(crate) fn origin(&self, path: &KeyPath) -> Origin {
+        if let Some(flag) = self.flags.flag_of(&path.to_string()) {
+            return Origin::Flag(flag);
+        }
+        if self.locator.has(path) {
+            Origin::File(self.locator.locate(path))
+        } else {
+            Origin::Default
+        }
+    }
+
+    /// Whether `[camera.lens] key` is given in the file or on the command
+    /// line.
+    pub(crate) fn lens_key_given(&self, lp: &KeyPath, key: &str) -> bool {
+        self.origin(&lp.key(key)) != Origin::Default
+    }
+
+    /// An error about the value at `path`, located where the value came
+    /// from: the flag that gave it, or its place in the file (the nearest
+    /// enclosing table for a missing key).
     pub(crate) fn err(&self, path: &KeyPath, message: impl Into<String>) -> SceneError {
         let key = path.to_string();
         let message = message.into();
-        // An overridden key, or an element of one (`camera.lens.focus_at[0]`).
-        let overridden = self.overridden.iter().find(|(k, _)| {
-            key == *k
-                || key
-                    .strip_prefix(k.as_str())
-                    .is_some_and(|rest| rest.starts_with('['))
-        });
-        if let Some((_, flag)) = overridden {
+        if let Origin::Flag(flag) = self.origin(path) {
             return SceneError {
                 file: self.file.clone(),
                 position: None,
@@ -28,6 +69,34 @@ impl Ctx {
             key: if key.is_empty() { None } else { Some(key) },
             message,
         }
+    }
+
+    /// Parses a kind name; an unknown one is an error listing them all.
+    pub(crate) fn kind<K: Kind>(&self, path: &KeyPath, name: &str) -> R<K> {
+        K::from_name(name).ok_or_else(|| {
+            self.err(
+                path,
+                format!(
+                    "unknown value '{name}' (expected one of: {})",
+                    K::NAMES.join(", ")
+                ),
+            )
+        })
+    }
+
+    /// The required `type` of a table, parsed: `what` names the table in
+    /// the "missing" error ("a material").
+    pub(crate) fn kind_of<K: Kind>(
+        &self,
+        path: &KeyPath,
+        name: &Option<String>,
+        what: &str,
+    ) -> R<(K, &'static str)> {
+        let name = self.required(&path.key("type"), name, what)?;
+        let k: K = self.kind(&path.key("type"), name)?;
+        // The spelling the file used, for "is not a key of type '…'".
+        let spelled = K::NAMES.iter().find(|n| **n == name.as_str()).copied();
+        Ok((k, spelled.unwrap_or(k.name())))
     }
 
     pub(crate) fn finite(&self, path: &KeyPath, v: f64) -> R<f32> {
@@ -162,5 +231,107 @@ impl Ctx {
         } else {
             self.base_dir.join(p)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(text: &str, o: &Overrides) -> R<LoadedScene> {
+        load_scene_str(text, Path::new("s.toml"), Path::new("."), o)
+    }
+
+    fn ctx(text: &str, o: &Overrides) -> Ctx {
+        let (_, flags) = o.layer(&scene_file::parse(text).unwrap());
+        Ctx {
+            file: PathBuf::from("s.toml"),
+            base_dir: PathBuf::from("."),
+            locator: Locator::new(text),
+            flags,
+        }
+    }
+
+    #[test]
+    fn an_error_names_the_flag_that_gave_the_value() {
+        let o = Overrides {
+            spp: Some(0),
+            ..Default::default()
+        };
+        let e = load("[render]\nspp = 4\n", &o).err().unwrap();
+        assert_eq!(
+            e.to_string(),
+            "s.toml: key 'render.spp': must be between 1 and 1048576 (got 0) (value given by --spp on the command line)"
+        );
+        // The same value in the file: its line and column.
+        let e = load("[render]\nspp = 0\n", &Overrides::default())
+            .err()
+            .unwrap();
+        assert_eq!(
+            e.to_string(),
+            "s.toml:2:1: key 'render.spp': must be between 1 and 1048576 (got 0)"
+        );
+        // An element of an array a flag gave.
+        let o = Overrides {
+            focus_at: Some([f64::NAN, 1.0]),
+            aperture_radius: Some(0.1),
+            ..Default::default()
+        };
+        let e = load("", &o).err().unwrap();
+        assert_eq!(
+            e.to_string(),
+            "s.toml: key 'camera.lens.focus_at[0]': must be a finite number (got NaN) (value given by --focus-at on the command line)"
+        );
+    }
+
+    #[test]
+    fn two_flags_in_conflict_are_both_kept_and_reported() {
+        let o = Overrides {
+            f_number: Some(2.0),
+            aperture_radius: Some(0.1),
+            ..Default::default()
+        };
+        let e = load("[camera.lens]\nf_number = 4\n", &o).err().unwrap();
+        assert_eq!(
+            e.to_string(),
+            "s.toml: key 'camera.lens.f_number': give either aperture_radius (world units) or f_number, not both (value given by --f-number on the command line)"
+        );
+    }
+
+    #[test]
+    fn origin_is_flag_file_or_default() {
+        let text = "[camera.lens]\naperture_radius = 0.1\nfocus_distance = 3\n";
+        let o = Overrides {
+            f_number: Some(2.0),
+            ..Default::default()
+        };
+        let cx = ctx(text, &o);
+        let lens = KeyPath::parse("camera.lens");
+        assert_eq!(cx.origin(&lens.key("f_number")), Origin::Flag("--f-number"));
+        assert_eq!(
+            cx.origin(&lens.key("focus_distance")),
+            Origin::File(Some((3, 1)))
+        );
+        // Cleared by --f-number, but written in the file.
+        assert_eq!(
+            cx.origin(&lens.key("aperture_radius")),
+            Origin::File(Some((2, 1)))
+        );
+        assert_eq!(cx.origin(&lens.key("focus_at")), Origin::Default);
+        assert!(cx.lens_key_given(&lens, "f_number"));
+        assert!(cx.lens_key_given(&lens, "aperture_radius"));
+        assert!(!cx.lens_key_given(&lens, "jitter"));
+    }
+
+    #[test]
+    fn a_flag_replaces_the_files_value() {
+        let o = Overrides {
+            width: Some(20),
+            height: Some(10),
+            ..Default::default()
+        };
+        let l = load("[film]\nwidth = 3\nheight = 4\n", &o).unwrap();
+        assert_eq!((l.settings.width, l.settings.height), (20, 10));
+        assert_eq!(l.description.film.width, Some(20));
     }
 }

@@ -184,23 +184,28 @@ impl Locator {
         self.span(path).map(|s| self.line_col(s.start))
     }
 
-    /// Keys present in the table at `path`, with their order in the file.
-    pub fn keys(&self, path: &KeyPath) -> Vec<String> {
-        let Some(doc) = self.doc.as_ref() else {
-            return Vec::new();
-        };
-        let mut item: &toml_edit::Item = doc.as_item();
+    /// The item at `path` in the text, if the text is valid TOML and holds
+    /// it.
+    fn item(&self, path: &KeyPath) -> Option<&toml_edit::Item> {
+        let mut item: &toml_edit::Item = self.doc.as_ref()?.as_item();
         for seg in &path.0 {
-            let next = match seg {
+            item = match seg {
                 Segment::Key(k) => item.get(k.as_str()),
                 Segment::Index(i) => item.get(*i),
-            };
-            match next {
-                Some(n) => item = n,
-                None => return Vec::new(),
-            }
+            }?;
         }
-        item.as_table_like()
+        Some(item)
+    }
+
+    /// Whether the text gives the key (or array element) at `path`.
+    pub fn has(&self, path: &KeyPath) -> bool {
+        !path.0.is_empty() && self.item(path).is_some()
+    }
+
+    /// Keys present in the table at `path`, with their order in the file.
+    pub fn keys(&self, path: &KeyPath) -> Vec<String> {
+        self.item(path)
+            .and_then(|item| item.as_table_like())
             .map(|t| t.iter().map(|(k, _)| k.to_string()).collect())
             .unwrap_or_default()
     }
@@ -227,6 +232,10 @@ mod tests {
         let (line, _) = l.locate(&KeyPath::parse("shapes[1].center")).unwrap();
         assert!(line == 7 || line == 8, "{line}");
         assert_eq!(l.keys(&KeyPath::parse("shapes[1]")), vec!["type", "radius"]);
+        assert!(l.has(&KeyPath::parse("shapes[1].radius")));
+        assert!(!l.has(&KeyPath::parse("shapes[0].radius")));
+        assert!(!l.has(&KeyPath::parse("shapes[2]")));
+        assert!(!l.has(&KeyPath::root()));
     }
 
     #[test]

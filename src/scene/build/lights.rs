@@ -1,0 +1,225 @@
+//! `[[lights]]`: the light kinds, each with its keys and checks. (Area
+//! lights are not listed here: every shape with an emissive material
+//! becomes one, in [`crate::scene::Scene::new`].)
+//!
+//! Adding a light: a variant of [`LightKind`] (its name and keys) and its
+//! reader here, the runtime variant in [`crate::shading::light`], and any
+//! new key in [`crate::scene::file::LightDesc`].
+
+use super::*;
+use crate::scene::file::LightDesc;
+
+/// The `type` of a light.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum LightKind {
+    /// `position`, `intensity` (both required).
+    Point,
+    /// `direction`, `irradiance` (both required).
+    Directional,
+    /// `radiance` (default 1), `map` (optional); at most one.
+    Environment,
+}
+
+impl LightKind {
+    /// The keys a light of this kind takes besides `type`.
+    pub(super) fn keys(self) -> &'static [&'static str] {
+        match self {
+            Self::Point => &["position", "intensity"],
+            Self::Directional => &["direction", "irradiance"],
+            Self::Environment => &["radiance", "map"],
+        }
+    }
+}
+
+impl Kind for LightKind {
+    const NAMES: &'static [&'static str] = &["point", "directional", "environment"];
+
+    fn from_name(name: &str) -> Option<Self> {
+        Some(match name {
+            "point" => Self::Point,
+            "directional" => Self::Directional,
+            "environment" => Self::Environment,
+            _ => return None,
+        })
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Point => "point",
+            Self::Directional => "directional",
+            Self::Environment => "environment",
+        }
+    }
+}
+
+/// A light as validated: ready, or an environment waiting for its map.
+pub(super) enum LightPlan {
+    Ready(Light),
+    Environment {
+        radiance: Vec3,
+        map: Option<(PathBuf, KeyPath)>,
+    },
+}
+
+impl LightPlan {
+    /// The light. An environment map takes its image by value: moved out
+    /// of `images` when nothing else holds it (no copy of what can be
+    /// 0.8 GB), copied when a texture shares the file.
+    pub(super) fn finish(self, images: &mut HashMap<PathBuf, Arc<RgbImage>>) -> Light {
+        match self {
+            LightPlan::Ready(l) => l,
+            LightPlan::Environment { radiance, map } => Light::Environment(Environment {
+                radiance,
+                map: map.and_then(|(f, _)| images.remove(&f)).map(|img| {
+                    Arc::new(EnvMap::new(
+                        Arc::try_unwrap(img).unwrap_or_else(|shared| (*shared).clone()),
+                    ))
+                }),
+            }),
+        }
+    }
+}
+
+impl Ctx {
+    /// Every `[[lights]]`, in file order.
+    pub(super) fn lights(&self, d: &SceneDescription) -> R<Vec<LightPlan>> {
+        let mut lights = Vec::new();
+        let mut env_seen = false;
+        for (i, l) in d.lights.iter().enumerate() {
+            let path = KeyPath::root().key("lights").index(i);
+            let (kind, spelled) = self.kind_of::<LightKind>(&path, &l.kind, "a light")?;
+            self.only_keys(&path, spelled, kind.keys())?;
+            lights.push(match kind {
+                LightKind::Point => self.point_light(&path, l)?,
+                LightKind::Directional => self.directional_light(&path, l)?,
+                LightKind::Environment => {
+                    if env_seen {
+                        return Err(
+                            self.err(&path.key("type"), "only one environment light is allowed")
+                        );
+                    }
+                    env_seen = true;
+                    self.environment_light(&path, l)?
+                }
+            });
+        }
+        Ok(lights)
+    }
+
+    /// `position` (world) and `intensity` (W/sr), both required.
+    fn point_light(&self, path: &KeyPath, l: &LightDesc) -> R<LightPlan> {
+        let p = self.required(&path.key("position"), &l.position, "a point light")?;
+        let i = self.required(&path.key("intensity"), &l.intensity, "a point light")?;
+        let position = self.vec3(&path.key("position"), *p)?;
+        self.in_world(&path.key("position"), [position])?;
+        Ok(LightPlan::Ready(Light::Point {
+            position,
+            intensity: self.color(&path.key("intensity"), i)?,
+        }))
+    }
+
+    /// `direction` (the way the light travels, non-zero) and `irradiance`
+    /// (W/m²), both required.
+    fn directional_light(&self, path: &KeyPath, l: &LightDesc) -> R<LightPlan> {
+        let dir = self.required(&path.key("direction"), &l.direction, "a directional light")?;
+        let e = self.required(
+            &path.key("irradiance"),
+            &l.irradiance,
+            "a directional light",
+        )?;
+        let dir = self.vec3(&path.key("direction"), *dir)?;
+        let Some(direction) = dir.try_normalize() else {
+            return Err(self.err(&path.key("direction"), "must not be the zero vector"));
+        };
+        Ok(LightPlan::Ready(Light::Directional {
+            direction,
+            irradiance: self.color(&path.key("irradiance"), e)?,
+        }))
+    }
+
+    /// `radiance` (default 1) and an optional equirectangular `map`.
+    fn environment_light(&self, path: &KeyPath, l: &LightDesc) -> R<LightPlan> {
+        let radiance = match &l.radiance {
+            Some(c) => self.color(&path.key("radiance"), c)?,
+            None => Vec3::ONE,
+        };
+        Ok(LightPlan::Environment {
+            radiance,
+            map: l
+                .map
+                .as_ref()
+                .map(|m| (self.asset_path(m), path.key("map"))),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::build::load_scene_text;
+
+    fn lights(text: &str) -> Vec<Light> {
+        load_scene_text(text)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .scene
+            .lights
+    }
+
+    fn error(text: &str) -> String {
+        match load_scene_text(text) {
+            Ok(_) => panic!("accepted:\n{text}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn each_kind_reads_its_keys() {
+        let l = lights(
+            "[[lights]]\ntype = 'point'\nposition = [1, 2, 3]\nintensity = 5\n\
+             [[lights]]\ntype = 'directional'\ndirection = [0, -2, 0]\nirradiance = [1, 2, 3]\n\
+             [[lights]]\ntype = 'environment'\n",
+        );
+        assert!(matches!(l[0], Light::Point { position, intensity }
+            if position == Vec3::new(1.0, 2.0, 3.0) && intensity == Vec3::splat(5.0)));
+        assert!(matches!(l[1], Light::Directional { direction, irradiance }
+            if direction == Vec3::NEG_Y && irradiance == Vec3::new(1.0, 2.0, 3.0)));
+        // The environment's default: radiance 1, no map.
+        assert!(
+            matches!(&l[2], Light::Environment(e) if e.radiance == Vec3::ONE && e.map.is_none())
+        );
+    }
+
+    #[test]
+    fn a_wrong_key_and_a_missing_one() {
+        assert_eq!(
+            error(
+                "[[lights]]\ntype = 'point'\nposition = [0, 0, 0]\nintensity = 1\nradiance = 1\n"
+            ),
+            "<inline>:5:1: key 'lights[0].radiance': is not a key of type 'point' (allowed: type, position, intensity)"
+        );
+        assert_eq!(
+            error("[[lights]]\ntype = 'environment'\nintensity = 1\n"),
+            "<inline>:3:1: key 'lights[0].intensity': is not a key of type 'environment' (allowed: type, radiance, map)"
+        );
+        assert_eq!(
+            error("[[lights]]\ntype = 'directional'\ndirection = [0, 0, 0]\nirradiance = 1\n"),
+            "<inline>:3:1: key 'lights[0].direction': must not be the zero vector"
+        );
+        assert_eq!(
+            error("[[lights]]\ntype = 'point'\n"),
+            "<inline>:1:1: key 'lights[0].position': missing (required for a point light)"
+        );
+    }
+
+    #[test]
+    fn one_environment_at_most_and_no_unknown_kind() {
+        assert_eq!(
+            error("[[lights]]\ntype = 'environment'\n[[lights]]\ntype = 'environment'\n"),
+            "<inline>:4:1: key 'lights[1].type': only one environment light is allowed"
+        );
+        assert_eq!(
+            error("[[lights]]\ntype = 'spot'\n"),
+            "<inline>:2:1: key 'lights[0].type': unknown value 'spot' (expected one of: point, directional, environment)"
+        );
+    }
+}

@@ -1,0 +1,271 @@
+//! Command-line overrides, declared once: each flag with its help text (the
+//! doc comment), the scene key it sets and the file's keys it clears. The
+//! one declaration gives the clap arguments ([`Overrides`] derives
+//! [`clap::Args`]; a binary flattens it), the table [`FLAGS`] and
+//! [`Overrides::layer`], which lays the flags over the file's values.
+//!
+//! What the layer records ([`FlagKeys`]) answers "did a flag give key K?";
+//! together with the file's own positions it is the one provenance query
+//! of scene building, `Ctx::origin`, through which every error names where
+//! the wrong value came from.
+
+use crate::scene::file::SceneDescription;
+
+/// The scene tables a flag writes to: each with its key path and the
+/// function that reaches it in a description (creating `[camera]` when a
+/// lens flag needs it).
+mod table {
+    use crate::scene::file::{FilmDesc, LensDesc, RenderDesc, SceneDescription};
+
+    pub(super) mod render {
+        use super::*;
+        pub(in crate::scene) const PATH: &str = "render";
+        pub(in crate::scene) fn get(d: &mut SceneDescription) -> &mut RenderDesc {
+            &mut d.render
+        }
+    }
+
+    pub(super) mod film {
+        use super::*;
+        pub(in crate::scene) const PATH: &str = "film";
+        pub(in crate::scene) fn get(d: &mut SceneDescription) -> &mut FilmDesc {
+            &mut d.film
+        }
+    }
+
+    pub(super) mod lens {
+        use super::*;
+        pub(in crate::scene) const PATH: &str = "camera.lens";
+        pub(in crate::scene) fn get(d: &mut SceneDescription) -> &mut LensDesc {
+            &mut d.camera.get_or_insert_with(Default::default).lens
+        }
+    }
+}
+
+/// One command-line flag: the scene key it sets and the keys of the same
+/// table it clears (a flag replaces the file's equivalent keys).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Flag {
+    /// The flag, e.g. `--f-number`.
+    pub flag: &'static str,
+    /// Path of the table it writes to, e.g. `camera.lens`.
+    pub table: &'static str,
+    /// The key it sets in that table, e.g. `f_number`.
+    pub key: &'static str,
+    /// Keys of that table it clears, e.g. `aperture_radius`.
+    pub clears: &'static [&'static str],
+}
+
+impl Flag {
+    /// The full key path it sets, e.g. `camera.lens.f_number`.
+    pub fn key_path(&self) -> String {
+        format!("{}.{}", self.table, self.key)
+    }
+}
+
+/// Which flag gave which key: what [`Overrides::layer`] applied.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct FlagKeys(Vec<(String, &'static str)>);
+
+impl FlagKeys {
+    /// The flag that gave `key` (a key path such as `film.width`), or an
+    /// array holding it (`camera.lens.focus_at[0]` was given by
+    /// `--focus-at`); `None` when no flag did.
+    pub fn flag_of(&self, key: &str) -> Option<&'static str> {
+        self.0
+            .iter()
+            .find(|(k, _)| {
+                key == *k
+                    || key
+                        .strip_prefix(k.as_str())
+                        .is_some_and(|rest| rest.starts_with('['))
+            })
+            .map(|(_, f)| *f)
+    }
+}
+
+/// Declares [`Overrides`] (the clap arguments), [`FLAGS`] and
+/// [`Overrides::layer`] from one list of
+/// `doc + #[arg(..)] field: Option<T> => "--flag" sets table.key, clears k, …;`.
+macro_rules! overrides {
+    ($(
+        $(#[$attr:meta])*
+        $field:ident: $ty:ty => $flag:literal sets $table:ident . $key:ident
+            $(, clears $($clear:ident)+)?;
+    )*) => {
+        /// Values given on the command line; they replace the file's (see
+        /// [`FLAGS`] for the key each sets and the keys each clears).
+        #[derive(Clone, Debug, Default, PartialEq, clap::Args)]
+        pub struct Overrides {
+            $( $(#[$attr])* pub $field: $ty, )*
+        }
+
+        /// Every override flag, in declaration order.
+        pub const FLAGS: &[Flag] = &[$(
+            Flag {
+                flag: $flag,
+                table: table::$table::PATH,
+                key: stringify!($key),
+                clears: &[$($(stringify!($clear)),+)?],
+            },
+        )*];
+
+        impl Overrides {
+            /// The file's values with the flags laid over them, and which
+            /// flag gave which key. Every clear happens before any set, so
+            /// two flags that conflict (`--f-number` with
+            /// `--aperture-radius`) both stay and their conflict is
+            /// reported, naming the flag.
+            pub fn layer(&self, file: &SceneDescription) -> (SceneDescription, FlagKeys) {
+                let mut d = file.clone();
+                $($(
+                    if self.$field.is_some() {
+                        let t = table::$table::get(&mut d);
+                        $( t.$clear = None; )+
+                    }
+                )?)*
+                let mut given = Vec::new();
+                $(
+                    if let Some(v) = &self.$field {
+                        table::$table::get(&mut d).$key = Some(v.clone());
+                        given.push((
+                            format!("{}.{}", table::$table::PATH, stringify!($key)),
+                            $flag,
+                        ));
+                    }
+                )*
+                (d, FlagKeys(given))
+            }
+        }
+    };
+}
+
+overrides! {
+    /// Rays (camera samples) per pixel.
+    #[arg(long)]
+    spp: Option<i64> => "--spp" sets render.spp;
+    /// Image width, pixels.
+    #[arg(long)]
+    width: Option<i64> => "--width" sets film.width;
+    /// Image height, pixels.
+    #[arg(long)]
+    height: Option<i64> => "--height" sets film.height;
+    /// Random seed.
+    #[arg(long)]
+    seed: Option<i64> => "--seed" sets render.seed;
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<i64> => "--threads" sets render.threads;
+    /// Sampler: independent, stratified, uniform, sobol, zsobol.
+    #[arg(long)]
+    sampler: Option<String> => "--sampler" sets render.sampler;
+    /// Thin-lens aperture radius, world units.
+    #[arg(long, allow_negative_numbers = true)]
+    aperture_radius: Option<f64> => "--aperture-radius" sets lens.aperture_radius, clears f_number;
+    /// Distance to the plane in focus along the view axis, world units.
+    #[arg(long, allow_negative_numbers = true)]
+    focus_distance: Option<f64> => "--focus-distance" sets lens.focus_distance,
+        clears focus_at focus_on;
+    /// Lens model: pinhole, thin, image-plane (the classic image-plane
+    /// depth of field, docs/seed-model.md).
+    #[arg(long)]
+    lens_model: Option<String> => "--lens-model" sets lens.model;
+    /// Image-plane model: side of the square sampling grid, pixels (the
+    /// write-up's "aperture size").
+    #[arg(long, allow_negative_numbers = true)]
+    aperture_pixels: Option<f64> => "--aperture-pixels" sets lens.aperture_pixels;
+    /// Image-plane model: distance from the eye to the image plane, world
+    /// units (default 1).
+    #[arg(long, allow_negative_numbers = true)]
+    image_plane_distance: Option<f64> => "--image-plane-distance" sets lens.image_plane_distance;
+    /// Image-plane model: jitter the grid points (true, default) or use the
+    /// cell centres (false: uniform sampling, banded).
+    #[arg(long, value_name = "true|false")]
+    jitter: Option<bool> => "--jitter" sets lens.jitter;
+    /// Thin-lens f-number (aperture radius = focal length / (2N)).
+    #[arg(long, allow_negative_numbers = true)]
+    f_number: Option<f64> => "--f-number" sets lens.f_number, clears aperture_radius;
+    /// Lens light sampling: connect the lens to the area lights for
+    /// cleaner bokeh of small bright lights (true, default) or lens
+    /// sampling alone (false).
+    #[arg(long, value_name = "true|false")]
+    lens_light_sampling: Option<bool> => "--lens-light-sampling" sets render.lens_light_sampling;
+    /// Autofocus on the surface seen through pixel X,Y.
+    #[arg(long, value_name = "X,Y", value_parser = parse_pixel, allow_negative_numbers = true)]
+    focus_at: Option<[f64; 2]> => "--focus-at" sets lens.focus_at, clears focus_distance focus_on;
+    /// AOV names; replaces `[film] aovs`. Not a flag of its own here:
+    /// `render --aov LIST` parses its list and sets it.
+    #[arg(skip)]
+    aovs: Option<Vec<String>> => "--aov" sets film.aovs;
+}
+
+/// `X,Y` (two numbers) for `--focus-at`.
+fn parse_pixel(s: &str) -> Result<[f64; 2], String> {
+    let (x, y) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected X,Y (got '{s}')"))?;
+    let p = |v: &str| v.trim().parse::<f64>().map_err(|e| format!("'{v}': {e}"));
+    Ok([p(x)?, p(y)?])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Args;
+
+    #[test]
+    fn every_flag_of_the_table_is_a_clap_argument_of_that_name() {
+        let cmd = Overrides::augment_args(clap::Command::new("t"));
+        let longs: Vec<String> = cmd
+            .get_arguments()
+            .filter_map(|a| a.get_long().map(|l| format!("--{l}")))
+            .collect();
+        let table: Vec<&str> = FLAGS.iter().map(|f| f.flag).collect();
+        // `--aov` is parsed by `render` itself (a list with its own errors).
+        let expected: Vec<&str> = table.iter().copied().filter(|f| *f != "--aov").collect();
+        assert_eq!(longs, expected);
+    }
+
+    #[test]
+    fn a_flag_sets_its_key_and_clears_the_equivalent_ones() {
+        let file = crate::scene::file::parse(
+            "[camera.lens]\naperture_radius = 0.1\nfocus_on = 'x'\nfocus_distance = 3\n",
+        )
+        .unwrap();
+        let o = Overrides {
+            f_number: Some(2.0),
+            focus_at: Some([1.0, 2.0]),
+            spp: Some(4),
+            ..Default::default()
+        };
+        let (d, given) = o.layer(&file);
+        let lens = &d.camera.as_ref().unwrap().lens;
+        assert_eq!(lens.aperture_radius, None);
+        assert_eq!(lens.f_number, Some(2.0));
+        assert_eq!(
+            (lens.focus_distance, lens.focus_on.as_deref()),
+            (None, None)
+        );
+        assert_eq!(lens.focus_at, Some([1.0, 2.0]));
+        assert_eq!(d.render.spp, Some(4));
+        assert_eq!(given.flag_of("camera.lens.focus_at"), Some("--focus-at"));
+        assert_eq!(given.flag_of("camera.lens.focus_at[1]"), Some("--focus-at"));
+        assert_eq!(given.flag_of("camera.lens.focus_atx"), None);
+        assert_eq!(given.flag_of("camera.lens.aperture_radius"), None);
+        assert_eq!(given.flag_of("render.spp"), Some("--spp"));
+    }
+
+    #[test]
+    fn no_flag_leaves_the_file_as_it_is() {
+        let file = crate::scene::file::parse("[film]\nwidth = 3\n").unwrap();
+        let (d, given) = Overrides::default().layer(&file);
+        assert_eq!(d, file);
+        assert_eq!(given, FlagKeys::default());
+    }
+
+    #[test]
+    fn parses_a_pixel() {
+        assert_eq!(parse_pixel("3, -4.5"), Ok([3.0, -4.5]));
+        assert!(parse_pixel("3").is_err());
+    }
+}
