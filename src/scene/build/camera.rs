@@ -113,14 +113,6 @@ impl Ctx {
         Ok(mm * (2.0 * (0.5 * sensor.fov_y()).tan() / sensor.film_height_mm))
     }
 
-    /// Whether `[camera.lens] key` is given in the file or on the command
-    /// line.
-    pub(crate) fn lens_key_given(&self, lp: &KeyPath, key: &str) -> bool {
-        let full = lp.key(key).to_string();
-        self.locator.keys(lp).iter().any(|x| x == key)
-            || self.overridden.iter().any(|(o, _)| *o == full)
-    }
-
     /// A key of another lens model given to `model` is an error: "only
     /// applies to" the first model (in [`LensModel::ALL`] order) whose
     /// `KEYS` hold it, except where `model` explains itself
