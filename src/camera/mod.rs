@@ -33,7 +33,7 @@ pub use thin::{FocusError, ThinLens, ThinOptions};
 use crate::camera::aperture::ImageAperture;
 use crate::geometry::Ray;
 use crate::render::Settings;
-use crate::scene::build::{ApertureImagePlan, Ctx, R};
+use crate::scene::build::{ApertureImagePlan, Ctx, FocusPlan, R};
 use crate::scene::file::{KeyPath, LensDesc};
 use glam::{Vec2, Vec3};
 use thin::ThinPlan;
@@ -362,6 +362,15 @@ impl LensPlan {
         match self {
             LensPlan::Pinhole | LensPlan::ImagePlane(_) => None,
             LensPlan::Thin(t) => t.aperture_image(),
+        }
+    }
+
+    /// The autofocus request (`focus_at` / `focus_on`) and the lens that
+    /// resolves it, if any.
+    pub(crate) fn autofocus(&self) -> Option<(&ThinPlan, &FocusPlan)> {
+        match self {
+            LensPlan::Pinhole | LensPlan::ImagePlane(_) => None,
+            LensPlan::Thin(t) => t.focus.as_ref().map(|f| (t, f)),
         }
     }
 

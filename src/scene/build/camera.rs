@@ -350,12 +350,11 @@ impl Ctx {
         depths: &[(f32, f32)],
     ) -> R<Camera> {
         let provisional = Self::provisional_camera(&plan);
-        let focus = match &plan.lens {
-            LensPlan::Thin(t) => match &t.focus {
-                Some(f) => Some(self.autofocus(&provisional, t, f, primitives, shapes, depths)?),
-                None => None,
-            },
-            LensPlan::Pinhole | LensPlan::ImagePlane(_) => None,
+        let focus = match plan.lens.autofocus() {
+            Some((thin, f)) => {
+                Some(self.autofocus(&provisional, thin, f, primitives, shapes, depths)?)
+            }
+            None => None,
         };
         let lens = plan.lens.build(image, focus);
         Ok(Camera::new(plan.frame, plan.film, plan.sensor, lens))
