@@ -1,17 +1,13 @@
-//! The `dofray` command line: parses arguments and calls the library.
+//! The `dofray` command line: parses arguments, calls the library
+//! ([`dofray::tools`]), prints what it returns, and maps its errors to
+//! exit codes in one place ([`main`]).
 
 use clap::{Args, Parser, Subcommand};
-use dofray::io::image::{self as image_io, OutputImage, RgbImage};
-use dofray::render::aov;
-use dofray::render::{self, Rendered};
-use dofray::scene::build::{self as scene_build, LoadedScene, Overrides, SceneError};
+use dofray::scene::build::Overrides;
+use dofray::tools::{self, Error, converge, render::RenderJob};
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
-
-/// The built-in demo scene.
-const DEMO_SCENE: &str = include_str!("../scenes/demo.toml");
 
 #[derive(Parser)]
 #[command(
@@ -167,124 +163,59 @@ impl OverrideArgs {
     }
 }
 
-/// Exit code for bad input (scene, flags, assets).
-const EXIT_BAD_INPUT: u8 = 2;
-/// Exit code for failures while rendering or writing.
-const EXIT_FAILURE: u8 = 1;
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
+    let result = match cli.command {
         Command::Render(args) => cmd_render(*args),
-        Command::Check { scene } => cmd_check(&scene),
+        Command::Check { scene } => tools::check::summary(&scene)
+            .map(|s| print!("{s}"))
+            .map_err(Error::from),
         Command::Converge(args) => cmd_converge(*args),
-        Command::Info(a) => cmd_info(&a.scene, a.coc_px, &a.overrides.to_overrides()),
-    }
-}
-
-fn cmd_info(path: &Path, coc_px: f64, overrides: &Overrides) -> ExitCode {
-    if !(coc_px.is_finite() && coc_px > 0.0) {
-        eprintln!("error: --coc-px must be a positive number (got {coc_px})");
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    match scene_build::load_scene_file(path, overrides) {
-        Ok(l) => {
-            let shapes: Vec<(Option<String>, (f32, f32))> = l
-                .scene
-                .shapes
-                .iter()
-                .map(|s| s.name.clone())
-                .zip(l.shape_depths.iter().copied())
-                .collect();
-            print!(
-                "{}",
-                dofray::camera::optics::camera_report(&l.scene.camera, coc_px, &shapes)
-            );
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(EXIT_BAD_INPUT)
-        }
-    }
-}
-
-fn load(scene: Option<&Path>, overrides: &Overrides) -> Result<LoadedScene, SceneError> {
-    match scene {
-        Some(p) => scene_build::load_scene_file(p, overrides),
-        None => {
-            scene_build::load_scene_str(DEMO_SCENE, Path::new("<demo>"), Path::new("."), overrides)
-        }
-    }
-}
-
-fn cmd_render(args: RenderArgs) -> ExitCode {
-    let output = args.output.clone().unwrap_or_else(|| {
-        let stem = args
-            .scene
-            .as_ref()
-            .and_then(|p| p.file_stem())
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "dofray-demo".into());
-        PathBuf::from(format!("{stem}.png"))
-    });
-    if let Err(e) = image_io::check_output_path(&output) {
-        eprintln!("error: {e}");
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    let t_load = Instant::now();
-    let mut overrides = args.overrides.to_overrides();
-    if let Some(l) = &args.aov {
-        match dofray::tools::converge::list_items(l) {
-            Ok(items) => overrides.aovs = Some(items.iter().map(|s| s.to_string()).collect()),
-            Err(e) => {
-                eprintln!("error: --aov: {e} (give names separated by commas, or \"\" for none)");
-                return ExitCode::from(EXIT_BAD_INPUT);
-            }
-        }
-    }
-    let loaded = match load(args.scene.as_deref(), &overrides) {
-        Ok(l) => l,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_BAD_INPUT);
-        }
+        Command::Info(a) => tools::info::report(&a.scene, a.coc_px, &a.overrides.to_overrides())
+            .map(|s| print!("{s}")),
     };
-    let load_seconds = t_load.elapsed().as_secs_f64();
-    let LoadedScene {
-        scene, settings, ..
-    } = loaded;
-    if !settings.aovs.is_empty()
-        && !aov::is_exr(&output)
-        && let Err(e) = image_io::check_output_path(&aov::sidecar_path(&output))
-    {
-        eprintln!("error: {e} (the AOV layers of a non-EXR output go there)");
-        return ExitCode::from(EXIT_BAD_INPUT);
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
     }
+}
+
+fn cmd_render(args: RenderArgs) -> Result<(), Error> {
+    let job = RenderJob::prepare(
+        args.scene.as_deref(),
+        args.output.clone(),
+        args.overrides.to_overrides(),
+        args.aov.as_deref(),
+    )?;
     if !args.quiet
-        && let Some(a) = settings.sampler.advice(settings.spp)
+        && let Some(a) = job.advice()
     {
         eprintln!("warning: {a}");
     }
     if args.stats && !args.quiet {
-        let s = scene.primitives.stats();
-        println!(
-            "scene: {} shapes, {} triangles, {} spheres, {} quads; BVH: {} nodes, built in {:.3} s; {:.1} MiB ({:.1} bytes/triangle)",
-            scene.shapes.len(),
-            s.triangles,
-            s.spheres,
-            s.quads,
-            s.bvh_nodes,
-            s.build_seconds,
-            s.bytes as f64 / (1024.0 * 1024.0),
-            s.bytes as f64 / s.triangles.max(1) as f64
-        );
-        println!("load + build: {load_seconds:.3} s");
+        println!("{}", job.scene_stats());
     }
+    let bar = progress_bar(!args.quiet && std::io::stderr().is_terminal());
+    let progress = |done: u64, total: u64| {
+        bar.set_length(total);
+        bar.set_position(done);
+    };
+    let rendered = job.render(Some(&progress));
+    bar.finish_and_clear();
+    let summary = job.write(rendered?)?;
+    if !args.quiet {
+        println!("{summary}");
+    }
+    Ok(())
+}
 
-    let show_progress = !args.quiet && std::io::stderr().is_terminal();
+/// The tile progress bar on standard error, hidden unless `show`.
+fn progress_bar(show: bool) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(0);
-    if show_progress {
+    if show {
         bar.set_style(
             indicatif::ProgressStyle::with_template(
                 "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} tiles, ETA {eta}",
@@ -294,105 +225,7 @@ fn cmd_render(args: RenderArgs) -> ExitCode {
     } else {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
-    let progress = |done: u64, total: u64| {
-        bar.set_length(total);
-        bar.set_position(done);
-    };
-    let rendered: Rendered = match render::render(&scene, &settings, Some(&progress)) {
-        Ok(r) => r,
-        Err(e) => {
-            bar.finish_and_clear();
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_FAILURE);
-        }
-    };
-    bar.finish_and_clear();
-
-    let mut metadata = scene.camera.metadata();
-    metadata.push(("dofray:spp".into(), settings.spp.to_string()));
-    metadata.push(("dofray:seed".into(), settings.seed.to_string()));
-    metadata.push(("dofray:sampler".into(), settings.sampler.name().into()));
-    metadata.push(("dofray:filter".into(), settings.filter.name().into()));
-    metadata.push((
-        "dofray:lens_light_sampling".into(),
-        settings.lens_light_sampling.to_string(),
-    ));
-    metadata.extend(aov::metadata(&settings, &rendered));
-    let mean_spp = rendered.mean_spp();
-    let image = OutputImage {
-        rgb: RgbImage {
-            width: rendered.width,
-            height: rendered.height,
-            pixels: rendered.pixels,
-        },
-        layers: rendered.layers,
-        metadata,
-    };
-    let files = aov::output_files(&output, image);
-    if let Err(e) = image_io::write_outputs(&files) {
-        eprintln!("error: {e}");
-        return ExitCode::from(EXIT_FAILURE);
-    }
-    if !args.quiet {
-        let st = rendered.stats;
-        if let Some((sidecar, _)) = files.get(1) {
-            println!("wrote AOVs to {}", sidecar.display());
-        }
-        println!(
-            "wrote {} ({}x{}, {} spp) in {:.2} s render + {:.2} s load: {} samples, {:.2} M rays/s on {} threads",
-            output.display(),
-            rendered.width,
-            rendered.height,
-            if settings.adaptive.is_some() {
-                format!("adaptive, mean {mean_spp:.1}")
-            } else {
-                settings.spp.to_string()
-            },
-            st.seconds,
-            load_seconds,
-            st.samples,
-            st.rays as f64 / st.seconds.max(1e-9) / 1e6,
-            st.threads
-        );
-    }
-    ExitCode::SUCCESS
-}
-
-fn cmd_check(path: &Path) -> ExitCode {
-    match scene_build::load_scene_file(path, &Overrides::default()) {
-        Ok(l) => {
-            let s = &l.settings;
-            let st = l.scene.primitives.stats();
-            println!("{}: OK", path.display());
-            println!(
-                "  film {}x{}, {} spp, max_depth {}, sampler {}, filter {}",
-                s.width,
-                s.height,
-                s.spp,
-                s.max_depth,
-                s.sampler.name(),
-                s.filter.name()
-            );
-            for (k, v) in l.scene.camera.metadata() {
-                println!("  {} = {}", k.trim_start_matches("dofray:"), v);
-            }
-            println!(
-                "  {} shapes ({} triangles, {} spheres, {} quads), {} materials, {} textures, {} lights",
-                l.scene.shapes.len(),
-                st.triangles,
-                st.spheres,
-                st.quads,
-                l.scene.materials.len(),
-                l.scene.textures.len(),
-                l.scene.lights.len()
-            );
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(EXIT_BAD_INPUT)
-        }
-    }
+    bar
 }
 
 #[derive(Args)]
@@ -419,7 +252,7 @@ struct ConvergeArgs {
     #[arg(long)]
     plot: Option<PathBuf>,
     /// Samples per pixel of a self-rendered reference.
-    #[arg(long, default_value_t = dofray::tools::converge::DEFAULT_REFERENCE_SPP)]
+    #[arg(long, default_value_t = converge::DEFAULT_REFERENCE_SPP)]
     reference_spp: u32,
     /// Image width, pixels (default: the scene's).
     #[arg(long)]
@@ -450,258 +283,40 @@ struct ConvergeArgs {
     plot_metric: String,
 }
 
-fn cmd_converge(args: ConvergeArgs) -> ExitCode {
-    use dofray::tools::converge;
-    let max_spp = scene_build::MAX_SPP as u32;
-    let (spps, samplers) = match (
-        converge::parse_spp_list(&args.spp, max_spp),
-        converge::parse_sampler_list(
-            args.sampler
-                .as_deref()
-                .unwrap_or("independent,stratified,sobol,zsobol"),
-        ),
-    ) {
-        (Ok(a), Ok(b)) => (a, b),
-        (Err(e), _) | (_, Err(e)) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_BAD_INPUT);
-        }
-    };
-    let Some(metric) = converge::Metric::from_name(&args.plot_metric) else {
-        eprintln!("error: --plot-metric must be relmse, trimmed or rmse");
-        return ExitCode::from(EXIT_BAD_INPUT);
-    };
-    if !(1..=max_spp).contains(&args.reference_spp) {
-        eprintln!("error: --reference-spp must be between 1 and {max_spp}");
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    let stem = args
-        .scene
-        .as_ref()
-        .and_then(|p| p.file_stem())
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "dofray-demo".into());
-    let plot_path = args
-        .plot
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("{stem}-converge.png")));
-    if plot_path.extension().map(|e| e.to_ascii_lowercase()) != Some("png".into()) {
-        eprintln!("error: --plot must name a .png file");
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    if let Err(e) = image_io::check_output_path(&plot_path) {
-        eprintln!("error: {e} (value given by --plot)");
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    if args.runs == 0 {
-        eprintln!("error: --runs must be at least 1");
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    if let Some(d) = args.max_depth
-        && (d == 0 || !(-1..=scene_build::MAX_DEPTH).contains(&d))
-    {
-        eprintln!(
-            "error: --max-depth must be -1 (unlimited) or between 1 and {} (got {d})",
-            scene_build::MAX_DEPTH
-        );
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    if let Some(p) = &args.reference
-        && !matches!(
-            p.extension()
-                .map(|e| e.to_string_lossy().to_ascii_lowercase())
-                .as_deref(),
-            Some("exr" | "pfm")
-        )
-    {
-        eprintln!(
-            "error: reference '{}' must be a linear EXR or PFM image (an 8-bit PNG is tone-mapped and clipped)",
-            p.display()
-        );
-        return ExitCode::from(EXIT_BAD_INPUT);
-    }
-    let overrides = Overrides {
-        width: args.width,
-        height: args.height,
-        seed: args.seed,
-        threads: args.threads,
-        ..Overrides::default()
-    };
-    let LoadedScene {
-        scene,
-        mut settings,
-        ..
-    } = match load(args.scene.as_deref(), &overrides) {
-        Ok(l) => l,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_BAD_INPUT);
-        }
-    };
-    if let Some(d) = args.max_depth {
-        settings.max_depth = d;
-    }
-    if let Some(on) = args.lens_light_sampling {
-        settings.lens_light_sampling = on;
-    }
-    if settings.adaptive.take().is_some() {
-        eprintln!(
-            "note: the scene's adaptive sampling is off here: converge measures fixed sample counts"
-        );
-    }
-    let mut samplers = samplers;
-    if let dofray::camera::Lens::ImagePlane { .. } = scene.camera.lens {
-        let own = settings.sampler;
-        if args.sampler.is_none() {
-            eprintln!(
-                "note: the image-plane lens samples its own grid: measuring its sampler \"{}\" only",
-                own.name()
-            );
-            samplers = vec![own];
-        } else if let Some(k) = samplers.iter().find(|&&k| k != own) {
-            eprintln!(
-                "error: sampler \"{}\" conflicts with the image-plane lens, whose sampling pattern is its own grid (\"{}\" with jitter = {}); pass --sampler {} or leave --sampler out",
-                k.name(),
-                own.name(),
-                own == dofray::sampling::sampler::SamplerKind::Stratified,
-                own.name()
-            );
-            return ExitCode::from(EXIT_BAD_INPUT);
+impl ConvergeArgs {
+    fn request(&self) -> converge::Request {
+        converge::Request {
+            name: tools::scene_name(self.scene.as_deref()),
+            reference: self.reference.clone(),
+            spp: self.spp.clone(),
+            sampler: self.sampler.clone(),
+            plot: self.plot.clone(),
+            reference_spp: self.reference_spp,
+            runs: self.runs,
+            max_depth: self.max_depth,
+            plot_metric: self.plot_metric.clone(),
         }
     }
-    for &k in &samplers {
-        for &n in &spps {
-            if let Some(a) = k.advice(n) {
-                eprintln!("warning: {a}");
-            }
+
+    fn overrides(&self) -> Overrides {
+        Overrides {
+            width: self.width,
+            height: self.height,
+            seed: self.seed,
+            threads: self.threads,
+            lens_light_sampling: self.lens_light_sampling,
+            ..Overrides::default()
         }
     }
-    let reference = match &args.reference {
-        Some(p) => match image_io::load_image(p) {
-            Ok(img) if (img.width, img.height) == (settings.width, settings.height) => {
-                if let Some((x, y, c)) = img.find_pixel(|c| !c.is_finite() || c.min_element() < 0.0)
-                {
-                    eprintln!(
-                        "error: reference '{}': pixel ({x}, {y}) is {:?}; a reference must hold finite, non-negative radiance",
-                        p.display(),
-                        c.to_array()
-                    );
-                    return ExitCode::from(EXIT_BAD_INPUT);
-                }
-                println!("reference: {} ({}x{})", p.display(), img.width, img.height);
-                img.pixels
-            }
-            Ok(img) => {
-                eprintln!(
-                    "error: reference '{}' is {}x{}, the renders are {}x{} (use --width/--height)",
-                    p.display(),
-                    img.width,
-                    img.height,
-                    settings.width,
-                    settings.height
-                );
-                return ExitCode::from(EXIT_BAD_INPUT);
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(EXIT_BAD_INPUT);
-            }
-        },
-        None => {
-            let ref_path = plot_path.with_file_name(format!(
-                "{}-reference.exr",
-                plot_path
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_default()
-            ));
-            println!(
-                "no --reference given: rendering one with the {} sampler at {} spp (seed {} + {:#x}) -> {}",
-                converge::REFERENCE_SAMPLER.name(),
-                args.reference_spp,
-                settings.seed,
-                converge::REFERENCE_SEED_OFFSET,
-                ref_path.display()
-            );
-            let r = match converge::render_reference(&scene, &settings, args.reference_spp) {
-                Ok(r) => r,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(EXIT_FAILURE);
-                }
-            };
-            println!("reference rendered in {:.2} s", r.stats.seconds);
-            let mut metadata = scene.camera.metadata();
-            metadata.push(("dofray:spp".into(), args.reference_spp.to_string()));
-            metadata.push((
-                "dofray:sampler".into(),
-                converge::REFERENCE_SAMPLER.name().into(),
-            ));
-            let image = OutputImage {
-                rgb: RgbImage {
-                    width: r.width,
-                    height: r.height,
-                    pixels: r.pixels.clone(),
-                },
-                layers: Vec::new(),
-                metadata,
-            };
-            if let Err(e) = image_io::write_output(&ref_path, &image) {
-                eprintln!("error: {e}");
-                return ExitCode::from(EXIT_FAILURE);
-            }
-            r.pixels
-        }
-    };
-    let cfg = converge::ConvergeConfig {
-        samplers,
-        spps,
-        runs: args.runs,
-    };
-    let mut log = |m: &converge::Measurement| {
-        eprintln!(
-            "  {:<11} {:>6} spp: relMSE {:.5}  RMSE {:.5}  {:.2} s",
-            m.sampler.name(),
-            m.spp,
-            m.error.rel_mse,
-            m.error.rmse,
-            m.seconds
-        );
-    };
-    let ms = match converge::measure(&scene, &settings, &reference, &cfg, &mut log) {
-        Ok(m) => m,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_FAILURE);
-        }
-    };
-    println!(
-        "{} at {}x{}, max_depth {}, lens light sampling {}, seed {}, {} run(s) per entry, relMSE epsilon {}, trimmed = without the worst {}% of pixels:\n",
-        stem,
-        settings.width,
-        settings.height,
-        settings.max_depth,
-        if settings.lens_light_sampling {
-            "on"
-        } else {
-            "off"
-        },
-        settings.seed,
-        cfg.runs,
-        converge::REL_MSE_EPSILON,
-        converge::TRIM_FRACTION * 100.0
-    );
-    println!("{}", converge::format_table(&ms));
-    let title = format!(
-        "{stem} ({}x{}): {} vs spp",
-        settings.width,
-        settings.height,
-        metric.label()
-    );
-    if let Err(e) = converge::make_plot(&ms, &title, metric).write_png(&plot_path) {
-        eprintln!("error: {e}");
-        return ExitCode::from(EXIT_FAILURE);
-    }
-    println!("wrote {}", plot_path.display());
-    ExitCode::SUCCESS
+}
+
+fn cmd_converge(args: ConvergeArgs) -> Result<(), Error> {
+    let plan = converge::Plan::new(&args.request())?;
+    let loaded = tools::load_scene(args.scene.as_deref(), &args.overrides())?;
+    plan.run(loaded, &mut |event| match event {
+        converge::Event::Out(line) => println!("{line}"),
+        converge::Event::Progress(line) => eprintln!("{line}"),
+        converge::Event::Note(line) => eprintln!("note: {line}"),
+        converge::Event::Warning(line) => eprintln!("warning: {line}"),
+    })
 }

@@ -17,12 +17,13 @@
 //! issue 5 (adaptive at least 25% lower relative MSE) is met; it asserts
 //! only that the budgets match.
 
+mod util;
+
 use dofray::render::{self, Adaptive, Rendered, Settings, relative_mse};
 use dofray::sampling::sampler::SamplerKind;
 use dofray::scene::Scene;
 use dofray::scene::build::{Overrides, load_scene_file};
 use glam::Vec3;
-use std::path::Path;
 
 const WIDTH: i64 = 160;
 const HEIGHT: i64 = 120;
@@ -61,7 +62,7 @@ fn rel_mse_cols(img: &[Vec3], reference: &[Vec3], x0: usize, x1: usize) -> f64 {
 #[test]
 #[ignore = "measurement: renders a high-spp reference"]
 fn adaptive_vs_uniform_at_equal_samples() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/adaptive_defocus.toml");
+    let path = util::repo_root().join("scenes/adaptive_defocus.toml");
     let overrides = Overrides {
         width: Some(WIDTH),
         height: Some(HEIGHT),

@@ -1,34 +1,22 @@
 //! Camera and lens, end to end: bokeh shapes measured on renders, the
 //! photographic keys, autofocus, tilt, and `dofray info`.
 
+mod util;
+
 use dofray::camera::aperture::ImageAperture;
 use dofray::io::image::{self as image_io, OutputImage, RgbImage};
 use dofray::render::{self, Rendered};
 use dofray::scene::build::{self as scene_build, LoadedScene, Overrides};
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dofray"))
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dofray-camera-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::path::Path;
 
 fn load(text: &str, base: &Path) -> LoadedScene {
     scene_build::load_scene_str(text, Path::new("<test>"), base, &Overrides::default())
         .unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn render_scene(l: &LoadedScene) -> Rendered {
-    render::render(&l.scene, &l.settings, None).unwrap()
-}
+use util::render_loaded as render_scene;
 
 /// A tiny emissive sphere far behind the plane of focus, on the view axis,
 /// over black: its image is the aperture's shape.
@@ -230,7 +218,7 @@ fn mask() -> RgbImage {
 
 #[test]
 fn image_bokeh_matches_the_image_as_seen() {
-    let dir = temp_dir("image");
+    let dir = util::temp_dir("camera-image");
     let img = mask();
     image_io::write_output(
         &dir.join("mask.png"),
@@ -470,21 +458,17 @@ fn tilted_focus_plane_makes_a_receding_ground_sharp() {
 
 #[test]
 fn info_prints_photographic_figures_and_focus_errors_are_clear() {
-    let dir = temp_dir("info");
+    let dir = util::temp_dir("camera-info");
     let scene = dir.join("s.toml");
     std::fs::write(&scene, sphere_scene("f_number = 2\nfocus_on = \"ball\"")).unwrap();
-    let out = bin()
+    let out = util::bin()
         .args(["info"])
         .arg(&scene)
         .args(["--coc-px", "2"])
         .output()
         .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let text = util::stdout(&out);
+    assert!(out.status.success(), "{}", util::stderr(&out));
     for s in [
         "f/2.000",
         "50.00 mm",
@@ -498,22 +482,22 @@ fn info_prints_photographic_figures_and_focus_errors_are_clear() {
         assert!(text.contains(s), "missing '{s}' in\n{text}");
     }
     // --focus-at overrides the file; a pixel that sees nothing is an error.
-    let out = bin()
+    let out = util::bin()
         .args(["info"])
         .arg(&scene)
         .args(["--focus-at", "2,2"])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = util::stderr(&out);
     assert!(
         err.contains("focus_at") && err.contains("sees nothing"),
         "{err}"
     );
     // Both world and photographic aperture: an error naming the key.
     std::fs::write(&scene, sphere_scene("f_number = 2\naperture_radius = 0.1")).unwrap();
-    let out = bin().args(["check"]).arg(&scene).output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
+    let out = util::bin().args(["check"]).arg(&scene).output().unwrap();
+    let err = util::stderr(&out);
     assert!(
         !out.status.success() && err.contains("camera.lens.f_number") && err.contains("not both"),
         "{err}"
@@ -524,16 +508,16 @@ fn info_prints_photographic_figures_and_focus_errors_are_clear() {
         sphere_scene("f_number = 2").replace("[camera.lens]", "fov = 30\n[camera.lens]"),
     )
     .unwrap();
-    let out = bin().args(["check"]).arg(&scene).output().unwrap();
-    assert!(String::from_utf8_lossy(&out.stderr).contains("focal_length_mm"));
+    let out = util::bin().args(["check"]).arg(&scene).output().unwrap();
+    assert!(util::stderr(&out).contains("focal_length_mm"));
     // Unknown shape name.
     std::fs::write(&scene, sphere_scene("f_number = 2\nfocus_on = \"nope\"")).unwrap();
-    let out = bin().args(["check"]).arg(&scene).output().unwrap();
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no shape is named 'nope'"));
+    let out = util::bin().args(["check"]).arg(&scene).output().unwrap();
+    assert!(util::stderr(&out).contains("no shape is named 'nope'"));
     // The render flag works end to end.
     std::fs::write(&scene, sphere_scene("f_number = 2")).unwrap();
     let png = dir.join("out.png");
-    let out = bin()
+    let out = util::bin()
         .args(["render"])
         .arg(&scene)
         .args(["--focus-at", "57,32", "--spp", "2", "-q", "-o"])
@@ -543,21 +527,22 @@ fn info_prints_photographic_figures_and_focus_errors_are_clear() {
     assert!(
         out.status.success() && png.exists(),
         "{}",
-        String::from_utf8_lossy(&out.stderr)
+        util::stderr(&out)
     );
 }
 
-#[test]
-fn cat_eye_squeezes_bokeh_toward_the_corners() {
-    // Light imaged at film offset (+20, +20) px (right, up) from the centre:
-    // ρ = 28.28/45.25 of the half-diagonal; cat_eye 1.6 displaces the second
-    // stop by d = 1.6·ρ = 1.0 aperture radii toward the centre.
-    let (w, fov, z) = (64.0f64, 30f64, 10.0);
+/// The view of `cat_eye_scene`: film width (px), vertical field of view
+/// (degrees), depth of the light (world units).
+const CAT_EYE_VIEW: (f64, f64, f64) = (64.0, 30.0, 10.0);
+
+/// A small light imaged at film offset (+20, +20) px (right, up) from the
+/// centre, thin lens focused at 1; `extra` adds lens keys.
+fn cat_eye_scene(extra: &str) -> String {
+    let (w, fov, z) = CAT_EYE_VIEW;
     let ppp = 2.0 * (fov.to_radians() / 2.0).tan() / w;
     let (x, y) = (20.0 * ppp * z, 20.0 * ppp * z);
-    let scene = |extra: &str| {
-        format!(
-            r#"
+    format!(
+        r#"
 [film]
 width = 64
 height = 64
@@ -581,42 +566,42 @@ center = [{x}, {y}, -{z}]
 radius = {r}
 material = "light"
 "#,
-            r = 0.7 * z * ppp
-        )
-    };
-    // RMS extents along the radial (1,1)/√2 and tangential (1,−1)/√2
-    // directions (y up) of the half-plateau region.
-    let extents = |r: &Rendered| {
-        let v = smoothed(r);
-        let peak = v.iter().cloned().fold(0.0, f64::max);
-        let (mut n, mut cr, mut ct, mut srr, mut stt) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for (i, &val) in v.iter().enumerate() {
-            if val > 0.5 * peak {
-                let (dx, dy) = ((i % 64) as f64 + 0.5, -((i / 64) as f64 + 0.5));
-                let (a, b) = ((dx + dy) / 2f64.sqrt(), (dx - dy) / 2f64.sqrt());
-                n += 1.0;
-                cr += a;
-                ct += b;
-                srr += a * a;
-                stt += b * b;
-            }
+        r = 0.7 * z * ppp
+    )
+}
+
+/// RMS extents along the radial (1,1)/√2 and tangential (1,−1)/√2
+/// directions (y up) of the half-plateau region.
+fn radial_tangential_extents(r: &Rendered) -> (f64, f64) {
+    let v = smoothed(r);
+    let peak = v.iter().cloned().fold(0.0, f64::max);
+    let (mut n, mut cr, mut ct, mut srr, mut stt) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (i, &val) in v.iter().enumerate() {
+        if val > 0.5 * peak {
+            let (dx, dy) = ((i % 64) as f64 + 0.5, -((i / 64) as f64 + 0.5));
+            let (a, b) = ((dx + dy) / 2f64.sqrt(), (dx - dy) / 2f64.sqrt());
+            n += 1.0;
+            cr += a;
+            ct += b;
+            srr += a * a;
+            stt += b * b;
         }
-        let (cr, ct) = (cr / n, ct / n);
-        ((srr / n - cr * cr).sqrt(), (stt / n - ct * ct).sqrt())
-    };
-    let (r0, t0) = extents(&render_scene(&load(&scene(""), Path::new("."))));
-    let (r1, t1) = extents(&render_scene(&load(
-        &scene("cat_eye = 1.6"),
-        Path::new("."),
-    )));
-    // Predicted image: film point (x, y) sees the light's centre through
-    // the unit lens point l = ((x − cx), −(y − cy))/rb (rb = A(1/s − 1/z)/ppp
-    // px, the blob's radius; upright, as `image_bokeh_matches_the_image_as_seen`
-    // shows), which passes if |l| ≤ 1 and the second stop, centred at
-    // c₂ = −cat_eye·(x − 32, 32 − y)/45.25 for *that* film point, holds it:
-    // |l − c₂| ≤ 1. Seen through the light's own disk (0.7 px) and the
-    // pixel (6×6 sub-samples, 24 points on the light's disk) and measured
-    // the same way as the renders.
+    }
+    let (cr, ct) = (cr / n, ct / n);
+    ((srr / n - cr * cr).sqrt(), (stt / n - ct * ct).sqrt())
+}
+
+/// The image `cat_eye_scene("cat_eye = 1.6")` should give. Film point
+/// (x, y) sees the light's centre through the unit lens point
+/// l = ((x − cx), −(y − cy))/rb (rb = A(1/s − 1/z)/ppp px, the blob's
+/// radius; upright, as `image_bokeh_matches_the_image_as_seen` shows),
+/// which passes if |l| ≤ 1 and the second stop, centred at
+/// c₂ = −cat_eye·(x − 32, 32 − y)/45.25 for *that* film point, holds it:
+/// |l − c₂| ≤ 1. Seen through the light's own disk (0.7 px) and the pixel
+/// (6×6 sub-samples, 24 points on the light's disk).
+fn predicted_cat_eye_image() -> Rendered {
+    let (w, fov, z) = CAT_EYE_VIEW;
+    let ppp = 2.0 * (fov.to_radians() / 2.0).tan() / w;
     let rb = 0.08 * (1.0 - 1.0 / z) / ppp;
     let (cx, cy) = (32.0 + 20.0, 32.0 - 20.0);
     let half_diag = (2.0f64 * 32.0 * 32.0).sqrt();
@@ -653,7 +638,21 @@ material = "light"
         }
         *p = Vec3::splat(hits as f32 / (36 * disk.len()) as f32);
     }
-    let (rp, tp) = extents(&predicted);
+    predicted
+}
+
+#[test]
+fn cat_eye_squeezes_bokeh_toward_the_corners() {
+    // ρ = 28.28/45.25 of the half-diagonal; cat_eye 1.6 displaces the second
+    // stop by d = 1.6·ρ = 1.0 aperture radii toward the centre. The
+    // prediction is measured the same way as the renders.
+    let extents = radial_tangential_extents;
+    let (r0, t0) = extents(&render_scene(&load(&cat_eye_scene(""), Path::new("."))));
+    let (r1, t1) = extents(&render_scene(&load(
+        &cat_eye_scene("cat_eye = 1.6"),
+        Path::new("."),
+    )));
+    let (rp, tp) = extents(&predicted_cat_eye_image());
     let want = rp / tp;
     let (ratio0, ratio1) = (r0 / t0, r1 / t1);
     eprintln!(
@@ -741,7 +740,7 @@ fn lens_keys_are_validated_with_their_key_and_position() {
 /// at least 4×.
 #[test]
 fn lens_light_sampling_keeps_bokeh_flux_and_cuts_its_noise() {
-    let dir = temp_dir("lls");
+    let dir = util::temp_dir("camera-lls");
     image_io::write_output(
         &dir.join("mask.png"),
         &OutputImage {
@@ -808,7 +807,7 @@ fn lens_light_sampling_with_several_lights_keeps_each_bokeh_flux() {
     // other depths, one in front of the plane of focus.
     let extra = "[[shapes]]\ntype = \"sphere\"\ncenter = [-2.2, 0.5, -7]\nradius = 0.25\nmaterial = \"light\"\n[[shapes]]\ntype = \"sphere\"\ncenter = [0.22, -0.1, -0.6]\nradius = 0.012\nmaterial = \"light\"\n";
     let text = format!("{text}{extra}");
-    let dir = temp_dir("lls-many");
+    let dir = util::temp_dir("camera-lls-many");
     let with = |spp: u32, on: bool| {
         let t = text.replace(
             "spp = 1024",

@@ -1,20 +1,9 @@
 //! End-to-end tests: the real binary on the demo, a small scene, and a
 //! table of bad scene files.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod util;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dofray"))
-}
-
-/// A fresh temporary folder for one test.
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dofray-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::path::Path;
 
 const SMALL: &str = r#"
 [film]
@@ -53,29 +42,29 @@ fn png_size(path: &Path) -> (u32, u32) {
 
 #[test]
 fn renders_the_demo() {
-    let d = temp_dir("demo");
+    let d = util::temp_dir("cli-demo");
     let out = d.join("demo.png");
-    let r = bin()
+    let r = util::bin()
         .args([
             "render", "--demo", "--width", "48", "--height", "27", "--spp", "2", "-o",
         ])
         .arg(&out)
         .output()
         .unwrap();
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(r.status.success(), "{}", util::stderr(&r));
     assert_eq!(png_size(&out), (48, 27));
-    let stdout = String::from_utf8_lossy(&r.stdout);
+    let stdout = util::stdout(&r);
     assert!(stdout.contains("rays/s"), "final line with speed: {stdout}");
 }
 
 #[test]
 fn renders_a_scene_file_to_every_format_and_check_summarizes_it() {
-    let d = temp_dir("small");
+    let d = util::temp_dir("cli-small");
     let scene = d.join("small.toml");
     std::fs::write(&scene, SMALL).unwrap();
     for ext in ["png", "exr", "pfm"] {
         let out = d.join(format!("out.{ext}"));
-        let r = bin()
+        let r = util::bin()
             .arg("render")
             .arg(&scene)
             .arg("-o")
@@ -83,18 +72,14 @@ fn renders_a_scene_file_to_every_format_and_check_summarizes_it() {
             .arg("--quiet")
             .output()
             .unwrap();
-        assert!(
-            r.status.success(),
-            "{ext}: {}",
-            String::from_utf8_lossy(&r.stderr)
-        );
+        assert!(r.status.success(), "{ext}: {}", util::stderr(&r));
         assert!(r.stdout.is_empty(), "--quiet prints nothing");
         let img = dofray::io::image::load_image(&out).unwrap();
         assert_eq!((img.width, img.height), (32, 24));
     }
-    let r = bin().arg("check").arg(&scene).output().unwrap();
+    let r = util::bin().arg("check").arg(&scene).output().unwrap();
     assert!(r.status.success());
-    let s = String::from_utf8_lossy(&r.stdout);
+    let s = util::stdout(&r);
     assert!(
         s.contains("OK") && s.contains("32x24") && s.contains("1 shapes"),
         "{s}"
@@ -103,11 +88,11 @@ fn renders_a_scene_file_to_every_format_and_check_summarizes_it() {
 
 #[test]
 fn flags_override_the_file() {
-    let d = temp_dir("override");
+    let d = util::temp_dir("cli-override");
     let scene = d.join("s.toml");
     std::fs::write(&scene, SMALL).unwrap();
     let out = d.join("o.png");
-    let r = bin()
+    let r = util::bin()
         .arg("render")
         .arg(&scene)
         .args([
@@ -126,10 +111,10 @@ fn flags_override_the_file() {
         .arg(&out)
         .output()
         .unwrap();
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(r.status.success(), "{}", util::stderr(&r));
     assert_eq!(png_size(&out), (20, 10));
     // A bad flag value is reported as coming from the command line.
-    let r = bin()
+    let r = util::bin()
         .arg("render")
         .arg(&scene)
         .args(["--spp", "0", "-o"])
@@ -137,19 +122,19 @@ fn flags_override_the_file() {
         .output()
         .unwrap();
     assert_eq!(r.status.code(), Some(2));
-    let e = String::from_utf8_lossy(&r.stderr);
+    let e = util::stderr(&r);
     assert!(e.contains("render.spp") && e.contains("--spp"), "{e}");
 }
 
 #[test]
 fn same_seed_same_image_whatever_the_threads() {
-    let d = temp_dir("det");
+    let d = util::temp_dir("cli-det");
     let scene = d.join("s.toml");
     std::fs::write(&scene, SMALL).unwrap();
     let mut outs = Vec::new();
     for t in ["1", "2"] {
         let out = d.join(format!("t{t}.pfm"));
-        let r = bin()
+        let r = util::bin()
             .arg("render")
             .arg(&scene)
             .args(["--threads", t, "--quiet", "-o"])
@@ -416,7 +401,7 @@ const BAD: &[(&str, &str, &[&str])] = &[
 
 #[test]
 fn bad_scenes_fail_cleanly_and_leave_output_untouched() {
-    let d = temp_dir("bad");
+    let d = util::temp_dir("cli-bad");
     std::fs::write(d.join("corrupt.ply"), b"ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\nend_header\n\x01\x02").unwrap();
     std::fs::write(d.join("corrupt.png"), b"\x89PNG\r\n\x1a\nthis is not a png").unwrap();
     let mut pfm = b"PF\n1 1\n-1.0\n".to_vec();
@@ -430,13 +415,13 @@ fn bad_scenes_fail_cleanly_and_leave_output_untouched() {
         let scene = d.join("bad.toml");
         std::fs::write(&scene, text).unwrap();
         for cmd in ["render", "check"] {
-            let mut c = bin();
+            let mut c = util::bin();
             c.arg(cmd).arg(&scene);
             if cmd == "render" {
                 c.arg("-o").arg(&out);
             }
             let r = c.output().unwrap();
-            let err = String::from_utf8_lossy(&r.stderr);
+            let err = util::stderr(&r);
             assert_eq!(
                 r.status.code(),
                 Some(2),
@@ -460,10 +445,10 @@ fn bad_scenes_fail_cleanly_and_leave_output_untouched() {
 
 #[test]
 fn bad_output_paths_are_refused_before_rendering() {
-    let d = temp_dir("badout");
+    let d = util::temp_dir("cli-badout");
     let scene = d.join("s.toml");
     std::fs::write(&scene, SMALL).unwrap();
-    let r = bin()
+    let r = util::bin()
         .arg("render")
         .arg(&scene)
         .arg("-o")
@@ -471,8 +456,8 @@ fn bad_output_paths_are_refused_before_rendering() {
         .output()
         .unwrap();
     assert_eq!(r.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("x.jpg"));
-    let r = bin()
+    assert!(util::stderr(&r).contains("x.jpg"));
+    let r = util::bin()
         .arg("render")
         .arg(&scene)
         .arg("-o")
@@ -480,17 +465,17 @@ fn bad_output_paths_are_refused_before_rendering() {
         .output()
         .unwrap();
     assert_eq!(r.status.code(), Some(2));
-    let r = bin()
+    let r = util::bin()
         .arg("render")
         .arg(d.join("missing.toml"))
         .output()
         .unwrap();
     assert_eq!(r.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("missing.toml"));
+    assert!(util::stderr(&r).contains("missing.toml"));
     // An output that is a folder, and an AOV sidecar that is one: refused
     // before rendering, and the main image is not written either.
     std::fs::create_dir_all(d.join("folder.png")).unwrap();
-    let r = bin()
+    let r = util::bin()
         .arg("render")
         .arg(&scene)
         .arg("-o")
@@ -498,9 +483,9 @@ fn bad_output_paths_are_refused_before_rendering() {
         .output()
         .unwrap();
     assert_eq!(r.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("is a folder"));
+    assert!(util::stderr(&r).contains("is a folder"));
     std::fs::create_dir_all(d.join("side.aovs.exr")).unwrap();
-    let r = bin()
+    let r = util::bin()
         .arg("render")
         .arg(&scene)
         .arg("-o")
@@ -509,13 +494,13 @@ fn bad_output_paths_are_refused_before_rendering() {
         .output()
         .unwrap();
     assert_eq!(r.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&r.stderr);
+    let err = util::stderr(&r);
     assert!(
         err.contains("side.aovs.exr") && err.contains("is a folder"),
         "{err}"
     );
     assert!(!d.join("side.png").exists());
-    let r = bin()
+    let r = util::bin()
         .arg("render")
         .arg(&scene)
         .arg("-o")
@@ -524,15 +509,15 @@ fn bad_output_paths_are_refused_before_rendering() {
         .output()
         .unwrap();
     assert_eq!(r.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("empty item"));
+    assert!(util::stderr(&r).contains("empty item"));
     assert!(!d.join("aov.png").exists());
 }
 
 #[test]
 fn help_for_every_subcommand() {
     for sub in [&["--help"][..], &["render", "--help"], &["check", "--help"]] {
-        let r = bin().args(sub).output().unwrap();
+        let r = util::bin().args(sub).output().unwrap();
         assert!(r.status.success());
-        assert!(String::from_utf8_lossy(&r.stdout).contains("Usage"));
+        assert!(util::stdout(&r).contains("Usage"));
     }
 }

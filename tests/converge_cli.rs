@@ -2,19 +2,10 @@
 //! reference, table, plot, then a second run against the written reference,
 //! and bad input.
 
+mod util;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dofray"))
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dofray-converge-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::process::Output;
 
 /// A defocused emissive edge over a dim environment, 16×12 pixels.
 const TINY: &str = r#"
@@ -59,27 +50,57 @@ fn is_png(path: &Path) -> bool {
         .unwrap_or(false)
 }
 
+/// Runs `dofray converge SCENE ARGS`.
+fn converge(scene: &Path, args: &[&str]) -> Output {
+    util::bin()
+        .arg("converge")
+        .arg(scene)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A path as a `&str`-able argument.
+fn arg(p: &Path) -> String {
+    p.to_string_lossy().into_owned()
+}
+
+/// The steps share the reference the first one renders, so they run in
+/// order in one test.
 #[test]
 fn converge_runs_end_to_end() {
-    let d = temp_dir("e2e");
+    let d = util::temp_dir("converge-e2e");
     let scene = d.join("tiny.toml");
     std::fs::write(&scene, TINY).unwrap();
+    let reference = self_rendered_reference(&d, &scene);
+    against_the_written_reference(&d, &scene, &reference);
+    non_power_of_2_count_warns(&d, &scene, &reference);
+    bad_input_is_refused(&d, &scene, &reference);
+    bad_input_is_refused_up_front(&d, &scene, &reference);
+    adaptive_scene_measures_fixed_counts(&d, &reference);
+    image_plane_lens_measures_its_own_grid(&d, &reference);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Without `--reference` one is rendered and written next to the plot;
+/// the table has every sampler and the slopes. Returns the reference.
+fn self_rendered_reference(d: &Path, scene: &Path) -> PathBuf {
     let plot = d.join("plot.png");
-    let r = bin()
-        .arg("converge")
-        .arg(&scene)
-        .args([
+    let r = converge(
+        scene,
+        &[
             "--spp",
             "1,2,4,8",
             "--sampler",
             "independent,stratified,sobol,zsobol",
-        ])
-        .args(["--reference-spp", "64", "--plot"])
-        .arg(&plot)
-        .output()
-        .unwrap();
-    let out = String::from_utf8_lossy(&r.stdout);
-    let err = String::from_utf8_lossy(&r.stderr);
+            "--reference-spp",
+            "64",
+            "--plot",
+            &arg(&plot),
+        ],
+    );
+    let out = util::stdout(&r);
+    let err = util::stderr(&r);
     assert!(r.status.success(), "stdout:\n{out}\nstderr:\n{err}");
     assert!(out.contains("no --reference given"), "{out}");
     for s in ["independent", "stratified", "sobol", "zsobol"] {
@@ -89,15 +110,17 @@ fn converge_runs_end_to_end() {
     assert!(is_png(&plot));
     let reference = d.join("plot-reference.exr");
     assert!(reference.is_file(), "reference EXR not written");
+    reference
+}
 
-    // Again, against the written reference, two runs per entry, trimmed plot.
+/// Again, against the written reference, two runs per entry, trimmed plot.
+fn against_the_written_reference(d: &Path, scene: &Path, reference: &Path) {
     let plot2 = d.join("plot2.png");
-    let r = bin()
-        .arg("converge")
-        .arg(&scene)
-        .arg("--reference")
-        .arg(&reference)
-        .args([
+    let r = converge(
+        scene,
+        &[
+            "--reference",
+            &arg(reference),
             "--spp",
             "2,4",
             "--sampler",
@@ -108,60 +131,63 @@ fn converge_runs_end_to_end() {
             "trimmed",
             "--threads",
             "1",
-        ])
-        .arg("--plot")
-        .arg(&plot2)
-        .output()
-        .unwrap();
-    let out = String::from_utf8_lossy(&r.stdout);
-    assert!(
-        r.status.success(),
-        "{out}\n{}",
-        String::from_utf8_lossy(&r.stderr)
+            "--plot",
+            &arg(&plot2),
+        ],
     );
+    let out = util::stdout(&r);
+    assert!(r.status.success(), "{out}\n{}", util::stderr(&r));
     assert!(out.contains("reference: "), "{out}");
     assert!(!out.contains("no --reference given"), "{out}");
     assert!(is_png(&plot2));
+}
 
-    // A non-power-of-2 count warns but works.
-    let r = bin()
-        .arg("converge")
-        .arg(&scene)
-        .arg("--reference")
-        .arg(&reference)
-        .args(["--spp", "3", "--sampler", "sobol", "--plot"])
-        .arg(d.join("plot3.png"))
-        .output()
-        .unwrap();
-    assert!(r.status.success());
-    assert!(
-        String::from_utf8_lossy(&r.stderr)
-            .contains("warning: sampler 'sobol' is best at a power of 2")
+/// A non-power-of-2 count warns but works.
+fn non_power_of_2_count_warns(d: &Path, scene: &Path, reference: &Path) {
+    let r = converge(
+        scene,
+        &[
+            "--reference",
+            &arg(reference),
+            "--spp",
+            "3",
+            "--sampler",
+            "sobol",
+            "--plot",
+            &arg(&d.join("plot3.png")),
+        ],
     );
+    assert!(r.status.success());
+    assert!(util::stderr(&r).contains("warning: sampler 'sobol' is best at a power of 2"));
+}
 
-    // Bad input: unknown sampler, reference of the wrong size.
-    let r = bin()
-        .arg("converge")
-        .arg(&scene)
-        .args(["--sampler", "halton"])
-        .output()
-        .unwrap();
+/// Bad input: unknown sampler, reference of the wrong size.
+fn bad_input_is_refused(d: &Path, scene: &Path, reference: &Path) {
+    let r = converge(scene, &["--sampler", "halton"]);
     assert_eq!(r.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("unknown sampler 'halton'"));
-    let r = bin()
-        .arg("converge")
-        .arg(&scene)
-        .arg("--reference")
-        .arg(&reference)
-        .args(["--width", "8", "--height", "6", "--spp", "1", "--plot"])
-        .arg(d.join("plot4.png"))
-        .output()
-        .unwrap();
+    assert!(util::stderr(&r).contains("unknown sampler 'halton'"));
+    let r = converge(
+        scene,
+        &[
+            "--reference",
+            &arg(reference),
+            "--width",
+            "8",
+            "--height",
+            "6",
+            "--spp",
+            "1",
+            "--plot",
+            &arg(&d.join("plot4.png")),
+        ],
+    );
     assert_eq!(r.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("is 16x12"));
+    assert!(util::stderr(&r).contains("is 16x12"));
+}
 
-    // More bad input, each refused up front (exit 2, nothing rendered, no
-    // plot written).
+/// More bad input, each refused up front (exit 2, nothing rendered, no
+/// plot written).
+fn bad_input_is_refused_up_front(d: &Path, scene: &Path, reference: &Path) {
     let mut nan_ref = b"PF\n16 12\n-1.0\n".to_vec();
     for i in 0..16 * 12 * 3 {
         nan_ref.extend_from_slice(&(if i == 40 { f32::NAN } else { 0.5 }).to_le_bytes());
@@ -169,11 +195,11 @@ fn converge_runs_end_to_end() {
     std::fs::write(d.join("nan.pfm"), nan_ref).unwrap();
     std::fs::write(d.join("ref.png"), b"not even read").unwrap();
     std::fs::create_dir_all(d.join("folder.png")).unwrap();
-    let r5 = reference.to_string_lossy().into_owned();
-    let nan = d.join("nan.pfm").to_string_lossy().into_owned();
-    let png = d.join("ref.png").to_string_lossy().into_owned();
-    let folder = d.join("folder.png").to_string_lossy().into_owned();
-    let plot5 = d.join("plot5.png").to_string_lossy().into_owned();
+    let r5 = arg(reference);
+    let nan = arg(&d.join("nan.pfm"));
+    let png = arg(&d.join("ref.png"));
+    let folder = arg(&d.join("folder.png"));
+    let plot5 = arg(&d.join("plot5.png"));
     let cases: &[(&[&str], &str)] = &[
         (
             &["--reference", &r5, "--runs", "0", "--plot", &plot5],
@@ -220,37 +246,39 @@ fn converge_runs_end_to_end() {
         ),
     ];
     for (args, want) in cases {
-        let r = bin()
-            .arg("converge")
-            .arg(&scene)
-            .args(*args)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&r.stderr);
+        let r = converge(scene, args);
+        let err = util::stderr(&r);
         assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(want), "{args:?}: expected '{want}' in: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
         assert!(!d.join("plot5.png").exists(), "{args:?} wrote a plot");
     }
+}
 
-    // A scene with adaptive sampling is measured at the fixed counts asked
-    // for (the rays double with the spp), and says so.
+/// A scene with adaptive sampling is measured at the fixed counts asked
+/// for (the rays double with the spp), and says so.
+fn adaptive_scene_measures_fixed_counts(d: &Path, reference: &Path) {
     let adaptive = TINY.replace(
         "spp = 4\n",
         "adaptive = { min_spp = 2, max_spp = 64, threshold = 0.05 }\n",
     );
     std::fs::write(d.join("adaptive.toml"), adaptive).unwrap();
-    let r = bin()
-        .arg("converge")
-        .arg(d.join("adaptive.toml"))
-        .arg("--reference")
-        .arg(&reference)
-        .args(["--spp", "2,4", "--sampler", "independent", "--plot", &plot5])
-        .output()
-        .unwrap();
-    let out = String::from_utf8_lossy(&r.stdout);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("adaptive sampling is off"));
+    let r = converge(
+        &d.join("adaptive.toml"),
+        &[
+            "--reference",
+            &arg(reference),
+            "--spp",
+            "2,4",
+            "--sampler",
+            "independent",
+            "--plot",
+            &arg(&d.join("plot5.png")),
+        ],
+    );
+    let out = util::stdout(&r);
+    assert!(r.status.success(), "{}", util::stderr(&r));
+    assert!(util::stderr(&r).contains("adaptive sampling is off"));
     let rays: Vec<f64> = out
         .lines()
         .filter(|l| l.starts_with("| independent | 2 |") || l.starts_with("| independent | 4 |"))
@@ -268,46 +296,44 @@ fn converge_runs_end_to_end() {
         rays[1] > 1.8 * rays[0],
         "rays {rays:?} do not follow the spp"
     );
+}
 
-    // The image-plane lens samples its own grid: other samplers are refused
-    // as `render` refuses them.
+/// The image-plane lens samples its own grid: other samplers are refused
+/// as `render` refuses them, and without `--sampler` it measures the
+/// lens's own pattern.
+fn image_plane_lens_measures_its_own_grid(d: &Path, reference: &Path) {
     let ip = TINY.replace(
         "aperture_radius = 0.1\nfocus_distance = 2\n",
         "model = \"image-plane\"\naperture_pixels = 3\nfocus_distance = 2\n",
     );
-    std::fs::write(d.join("ip.toml"), ip).unwrap();
-    let r = bin()
-        .arg("converge")
-        .arg(d.join("ip.toml"))
-        .arg("--reference")
-        .arg(&reference)
-        .args([
+    let ip_scene = d.join("ip.toml");
+    std::fs::write(&ip_scene, ip).unwrap();
+    let (r5, plot5) = (arg(reference), arg(&d.join("plot5.png")));
+    let r = converge(
+        &ip_scene,
+        &[
+            "--reference",
+            &r5,
             "--spp",
             "4",
             "--sampler",
             "stratified,sobol",
             "--plot",
             &plot5,
-        ])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&r.stderr);
+        ],
+    );
+    let err = util::stderr(&r);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(
         err.contains("sampler \"sobol\" conflicts with the image-plane lens"),
         "{err}"
     );
-    // Without --sampler it measures the lens's own pattern.
-    let r = bin()
-        .arg("converge")
-        .arg(d.join("ip.toml"))
-        .arg("--reference")
-        .arg(&reference)
-        .args(["--spp", "4", "--plot", &plot5])
-        .output()
-        .unwrap();
-    let out = String::from_utf8_lossy(&r.stdout);
-    let err = String::from_utf8_lossy(&r.stderr);
+    let r = converge(
+        &ip_scene,
+        &["--reference", &r5, "--spp", "4", "--plot", &plot5],
+    );
+    let out = util::stdout(&r);
+    let err = util::stderr(&r);
     assert!(r.status.success(), "{err}");
     assert!(
         err.contains("measuring its sampler \"stratified\" only"),
@@ -317,5 +343,4 @@ fn converge_runs_end_to_end() {
         out.contains("| stratified | 4 |") && !out.contains("| independent | 4 |"),
         "{out}"
     );
-    let _ = std::fs::remove_dir_all(&d);
 }

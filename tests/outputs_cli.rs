@@ -2,21 +2,11 @@
 //! (and the sidecar EXR of a PNG), lens metadata, adaptive sampling, and
 //! the errors of their scene keys and flags.
 
+mod util;
+
 use dofray::io::image::{self as image_io, Layer, OutputImage};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dofray"))
-}
-
-/// A fresh temporary folder for one test.
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dofray-outputs-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::path::Path;
+use std::process::Output;
 
 /// Camera on the +z axis looking at the origin, a wall at z = 0 (depth 6)
 /// and a sphere in front of it; thin lens focused at 4.
@@ -56,7 +46,7 @@ irradiance = 2
 "#;
 
 fn run(args: &[&str], scene: &Path, out: &Path) -> Output {
-    let r = bin()
+    let r = util::bin()
         .arg("render")
         .arg(scene)
         .arg("-o")
@@ -65,11 +55,7 @@ fn run(args: &[&str], scene: &Path, out: &Path) -> Output {
         .arg("--quiet")
         .output()
         .unwrap();
-    assert!(
-        r.status.success(),
-        "dofray failed: {}",
-        String::from_utf8_lossy(&r.stderr)
-    );
+    assert!(r.status.success(), "dofray failed: {}", util::stderr(&r));
     r
 }
 
@@ -90,7 +76,7 @@ fn meta<'a>(img: &'a OutputImage, key: &str) -> &'a str {
 
 #[test]
 fn exr_with_every_aov_and_lens_metadata() {
-    let d = temp_dir("exr");
+    let d = util::temp_dir("outputs-exr");
     let scene = d.join("s.toml");
     std::fs::write(&scene, SCENE).unwrap();
     let out = d.join("s.exr");
@@ -152,7 +138,7 @@ fn exr_with_every_aov_and_lens_metadata() {
 
 #[test]
 fn scene_aovs_and_png_sidecar() {
-    let d = temp_dir("png");
+    let d = util::temp_dir("outputs-png");
     let scene = d.join("s.toml");
     std::fs::write(
         &scene,
@@ -163,15 +149,15 @@ fn scene_aovs_and_png_sidecar() {
     )
     .unwrap();
     let out = d.join("shot.png");
-    let r = bin()
+    let r = util::bin()
         .arg("render")
         .arg(&scene)
         .arg("-o")
         .arg(&out)
         .output()
         .unwrap();
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    assert!(String::from_utf8_lossy(&r.stdout).contains("shot.aovs.exr"));
+    assert!(r.status.success(), "{}", util::stderr(&r));
+    assert!(util::stdout(&r).contains("shot.aovs.exr"));
     // The PNG carries the lens parameters as tEXt chunks.
     let png = std::fs::read(&out).unwrap();
     let has = |s: &str| png.windows(s.len()).any(|w| w == s.as_bytes());
@@ -193,7 +179,7 @@ fn scene_aovs_and_png_sidecar() {
 
 #[test]
 fn adaptive_render_writes_its_spp_layer_and_metadata() {
-    let d = temp_dir("adaptive");
+    let d = util::temp_dir("outputs-adaptive");
     let scene = d.join("s.toml");
     let text = SCENE.replace(
         "spp = 4\n",
@@ -221,7 +207,7 @@ fn adaptive_render_writes_its_spp_layer_and_metadata() {
 /// (or the flag) and the key.
 #[test]
 fn bad_aov_and_adaptive_settings() {
-    let d = temp_dir("bad");
+    let d = util::temp_dir("outputs-bad");
     let cases: &[(&str, &str, &[&str], &[&str])] = &[
         (
             "unknown aov",
@@ -287,7 +273,7 @@ fn bad_aov_and_adaptive_settings() {
     for (name, text, flags, fragments) in cases {
         let scene = d.join("bad.toml");
         std::fs::write(&scene, text).unwrap();
-        let r = bin()
+        let r = util::bin()
             .arg("render")
             .arg(&scene)
             .arg("-o")
@@ -295,7 +281,7 @@ fn bad_aov_and_adaptive_settings() {
             .args(*flags)
             .output()
             .unwrap();
-        let err = String::from_utf8_lossy(&r.stderr);
+        let err = util::stderr(&r);
         assert_eq!(r.status.code(), Some(2), "{name}: exit code; stderr: {err}");
         for f in *fragments {
             assert!(err.contains(f), "{name}: message lacks '{f}':\n{err}");
@@ -310,7 +296,7 @@ fn bad_aov_and_adaptive_settings() {
 /// value of the wrong type is an error naming the key and its line.
 #[test]
 fn lens_light_sampling_from_file_and_flag() {
-    let d = temp_dir("lls");
+    let d = util::temp_dir("outputs-lls");
     let text = SCENE.replace(
         "[[lights]]",
         "[materials.bulb]\ntype = \"emissive\"\nradiance = 20\n[[shapes]]\ntype = \"sphere\"\ncenter = [-1.5, 1, 1]\nradius = 0.05\nmaterial = \"bulb\"\n[[lights]]",
@@ -354,8 +340,8 @@ fn lens_light_sampling_from_file_and_flag() {
         ),
     )
     .unwrap();
-    let r = bin().arg("check").arg(&bad).output().unwrap();
-    let err = String::from_utf8_lossy(&r.stderr);
+    let r = util::bin().arg("check").arg(&bad).output().unwrap();
+    let err = util::stderr(&r);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(
         err.contains("lens_light_sampling") && err.contains("bad.toml:8"),

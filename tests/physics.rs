@@ -1,18 +1,13 @@
 //! Known-answer renders: the path tracer and the camera against physics.
 
-use dofray::render::{self, Rendered};
-use dofray::scene::build::{LoadedScene, Overrides, load_scene_str, load_scene_text};
+mod util;
+
+use dofray::render;
+use dofray::scene::build::{Overrides, load_scene_str};
 use std::f32::consts::PI;
 use std::path::Path;
 
-fn load(text: &str) -> LoadedScene {
-    load_scene_text(text).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn render_text(text: &str) -> Rendered {
-    let l = load(text);
-    render::render(&l.scene, &l.settings, None).unwrap()
-}
+use util::{load_text as load, render_text};
 
 fn lum(v: glam::Vec3) -> f32 {
     (v.x + v.y + v.z) / 3.0
@@ -370,8 +365,7 @@ irradiance = 2.0
 /// (importance sampling of the map and MIS weights included).
 #[test]
 fn white_furnace_with_an_environment_map() {
-    let dir = std::env::temp_dir().join(format!("dofray-envmap-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = util::temp_dir("physics-envmap");
     let map = dofray::io::image::OutputImage {
         rgb: dofray::io::image::RgbImage {
             width: 32,

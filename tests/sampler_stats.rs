@@ -26,6 +26,8 @@
 //! - the variance ranking: independent > stratified > sobol, and zsobol
 //!   below independent.
 
+mod util;
+
 use dofray::camera::aperture::Aperture;
 use dofray::camera::{Camera, CameraFrame, Lens};
 use dofray::sampling::filter::Filter;

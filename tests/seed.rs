@@ -1,18 +1,13 @@
 //! The image-plane lens model (docs/seed-model.md) measured on renders:
 //! the banding of uniform sampling and the size of the blur.
 
+mod util;
+
 use dofray::camera::Lens;
-use dofray::render::{self, Rendered};
+use dofray::render::Rendered;
 use dofray::sampling::sampler::{SamplerKind, grid_dims};
-use dofray::scene::build::{LoadedScene, load_scene_text};
 
-fn load(text: &str) -> LoadedScene {
-    load_scene_text(text).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn render_loaded(l: &LoadedScene) -> Rendered {
-    render::render(&l.scene, &l.settings, None).unwrap()
-}
+use util::{load_text as load, render_loaded};
 
 fn lum(v: glam::Vec3) -> f64 {
     ((v.x + v.y + v.z) / 3.0) as f64

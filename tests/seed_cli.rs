@@ -1,19 +1,10 @@
 //! End to end through the binary: the image-plane lens model's scene keys,
 //! flags and errors (docs/seed-model.md).
 
+mod util;
+
 use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_dofray"))
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("dofray-seed-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::process::Output;
 
 /// A small scene: a point light far behind the focal plane, defocused by
 /// the image-plane model (16 rays, 32-pixel grid, focal plane at 2).
@@ -43,11 +34,11 @@ material = "glow"
 "#;
 
 fn run(args: &[&str], scene: &str, name: &str) -> (Output, PathBuf) {
-    let d = temp_dir(name);
+    let d = util::temp_dir(&format!("seed-cli-{name}"));
     let file = d.join("seed.toml");
     std::fs::write(&file, scene).unwrap();
     let out = d.join("out.pfm");
-    let r = bin()
+    let r = util::bin()
         .arg("render")
         .arg(&file)
         .args(args)
@@ -57,10 +48,6 @@ fn run(args: &[&str], scene: &str, name: &str) -> (Output, PathBuf) {
         .output()
         .unwrap();
     (r, out)
-}
-
-fn stderr(r: &Output) -> String {
-    String::from_utf8_lossy(&r.stderr).into_owned()
 }
 
 /// Number of 8-connected groups of lit pixels.
@@ -105,7 +92,7 @@ fn groups(img: &dofray::io::image::RgbImage) -> usize {
 #[test]
 fn jitter_flag_switches_between_banded_and_noisy() {
     let (r, out) = run(&["--jitter", "false"], GLOW, "nojitter");
-    assert!(r.status.success(), "{}", stderr(&r));
+    assert!(r.status.success(), "{}", util::stderr(&r));
     let banded = dofray::io::image::load_image(&out).unwrap();
     assert_eq!(
         groups(&banded),
@@ -113,7 +100,7 @@ fn jitter_flag_switches_between_banded_and_noisy() {
         "--jitter false: 16 sharp copies of the light"
     );
     let (r, out) = run(&["--jitter", "true"], GLOW, "jitter");
-    assert!(r.status.success(), "{}", stderr(&r));
+    assert!(r.status.success(), "{}", util::stderr(&r));
     let noisy = dofray::io::image::load_image(&out).unwrap();
     assert!(
         groups(&noisy) > 32,
@@ -145,15 +132,15 @@ fn lens_flags_select_and_set_the_image_plane_model() {
         &pinhole,
         "flags",
     );
-    assert!(r.status.success(), "{}", stderr(&r));
+    assert!(r.status.success(), "{}", util::stderr(&r));
     assert_eq!(groups(&dofray::io::image::load_image(&out).unwrap()), 16);
     // `check` reports the model and its equivalent thin lens.
-    let d = temp_dir("check");
+    let d = util::temp_dir("seed-cli-check");
     let file = d.join("seed.toml");
     std::fs::write(&file, GLOW).unwrap();
-    let r = bin().arg("check").arg(&file).output().unwrap();
-    let s = String::from_utf8_lossy(&r.stdout);
-    assert!(r.status.success(), "{}", stderr(&r));
+    let r = util::bin().arg("check").arg(&file).output().unwrap();
+    let s = util::stdout(&r);
+    assert!(r.status.success(), "{}", util::stderr(&r));
     assert!(
         s.contains("lens_model = image-plane")
             && s.contains("aperture_pixels = 32")
@@ -163,16 +150,21 @@ fn lens_flags_select_and_set_the_image_plane_model() {
     assert!(s.contains("sampler stratified"), "{s}");
 }
 
-/// (name, extra flags, scene edit, fragments the error must contain).
-#[test]
-fn bad_parameters_give_clear_errors() {
-    let with = |key: &str, value: &str| {
-        GLOW.replace(
-            "aperture_pixels = 32\n",
-            &format!("aperture_pixels = 32\n{key} = {value}\n"),
-        )
-    };
-    let cases: Vec<(&str, Vec<&str>, String, Vec<&str>)> = vec![
+/// One bad input: (name, extra flags, scene, fragments the error must
+/// contain).
+type BadCase = (&'static str, Vec<&'static str>, String, Vec<&'static str>);
+
+/// GLOW with `key = value` added to its lens.
+fn with_key(key: &str, value: &str) -> String {
+    GLOW.replace(
+        "aperture_pixels = 32\n",
+        &format!("aperture_pixels = 32\n{key} = {value}\n"),
+    )
+}
+
+/// Bad values: focus against the image plane, grid side, spp.
+fn bad_value_cases() -> Vec<BadCase> {
+    vec![
         (
             "f = d on the CLI",
             vec!["--focus-distance", "1"],
@@ -195,7 +187,7 @@ fn bad_parameters_give_clear_errors() {
         (
             "f <= d in the file",
             vec![],
-            with("image_plane_distance", "3"),
+            with_key("image_plane_distance", "3"),
             vec![
                 "seed.toml:",
                 "camera.lens.focus_distance",
@@ -224,6 +216,12 @@ fn bad_parameters_give_clear_errors() {
             GLOW.into(),
             vec!["render.spp", "--spp", "between 1 and"],
         ),
+    ]
+}
+
+/// Bad or missing keys, models and samplers.
+fn bad_key_cases() -> Vec<BadCase> {
+    vec![
         (
             "d = 0",
             vec!["--image-plane-distance", "0"],
@@ -283,10 +281,14 @@ fn bad_parameters_give_clear_errors() {
             GLOW.into(),
             vec!["--jitter", "maybe"],
         ),
-    ];
-    for (name, flags, scene, fragments) in cases {
+    ]
+}
+
+#[test]
+fn bad_parameters_give_clear_errors() {
+    for (name, flags, scene, fragments) in bad_value_cases().into_iter().chain(bad_key_cases()) {
         let (r, out) = run(&flags, &scene, "bad");
-        let e = stderr(&r);
+        let e = util::stderr(&r);
         assert_eq!(r.status.code(), Some(2), "{name}: exit code; stderr: {e}");
         assert!(!e.contains("panicked"), "{name}: {e}");
         for f in fragments {

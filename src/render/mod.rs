@@ -278,19 +278,31 @@ impl Rendered {
 /// twice.
 pub type Progress<'a> = &'a (dyn Fn(u64, u64) + Sync);
 
+/// Why a render did not run: its worker threads could not be started.
+/// A failure of the machine, not of the input (the command line exits
+/// with code 1).
+#[derive(Debug, thiserror::Error)]
+#[error("cannot start {threads} worker threads: {source}")]
+pub struct RenderError {
+    /// The thread count asked for.
+    pub threads: usize,
+    #[source]
+    pub source: rayon::ThreadPoolBuildError,
+}
+
 /// Renders the scene. `progress` is called as tiles finish.
 pub fn render(
     scene: &Scene,
     settings: &Settings,
     progress: Option<Progress>,
-) -> Result<Rendered, String> {
+) -> Result<Rendered, RenderError> {
     let threads = settings
         .threads
         .unwrap_or_else(|| rayon::current_num_threads().max(1));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| format!("cannot start {threads} worker threads: {e}"))?;
+        .map_err(|source| RenderError { threads, source })?;
     let (w, h) = (settings.width, settings.height);
     let want_hits = settings.aovs.iter().any(|a| a.needs_first_hits());
     let want_focus = settings.aovs.contains(&Aov::Focus);

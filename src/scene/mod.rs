@@ -2,6 +2,7 @@
 //! assets loaded. Built from a scene description by [`crate::scene::build`].
 
 pub mod build;
+pub mod error;
 pub mod file;
 
 use crate::camera::Camera;

@@ -1,3 +1,39 @@
-//! Measuring commands built on the renderer: `dofray converge`.
+//! The commands built on the library, as library code: `dofray render`,
+//! `check`, `info` and `converge` each validate their input, load the scene,
+//! run and return what to print, or an [`Error`] that carries its exit code.
+//! The binary (src/main.rs) only parses arguments and prints.
 
+pub mod check;
 pub mod converge;
+pub mod error;
+pub mod info;
+pub mod lists;
+pub mod render;
+
+pub use error::{EXIT_BAD_INPUT, EXIT_FAILURE, Error, OutputRole, UsageError};
+
+use crate::scene::build::{self as scene_build, LoadedScene, Overrides, SceneError};
+use std::path::Path;
+
+/// The built-in demo scene (`--demo`).
+pub const DEMO_SCENE: &str = include_str!("../../scenes/demo.toml");
+
+/// Loads the scene file `scene`, or the built-in demo when `None` (named
+/// `<demo>` in errors, assets relative to the current folder).
+pub fn load_scene(scene: Option<&Path>, overrides: &Overrides) -> Result<LoadedScene, SceneError> {
+    match scene {
+        Some(p) => scene_build::load_scene_file(p, overrides),
+        None => {
+            scene_build::load_scene_str(DEMO_SCENE, Path::new("<demo>"), Path::new("."), overrides)
+        }
+    }
+}
+
+/// The name default output files are derived from: the scene file's stem,
+/// or `dofray-demo` for the demo.
+pub fn scene_name(scene: Option<&Path>) -> String {
+    scene
+        .and_then(|p| p.file_stem())
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "dofray-demo".into())
+}

@@ -57,3 +57,19 @@ pub fn write_file(dir: &Path, name: &str, text: &str) -> PathBuf {
     std::fs::write(&p, text).unwrap();
     p
 }
+
+/// Builds a scene held in memory (`<inline>`, no overrides); panics with
+/// the scene error.
+pub fn load_text(text: &str) -> dofray::scene::build::LoadedScene {
+    dofray::scene::build::load_scene_text(text).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Renders a loaded scene with its own settings.
+pub fn render_loaded(l: &dofray::scene::build::LoadedScene) -> dofray::render::Rendered {
+    dofray::render::render(&l.scene, &l.settings, None).unwrap()
+}
+
+/// Builds and renders a scene held in memory.
+pub fn render_text(text: &str) -> dofray::render::Rendered {
+    render_loaded(&load_text(text))
+}

@@ -30,7 +30,6 @@ use crate::shading::material::Material;
 use crate::shading::texture::{NoisePattern, SolidSpace, Texture};
 use glam::{Vec2, Vec3};
 use std::collections::HashMap;
-use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -51,43 +50,8 @@ pub const MIN_FOV_DEG: f32 = 1e-3;
 /// Largest `max_depth` (path segments) other than -1 (unlimited).
 pub const MAX_DEPTH: i32 = 1024;
 
-/// A number for an error message: plain in [1e-4, 1e9), else in
-/// scientific notation (not 300 digits of 1e300).
-fn show(v: f64) -> String {
-    if v == 0.0 || (1e-4..1e9).contains(&v.abs()) || !v.is_finite() {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
-
-/// A scene error: where (file, line, column, key) and what.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SceneError {
-    /// The scene file (or `<demo>`).
-    pub file: PathBuf,
-    /// 1-based line and column, when known.
-    pub position: Option<(usize, usize)>,
-    /// The key path, e.g. `shapes[2].radius`, when known.
-    pub key: Option<String>,
-    pub message: String,
-}
-
-impl fmt::Display for SceneError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.file.display())?;
-        if let Some((l, c)) = self.position {
-            write!(f, ":{l}:{c}")?;
-        }
-        write!(f, ": ")?;
-        if let Some(k) = &self.key {
-            write!(f, "key '{k}': ")?;
-        }
-        write!(f, "{}", self.message)
-    }
-}
-
-impl std::error::Error for SceneError {}
+pub use crate::scene::error::SceneError;
+pub(crate) use crate::scene::error::show;
 
 /// Values given on the command line; they replace the file's.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -19,9 +19,16 @@
 //! so that its samples are not the measured renders' samples (with the same
 //! seed the first 256 samples of a Sobol reference would *be* the 256-spp
 //! render, and its error would look too small).
+//!
+//! [`Plan`] (plan.rs) is the command itself: the flags validated once, then
+//! the steps of a run over the loaded scene.
+
+mod plan;
+
+pub use plan::{ConvergeError, Event, Plan, Request};
 
 use crate::io::plot::{LogLogPlot, Series};
-use crate::render::{self, Rendered, Settings};
+use crate::render::{self, RenderError, Rendered, Settings};
 use crate::sampling::sampler::SamplerKind;
 use crate::scene::Scene;
 use glam::Vec3;
@@ -105,16 +112,27 @@ fn rel_mse_of(image: &[Vec3], reference: &[Vec3]) -> f64 {
     rel / (3 * image.len().max(1)) as f64
 }
 
+/// An image and a reference of different sizes (or an empty image).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("image has {image} pixels, the reference {reference}")]
+pub struct SizeMismatch {
+    pub image: usize,
+    pub reference: usize,
+}
+
 /// Compares an image with a reference of the same size (row-major pixels,
 /// `width` wide). Non-finite render values count as an error of the
 /// reference value.
-pub fn image_error(image: &[Vec3], reference: &[Vec3], width: usize) -> Result<ImageError, String> {
+pub fn image_error(
+    image: &[Vec3],
+    reference: &[Vec3],
+    width: usize,
+) -> Result<ImageError, SizeMismatch> {
     if image.len() != reference.len() || image.is_empty() {
-        return Err(format!(
-            "image has {} pixels, the reference {}",
-            image.len(),
-            reference.len()
-        ));
+        return Err(SizeMismatch {
+            image: image.len(),
+            reference: reference.len(),
+        });
     }
     let mut se = 0.0f64;
     let mut per_pixel: Vec<f64> = Vec::with_capacity(image.len());
@@ -190,7 +208,11 @@ pub struct ConvergeConfig {
 
 /// Renders the reference: [`REFERENCE_SAMPLER`] at `spp`, seed offset by
 /// [`REFERENCE_SEED_OFFSET`].
-pub fn render_reference(scene: &Scene, settings: &Settings, spp: u32) -> Result<Rendered, String> {
+pub fn render_reference(
+    scene: &Scene,
+    settings: &Settings,
+    spp: u32,
+) -> Result<Rendered, RenderError> {
     let mut s = settings.clone();
     s.sampler = REFERENCE_SAMPLER;
     s.spp = spp.max(1);
@@ -207,7 +229,7 @@ pub fn measure(
     reference: &[Vec3],
     cfg: &ConvergeConfig,
     on_done: &mut dyn FnMut(&Measurement),
-) -> Result<Vec<Measurement>, String> {
+) -> Result<Vec<Measurement>, ConvergeError> {
     let mut out = Vec::new();
     for &sampler in &cfg.samplers {
         for &spp in &cfg.spps {
@@ -398,69 +420,6 @@ pub fn make_plot(ms: &[Measurement], title: &str, metric: Metric) -> LogLogPlot 
     }
 }
 
-/// Parses a comma-separated list of sample counts (`1,2,4`), each
-/// `1..=max`.
-pub fn parse_spp_list(s: &str, max: u32) -> Result<Vec<u32>, String> {
-    let v: Result<Vec<u32>, String> = list_items(s)?
-        .into_iter()
-        .map(|t| match t.parse::<u32>() {
-            Ok(n) if (1..=max).contains(&n) => Ok(n),
-            _ => Err(format!(
-                "bad sample count '{t}' (expected an integer from 1 to {max})"
-            )),
-        })
-        .collect();
-    let v = v?;
-    if v.is_empty() {
-        return Err("empty sample-count list".into());
-    }
-    no_repeats(&v, s)?;
-    Ok(v)
-}
-
-/// The items of a comma-separated command-line list (`a,b,c`; spaces
-/// around items are ignored, one trailing comma is allowed). An empty item
-/// in the middle (`1,,2`) is an error; an empty string is no items.
-pub fn list_items(s: &str) -> Result<Vec<&str>, String> {
-    let mut items: Vec<&str> = s.split(',').map(|t| t.trim()).collect();
-    if items.last() == Some(&"") {
-        items.pop();
-    }
-    if items.iter().any(|t| t.is_empty()) {
-        return Err(format!("empty item in the list '{s}'"));
-    }
-    Ok(items)
-}
-
-/// A list parsed from `s` must not name a value twice (`1,01` is 1 twice).
-fn no_repeats<T: PartialEq + std::fmt::Debug>(v: &[T], s: &str) -> Result<(), String> {
-    match (1..v.len()).find(|&i| v[..i].contains(&v[i])) {
-        Some(i) => Err(format!("{:?} is listed twice in '{s}'", v[i])),
-        None => Ok(()),
-    }
-}
-
-/// Parses a comma-separated list of sampler names.
-pub fn parse_sampler_list(s: &str) -> Result<Vec<SamplerKind>, String> {
-    let v: Result<Vec<SamplerKind>, String> = list_items(s)?
-        .into_iter()
-        .map(|t| {
-            SamplerKind::from_name(t).ok_or_else(|| {
-                format!(
-                    "unknown sampler '{t}' (expected one of: {})",
-                    SamplerKind::NAMES.join(", ")
-                )
-            })
-        })
-        .collect();
-    let v = v?;
-    if v.is_empty() {
-        return Err("empty sampler list".into());
-    }
-    no_repeats(&v, s)?;
-    Ok(v)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -489,17 +448,5 @@ mod tests {
         let (k, b) = fit_log_log(&p).unwrap();
         assert!((k + 1.5).abs() < 1e-12 && (b - 3f64.ln()).abs() < 1e-12);
         assert_eq!(fit_log_log(&p[..1]), None);
-    }
-
-    #[test]
-    fn list_parsing() {
-        assert_eq!(parse_spp_list("1, 2,4", 16).unwrap(), vec![1, 2, 4]);
-        assert!(parse_spp_list("0", 16).is_err());
-        assert!(parse_spp_list("x", 16).is_err());
-        assert_eq!(
-            parse_sampler_list("sobol,independent").unwrap(),
-            vec![SamplerKind::Sobol, SamplerKind::Independent]
-        );
-        assert!(parse_sampler_list("nope").is_err());
     }
 }
