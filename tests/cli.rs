@@ -524,11 +524,11 @@ fn help_for_every_subcommand() {
 
 #[test]
 fn an_empty_scene_renders_black_with_a_warning() {
-    let d = temp_dir("empty");
+    let d = util::temp_dir("cli-empty");
     let scene = d.join("empty.toml");
     std::fs::write(&scene, "").unwrap();
     let out = d.join("empty.png");
-    let r = bin()
+    let r = util::bin()
         .args([
             "render", "--width", "8", "--height", "6", "--spp", "1", "-o",
         ])
@@ -542,10 +542,10 @@ fn an_empty_scene_renders_black_with_a_warning() {
     assert!(err.contains("warning: the scene has no shapes"), "{err}");
     assert!(err.contains("warning: the scene has no lights"), "{err}");
     // `check` says it too; `--quiet` silences the render's warnings.
-    let r = bin().arg("check").arg(&scene).output().unwrap();
+    let r = util::bin().arg("check").arg(&scene).output().unwrap();
     assert!(r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("warning: the scene has no lights"));
-    let r = bin()
+    let r = util::bin()
         .args([
             "render", "-q", "--width", "8", "--height", "6", "--spp", "1", "-o",
         ])
