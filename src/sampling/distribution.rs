@@ -213,6 +213,22 @@ mod tests {
     }
 
     #[test]
+    fn running_sums_keep_f64_precision_and_remap_u() {
+        // Areas 1 and 3: the second bin holds [0.25, 1).
+        let d = Distribution1D::from_running_sums(&[1.0, 4.0]);
+        assert_eq!(d.len(), 2);
+        assert_eq!((d.pmf(0), d.pmf(1)), (0.25, 0.75));
+        assert_eq!(d.integral, 2.0);
+        let (i, _, rest) = d.sample_discrete(0.625);
+        assert_eq!((i, rest), (1, 0.5));
+        // A zero-area part in front is never picked.
+        let d = Distribution1D::from_running_sums(&[0.0, 2.0]);
+        assert_eq!(d.sample_discrete(0.0).0, 1);
+        // No weight at all: uniform.
+        assert_eq!(Distribution1D::from_running_sums(&[0.0, 0.0]).pmf(1), 0.5);
+    }
+
+    #[test]
     fn continuous_pdf_integrates_to_one_and_matches() {
         let d = Distribution1D::new(&[0.5, 2.0, 1.0, 0.0]);
         let n = 4000;

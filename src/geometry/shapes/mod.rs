@@ -325,14 +325,49 @@ enum Part {
     Mesh(u32),
 }
 
+/// A scene shape while it is being built: its parts so far.
+#[derive(Clone, Debug)]
+struct ShapeParts {
+    id: u32,
+    parts: Vec<Part>,
+    /// Areas of `parts`, world units².
+    part_areas: Vec<f64>,
+    bounds: Aabb,
+}
+
+impl ShapeParts {
+    /// The finished shape: total area and the parts by area.
+    fn finish(self) -> ShapeEntry {
+        let mut acc = 0.0;
+        let sums: Vec<f64> = self
+            .part_areas
+            .iter()
+            .map(|&a| {
+                acc += a;
+                acc
+            })
+            .collect();
+        let total: f64 = self.part_areas.iter().sum();
+        let mut parts = self.parts;
+        parts.shrink_to_fit();
+        ShapeEntry {
+            id: self.id,
+            parts,
+            select: Distribution1D::from_running_sums(&sums),
+            area: total as f32,
+            bounds: self.bounds,
+        }
+    }
+}
+
+/// A built scene shape.
 #[derive(Clone, Debug)]
 struct ShapeEntry {
     id: u32,
     parts: Vec<Part>,
-    /// Areas of `parts`, world units² (until `build`).
-    part_areas: Vec<f64>,
-    /// The parts by area (built by `build`).
+    /// The parts by area.
     select: Distribution1D,
+    /// Total area, world units².
     area: f32,
     bounds: Aabb,
 }
@@ -349,7 +384,7 @@ struct PrimData {
     quads: Vec<Quad>,
     /// World → object matrices, one per distinct transform.
     inv_xforms: Vec<Mat4>,
-    /// Sorted by id after `build`.
+    /// Sorted by id; filled by `build`.
     shapes: Vec<ShapeEntry>,
 }
 
@@ -395,27 +430,6 @@ impl PrimData {
             .collect()
     }
 
-    /// Each shape's area, part distribution and sorted order.
-    fn finish_shapes(&mut self) {
-        for e in &mut self.shapes {
-            let mut acc = 0.0;
-            let sums: Vec<f64> = e
-                .part_areas
-                .iter()
-                .map(|&a| {
-                    acc += a;
-                    acc
-                })
-                .collect();
-            let total: f64 = e.part_areas.iter().sum();
-            e.select = Distribution1D::from_running_sums(&sums);
-            e.area = total as f32;
-            e.parts.shrink_to_fit();
-            e.part_areas = Vec::new();
-        }
-        self.shapes.sort_by_key(|e| e.id);
-    }
-
     fn shrink_to_fit(&mut self) {
         self.positions.shrink_to_fit();
         self.normals.shrink_to_fit();
@@ -432,6 +446,8 @@ impl PrimData {
 #[derive(Default)]
 pub struct PrimitivesBuilder {
     data: PrimData,
+    /// The shapes in order of their first part.
+    shapes: Vec<ShapeParts>,
     shape_slot: HashMap<u32, usize>,
 }
 
@@ -449,14 +465,12 @@ impl PrimitivesBuilder {
     }
 
     fn add_part(&mut self, shape: u32, part: Part, area: f64, bounds: Aabb) {
-        let shapes = &mut self.data.shapes;
+        let shapes = &mut self.shapes;
         let slot = *self.shape_slot.entry(shape).or_insert_with(|| {
-            shapes.push(ShapeEntry {
+            shapes.push(ShapeParts {
                 id: shape,
                 parts: Vec::new(),
                 part_areas: Vec::new(),
-                select: Distribution1D::new(&[]),
-                area: 0.0,
                 bounds: Aabb::EMPTY,
             });
             shapes.len() - 1
@@ -479,7 +493,8 @@ impl PrimitivesBuilder {
         let build_seconds = start.elapsed().as_secs_f64();
         drop(boxes);
         drop(refs);
-        d.finish_shapes();
+        d.shapes = self.shapes.into_iter().map(ShapeParts::finish).collect();
+        d.shapes.sort_by_key(|e| e.id);
         d.shrink_to_fit();
         Primitives {
             d,
@@ -687,7 +702,7 @@ impl Primitives {
         let shapes: usize = vb(&d.shapes)
             + d.shapes
                 .iter()
-                .map(|e| vb(&e.parts) + vb(&e.part_areas) + e.select.heap_bytes())
+                .map(|e| vb(&e.parts) + e.select.heap_bytes())
                 .sum::<usize>();
         let bytes = vb(&d.positions)
             + vb(&d.normals)

@@ -40,6 +40,15 @@ fn tri_mesh(p: [Vec3; 3]) -> Mesh {
 }
 
 #[test]
+fn shape_type_names_round_trip() {
+    for (t, n) in ShapeType::ALL.into_iter().zip(ShapeType::NAMES) {
+        assert_eq!(t.name(), n);
+        assert_eq!(ShapeType::from_name(n), Some(t));
+    }
+    assert_eq!(ShapeType::from_name("disk"), None);
+}
+
+#[test]
 fn sphere_hit_conventions() {
     let mut b = PrimitivesBuilder::new();
     let xf = Transform::from_srt(Vec3::splat(2.0), Vec3::ZERO, Vec3::new(1.0, 2.0, 3.0)).unwrap();
