@@ -92,7 +92,7 @@ pub struct LensMis<'a> {
 ///
 /// Each vertex is a sequence of named steps: emission found by the ray
 /// ([`environment_emission`], [`emission_weight`]), the surface's BSDF
-/// ([`surface_bsdf`]), next-event estimation ([`next_event`]), then the
+/// ([`Material::bsdf`]), next-event estimation ([`next_event`]), then the
 /// BSDF-sampled continuation with Russian roulette.
 pub fn trace(
     scene: &Scene,
@@ -146,7 +146,7 @@ pub fn trace(
             break;
         }
 
-        let (bsdf, ng, ns) = surface_bsdf(scene, material, &hit, &tc, front);
+        let (bsdf, ng, ns) = material.bsdf(|t| scene.texture(t, &tc), hit.ng, hit.ns, front);
         if first_hit.is_none() {
             first_hit = Some(FirstHit {
                 p: hit.p,
@@ -287,39 +287,6 @@ fn emission_weight(
             }
         };
         power_heuristic(prev_pdf, pdf_light)
-    }
-}
-
-/// The BSDF at a non-emissive hit and the geometric and shading normals
-/// its frame uses. Glass keeps its outward normal (it needs to know inside
-/// from outside); the two-sided materials face the viewer. Textured
-/// reflectances are clamped to [0, 1].
-#[inline]
-fn surface_bsdf(
-    scene: &Scene,
-    material: &Material,
-    hit: &Hit,
-    tc: &TexCoord,
-    front: bool,
-) -> (Bsdf, Vec3, Vec3) {
-    let f = if front { 1.0 } else { -1.0 };
-    match material {
-        Material::Diffuse { albedo } => (
-            Bsdf::Lambert {
-                albedo: scene.texture(*albedo, tc).clamp(Vec3::ZERO, Vec3::ONE),
-            },
-            hit.ng * f,
-            hit.ns * f,
-        ),
-        Material::Conductor { reflectance } => (
-            Bsdf::Mirror {
-                reflectance: scene.texture(*reflectance, tc).clamp(Vec3::ZERO, Vec3::ONE),
-            },
-            hit.ng * f,
-            hit.ns * f,
-        ),
-        Material::Dielectric { ior } => (Bsdf::Glass { eta: *ior }, hit.ng, hit.ns),
-        Material::Emissive { .. } => unreachable!("emitters end the path before their BSDF"),
     }
 }
 

@@ -29,6 +29,44 @@ pub enum Material {
     Emissive { radiance: TextureId },
 }
 
+impl Material {
+    /// The BSDF at a hit and the geometric and shading normals its frame
+    /// uses. `texture` evaluates a texture at the hit; `ng`, `ns` are the
+    /// surface's unit normals and `front` whether the ray arrived on the
+    /// side `ng` points to. Glass keeps its outward normals (it needs to
+    /// know inside from outside); the two-sided materials face the viewer.
+    /// Textured reflectances are clamped to [0, 1]. Emitters do not
+    /// scatter: [`Bsdf::Black`].
+    #[inline]
+    pub fn bsdf(
+        &self,
+        texture: impl Fn(TextureId) -> Vec3,
+        ng: Vec3,
+        ns: Vec3,
+        front: bool,
+    ) -> (Bsdf, Vec3, Vec3) {
+        let f = if front { 1.0 } else { -1.0 };
+        match self {
+            Material::Diffuse { albedo } => (
+                Bsdf::Lambert {
+                    albedo: texture(*albedo).clamp(Vec3::ZERO, Vec3::ONE),
+                },
+                ng * f,
+                ns * f,
+            ),
+            Material::Conductor { reflectance } => (
+                Bsdf::Mirror {
+                    reflectance: texture(*reflectance).clamp(Vec3::ZERO, Vec3::ONE),
+                },
+                ng * f,
+                ns * f,
+            ),
+            Material::Dielectric { ior } => (Bsdf::Glass { eta: *ior }, ng, ns),
+            Material::Emissive { .. } => (Bsdf::Black, ng * f, ns * f),
+        }
+    }
+}
+
 /// A BSDF at one surface point, with textures already evaluated.
 #[derive(Clone, Copy, Debug)]
 pub enum Bsdf {
