@@ -108,7 +108,10 @@ impl Aperture {
     pub fn max_radius(&self) -> f32 {
         match self {
             Aperture::Image(img) => img.max_radius,
-            _ => 1.0,
+            Aperture::Circle
+            | Aperture::Square
+            | Aperture::Polygon { .. }
+            | Aperture::Rounded { .. } => 1.0,
         }
     }
 

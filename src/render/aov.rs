@@ -190,7 +190,10 @@ pub(crate) fn geometric_layers(
                 .map(|s| match a {
                     Aov::Depth => s.depth,
                     Aov::Distance => s.distance,
-                    _ => s.coc,
+                    Aov::Coc => s.coc,
+                    Aov::Focus | Aov::Normal | Aov::Albedo | Aov::Spp => {
+                        unreachable!("{} is not a geometric layer", a.name())
+                    }
                 })
                 .collect();
             (a, layer(a, data))

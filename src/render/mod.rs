@@ -347,7 +347,7 @@ pub fn render(
             Aov::Normal => aov::layer(a, flat(&beauty.normal)),
             Aov::Albedo => aov::layer(a, flat(&beauty.albedo)),
             Aov::Spp => aov::layer(a, beauty.spp.iter().map(|&n| n as f32).collect()),
-            _ => {
+            Aov::Depth | Aov::Distance | Aov::Coc => {
                 let i = geometric
                     .iter()
                     .position(|(g, _)| *g == a)

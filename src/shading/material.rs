@@ -116,7 +116,8 @@ impl Bsdf {
                 }
                 (*albedo * FRAC_1_PI, warp::cosine_hemisphere_pdf(wi.z.abs()))
             }
-            _ => (Vec3::ZERO, 0.0),
+            // Delta lobes: zero for any given pair of directions.
+            Bsdf::Mirror { .. } | Bsdf::Glass { .. } | Bsdf::Black => (Vec3::ZERO, 0.0),
         }
     }
 

@@ -169,7 +169,7 @@ impl Ctx {
             let fix = match s.sampler {
                 SamplerKind::Stratified => "set jitter = true",
                 SamplerKind::Uniform => "set jitter = false",
-                _ => {
+                SamplerKind::Independent | SamplerKind::Sobol | SamplerKind::ZSobol => {
                     "use \"stratified\" (jitter = true) or \"uniform\" (jitter = false), the only patterns of the image-plane model"
                 }
             };
@@ -247,7 +247,8 @@ impl Ctx {
             None => Aperture::Circle,
             Some(ApertureDesc::Named(n)) => match self.choice(path, n, &["circle", "square"])? {
                 "circle" => Aperture::Circle,
-                _ => Aperture::Square,
+                "square" => Aperture::Square,
+                other => unreachable!("choice() returned '{other}'"),
             },
             Some(ApertureDesc::Polygon(p)) => {
                 let keys = self.locator.keys(path);
