@@ -94,6 +94,10 @@ pub struct LensMis<'a> {
 /// ([`environment_emission`], [`emission_weight`]), the surface's BSDF
 /// ([`Material::bsdf`]), next-event estimation ([`next_event`]), then the
 /// BSDF-sampled continuation with Russian roulette.
+///
+/// Over 100 lines on purpose: this is the hot loop, kept as one function
+/// so the path state (`beta`, `radiance`, the MIS state) stays in
+/// registers across bounces; the steps it calls are `#[inline]`.
 pub fn trace(
     scene: &Scene,
     ray: Ray,

@@ -165,12 +165,7 @@ mod tests {
             .lights
     }
 
-    fn error(text: &str) -> String {
-        match load_scene_text(text) {
-            Ok(_) => panic!("accepted:\n{text}"),
-            Err(e) => e.to_string(),
-        }
-    }
+    use super::tests_util::error;
 
     #[test]
     fn each_kind_reads_its_keys() {

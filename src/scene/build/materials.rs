@@ -213,12 +213,7 @@ mod tests {
         (m, colour)
     }
 
-    fn error(text: &str) -> String {
-        match load_scene_text(text) {
-            Ok(_) => panic!("accepted:\n{text}"),
-            Err(e) => e.to_string(),
-        }
-    }
+    use super::tests_util::error;
 
     #[test]
     fn defaults_of_each_kind() {

@@ -277,12 +277,7 @@ mod tests {
         l.scene.textures[0].clone()
     }
 
-    fn error(text: &str) -> String {
-        match load_scene_text(text) {
-            Ok(_) => panic!("accepted:\n{text}"),
-            Err(e) => e.to_string(),
-        }
-    }
+    use super::tests_util::error;
 
     #[test]
     fn defaults_of_each_kind() {
