@@ -6,7 +6,8 @@
 //! and lens samples into rays, [`geometry`] finds what they hit, [`shading`]
 //! says how it scatters and emits, [`sampling`] supplies the numbers,
 //! [`render`] runs the integrator over the image, [`io`] reads and writes
-//! images, and [`tools`] holds the measuring commands (`converge`).
+//! images, and [`tools`] holds the commands themselves (`render`, `check`,
+//! `info`, `converge`) as library code that the binary calls.
 #![forbid(unsafe_code)]
 
 pub mod camera;
