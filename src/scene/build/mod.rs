@@ -11,19 +11,6 @@ mod textures;
 mod values;
 mod warnings;
 
-/// Helpers shared by the scene-building unit tests.
-#[cfg(test)]
-mod tests_util {
-    /// The error a scene text is refused with, as printed (it panics if the
-    /// scene is accepted).
-    pub(super) fn error(text: &str) -> String {
-        match super::load_scene_text(text) {
-            Ok(_) => panic!("accepted:\n{text}"),
-            Err(e) => e.to_string(),
-        }
-    }
-}
-
 use lights::LightPlan;
 use materials::MaterialTable;
 use textures::TexturePlan;
@@ -410,5 +397,18 @@ fn list<'a>(names: impl Iterator<Item = &'a String>) -> String {
         "none".into()
     } else {
         v.join(", ")
+    }
+}
+
+/// Helpers shared by the scene-building unit tests.
+#[cfg(test)]
+mod tests_util {
+    /// The error a scene text is refused with, as printed (it panics if the
+    /// scene is accepted).
+    pub(super) fn error(text: &str) -> String {
+        match super::load_scene_text(text) {
+            Ok(_) => panic!("accepted:\n{text}"),
+            Err(e) => e.to_string(),
+        }
     }
 }
