@@ -6,11 +6,17 @@
 //! - time to 16 spp at full resolution after a change (preview + passes
 //!   1, 2, 4, 8, 16, sobol), against one batch render of 16 spp
 //!   (`dofray render --spp 16 --sampler sobol` as library calls), as a
-//!   ratio within the run.
+//!   ratio within the run: five alternating pairs, the median of their
+//!   ratios and the ratio of the fastest of each (the least disturbed by
+//!   other work on a shared machine), and the CPU seconds of each side
+//!   (not inflated by other work).
 //!
 //! Idle CPU of the converged window is measured with `ps` under Xvfb
 //! (docs/viewer.md).
 
+mod common;
+
+use common::cpu_seconds;
 use dofray::scene::build::Overrides;
 use dofray::tools::{DEMO_SCENE, load_scene};
 use dofray::view::Viewer;
@@ -50,7 +56,10 @@ fn main() {
     // Time to 16 spp after a change vs a batch render.
     let mut view_s = Vec::new();
     let mut batch_s = Vec::new();
-    for i in 0..3 {
+    let (mut view_cpu, mut batch_cpu) = (0.0, 0.0);
+    const PAIRS: usize = 5;
+    for i in 0..PAIRS {
+        let c = cpu_seconds();
         let t = Instant::now();
         v.event(Event::Click {
             x: if i % 2 == 0 { 320.0 } else { 150.0 },
@@ -58,6 +67,7 @@ fn main() {
         });
         assert!(v.wait_converged(Duration::from_secs(600)));
         view_s.push(t.elapsed().as_secs_f64());
+        view_cpu += cpu_seconds() - c;
         // The batch render of what the viewer shows (its focus after the
         // click: `lens_light_sampling = "auto"` decides per light from the
         // focus, so the scene's own focus would do other work), written
@@ -65,19 +75,36 @@ fn main() {
         let shown =
             std::env::temp_dir().join(format!("dofray-view-bench-{}.toml", std::process::id()));
         v.write_scene_to(&shown).unwrap();
+        let c = cpu_seconds();
         let t = Instant::now();
         let l = load_scene(Some(&shown), &o).unwrap();
         let r = dofray::render::render(&l.scene, &l.settings, None).unwrap();
         batch_s.push(t.elapsed().as_secs_f64());
+        batch_cpu += cpu_seconds() - c;
         assert_eq!(r.width, w);
         let _ = std::fs::remove_file(&shown);
     }
-    view_s.sort_by(f64::total_cmp);
-    batch_s.sort_by(f64::total_cmp);
+    let ratios: Vec<f64> = view_s.iter().zip(&batch_s).map(|(v, b)| v / b).collect();
+    let median = |v: &[f64]| {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
     println!(
-        "to 16 spp: viewer {:.3} s (preview + 1,2,4,8,16), batch render (load + render) {:.3} s: ratio {:.3} (medians of 3)",
-        view_s[1],
-        batch_s[1],
-        view_s[1] / batch_s[1]
+        "to 16 spp ({PAIRS} alternating pairs): viewer (preview + 1,2,4,8,16) median {:.3} s, min {:.3} s; batch (load + render) median {:.3} s, min {:.3} s",
+        median(&view_s),
+        min(&view_s),
+        median(&batch_s),
+        min(&batch_s)
+    );
+    println!(
+        "viewer / batch: median of the pairs' ratios {:.3}, ratio of the minimums {:.3}",
+        median(&ratios),
+        min(&view_s) / min(&batch_s)
+    );
+    println!(
+        "CPU seconds (all threads, {PAIRS} runs each): viewer {view_cpu:.2}, batch {batch_cpu:.2}: ratio {:.3}",
+        view_cpu / batch_cpu
     );
 }

@@ -399,8 +399,9 @@ pub const LENS_CULL_MAX: usize = 64;
 /// The selection weights of the lens lights for the film positions whose
 /// focal points lie within `slack` (world units) of `focal` (world space):
 /// each light's weight if the aperture can see it through such a point, 0
-/// otherwise; returns their sum. With `auto`, only the lights that
-/// `"auto"` picks ([`crate::scene::LensLight::gains`]) weigh more than 0.
+/// otherwise; returns the lights kept (bit `k` for lens light `k`) and the
+/// sum of their weights, in index order. With `auto`, only the lights that
+/// `"auto"` picks ([`crate::scene::LensLight::gains`]) can be kept.
 /// Only for at most [`LENS_CULL_MAX`] lights.
 ///
 /// The test (a light it keeps may still miss): the light's bounding
@@ -415,20 +416,13 @@ pub const LENS_CULL_MAX: usize = 64;
 /// cone is too wide to bound. A light dropped here can only be found by
 /// lens sampling, whose MIS weight is then 1: culling changes the noise,
 /// never the mean.
-fn lens_cull(
-    scene: &Scene,
-    focal: Vec3,
-    slack: f32,
-    auto: bool,
-    out: &mut [f32; LENS_CULL_MAX],
-) -> f32 {
+fn lens_cull(scene: &Scene, focal: Vec3, slack: f32, auto: bool) -> (u64, f32) {
     let cam = &scene.camera;
     let reach = cam.lens_reach();
     let pc = cam.frame.to_camera_point(focal);
-    let mut total = 0.0;
+    let (mut kept, mut total) = (0u64, 0.0f32);
     for (k, ll) in scene.lens_lights.iter().take(LENS_CULL_MAX).enumerate() {
         if auto && !ll.gains {
-            out[k] = 0.0;
             continue;
         }
         let cc = ll.center_camera;
@@ -447,21 +441,28 @@ fn lens_cull(
                 cos_ta <= 0.05
                     || lc.truncate().length() <= reach + dl * sin_a / cos_ta + t.abs() * slack
             };
-        out[k] = if keep { ll.weight } else { 0.0 };
-        total += out[k];
+        if keep {
+            kept |= 1 << k;
+            total += ll.weight;
+        }
     }
-    total
+    (kept, total)
 }
 
 /// Lens light sampling's choice of lights for one pixel: the selection
-/// weights of [`Scene::lens_lights`], culled once per pixel (`lens_cull`,
-/// for the focal points of all film positions of the pixel's filter
-/// footprint), or all of them by weight beyond [`LENS_CULL_MAX`] lights.
-/// The same choice serves the connection and the MIS weight of the
-/// lens-sampled path, so they agree.
-#[derive(Clone, Debug)]
+/// weights of [`Scene::lens_lights`] of the lights kept, culled once per
+/// pixel (`lens_cull`, for the focal points of all film positions of the
+/// pixel's filter footprint), or all of them by weight beyond
+/// [`LENS_CULL_MAX`] lights. The same choice serves the connection and the
+/// MIS weight of the lens-sampled path, so they agree. 16 bytes: a render
+/// keeps one per pixel ([`crate::render::Progressive`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LensChoice {
-    weights: [f32; LENS_CULL_MAX],
+    /// Bit `k` set: lens light `k` can be picked (with its weight); unused
+    /// when `all`.
+    kept: u64,
+    /// Sum of the kept lights' weights (1 when `all` and a light can be
+    /// picked, else 0).
     total: f32,
     /// More than `LENS_CULL_MAX` lights: [`Scene::lens_selection`] is used.
     all: bool,
@@ -474,22 +475,25 @@ impl LensChoice {
     /// positions have focal points within `slack` (world units) of it;
     /// with `auto`, among the lights that `"auto"` picks only.
     pub fn for_pixel(scene: &Scene, focal: Vec3, slack: f32, auto: bool) -> Self {
-        let mut c = LensChoice {
-            weights: [0.0; LENS_CULL_MAX],
-            total: 0.0,
-            all: scene.lens_lights.len() > LENS_CULL_MAX,
-            auto,
-        };
-        if c.all {
-            c.total = if scene.lens_selection(auto).is_some() {
-                1.0
-            } else {
-                0.0
+        if scene.lens_lights.len() > LENS_CULL_MAX {
+            return LensChoice {
+                kept: 0,
+                total: if scene.lens_selection(auto).is_some() {
+                    1.0
+                } else {
+                    0.0
+                },
+                all: true,
+                auto,
             };
-        } else {
-            c.total = lens_cull(scene, focal, slack, auto, &mut c.weights);
         }
-        c
+        let (kept, total) = lens_cull(scene, focal, slack, auto);
+        LensChoice {
+            kept,
+            total,
+            all: false,
+            auto,
+        }
     }
 
     /// Whether any light can be picked.
@@ -501,8 +505,8 @@ impl LensChoice {
     fn pmf(&self, scene: &Scene, k: usize) -> f32 {
         if self.all {
             scene.lens_selection(self.auto).map_or(0.0, |s| s.pmf(k))
-        } else if self.total > 0.0 {
-            self.weights[k] / self.total
+        } else if self.total > 0.0 && self.kept >> k & 1 == 1 {
+            scene.lens_lights[k].weight / self.total
         } else {
             0.0
         }
@@ -520,14 +524,16 @@ impl LensChoice {
         let target = u * self.total;
         let mut acc = 0.0;
         let mut pick = None;
-        for (k, &wk) in self.weights[..scene.lens_lights.len()].iter().enumerate() {
-            if wk > 0.0 {
-                pick = Some((k, ((target - acc) / wk).clamp(0.0, 1.0 - f32::EPSILON)));
-                if target < acc + wk {
-                    break;
-                }
-                acc += wk;
+        let mut bits = self.kept;
+        while bits != 0 {
+            let k = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            let wk = scene.lens_lights[k].weight;
+            pick = Some((k, ((target - acc) / wk).clamp(0.0, 1.0 - f32::EPSILON)));
+            if target < acc + wk {
+                break;
             }
+            acc += wk;
         }
         pick
     }
@@ -941,8 +947,13 @@ radiance = 5
             for fx in 0..20 {
                 let film = glam::Vec2::new(fx as f32 * 2.0 + 0.5, fy as f32 * 2.0 + 0.5);
                 let focal = cam.lens_focal_point(film).unwrap();
-                let mut w = [0.0f32; LENS_CULL_MAX];
-                lens_cull(scene, focal, 0.0, false, &mut w);
+                let (mask, total) = lens_cull(scene, focal, 0.0, false);
+                let w = |k: usize| mask >> k & 1 == 1;
+                let sum: f32 = (0..scene.lens_lights.len())
+                    .filter(|&k| w(k))
+                    .map(|k| scene.lens_lights[k].weight)
+                    .sum();
+                assert_eq!(total, sum);
                 let pc = cam.frame.to_camera_point(focal);
                 for (k, ll) in scene.lens_lights.iter().enumerate() {
                     let cc = cam.frame.to_camera_point(ll.center);
@@ -964,9 +975,9 @@ radiance = 5
                     }
                     if hit {
                         seen += 1;
-                        assert!(w[k] > 0.0, "light {k} culled at film {film}");
+                        assert!(w(k), "light {k} culled at film {film}");
                     }
-                    kept += (w[k] > 0.0) as usize;
+                    kept += w(k) as usize;
                 }
             }
         }

@@ -423,6 +423,15 @@ pub struct Progressive<'s> {
     want_hits: bool,
     /// Geometric AOV layers (depth, distance, CoC), traced once on first use.
     geometric: Option<Vec<(Aov, Layer)>>,
+    /// Lens light sampling's choice of lights for each pixel of the region
+    /// (row-major; empty when no pixel has one), made on the first
+    /// [`Progressive::advance`] and kept: a render in many passes (the
+    /// viewer's) culls the lights once per pixel, as one pass does.
+    /// 16 bytes a pixel.
+    lens_choices: Option<Vec<Option<integrator::LensChoice>>>,
+    /// The state a cancellable pass started from, restored if it is
+    /// cancelled; kept between passes so that its memory is reused.
+    backup: Option<RenderState>,
     rays: u64,
     /// Wall-clock seconds spent in passes and AOV tracing.
     seconds: f64,
@@ -525,6 +534,8 @@ impl<'s> Progressive<'s> {
             focus_camera: want_focus.then(|| aov::pinhole_of(&scene.camera)),
             want_hits: settings.aovs.iter().any(|a| a.needs_first_hits()),
             geometric: None,
+            lens_choices: None,
+            backup: None,
             rays: 0,
             seconds: 0.0,
         })
@@ -579,11 +590,33 @@ impl<'s> Progressive<'s> {
             progress,
         };
         let start = Instant::now();
+        if self.lens_choices.is_none() {
+            let (scene, settings, region) = (self.scene, &self.settings, self.region);
+            let choices: Vec<Option<integrator::LensChoice>> = self.pool.install(|| {
+                (region.y0..region.y1)
+                    .into_par_iter()
+                    .flat_map_iter(|y| {
+                        (region.x0..region.x1).map(move |x| {
+                            let centre = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                            lens_choice(scene, &scene.camera, settings, centre)
+                        })
+                    })
+                    .collect()
+            });
+            let any = choices.iter().any(Option::is_some);
+            self.lens_choices = Some(if any { choices } else { Vec::new() });
+        }
+        let lens_choices = self.lens_choices.as_deref().unwrap_or_default();
         let mut outcome = Advance::Done;
         for (round, round_target) in rounds {
             // A cancelled pass is dropped: the state it started from is
-            // kept aside (one more copy of the sums while it runs).
-            let backup = cancel.map(|_| self.state.clone());
+            // kept aside (one more copy of the sums, its buffers reused).
+            if cancel.is_some() {
+                match &mut self.backup {
+                    Some(b) => b.clone_from(&self.state),
+                    None => self.backup = Some(self.state.clone()),
+                }
+            }
             let ctx = PassCtx {
                 scene: self.scene,
                 region: self.region,
@@ -597,15 +630,21 @@ impl<'s> Progressive<'s> {
             let (focus_camera, want_hits) = (self.focus_camera.as_ref(), self.want_hits);
             let (camera, state) = (&self.scene.camera, &mut self.state);
             let rays = self.pool.install(|| {
-                let beauty = ctx.run(camera, &mut state.beauty, want_hits)?;
+                let beauty = ctx.run(camera, lens_choices, &mut state.beauty, want_hits)?;
+                // The focus pass's pinhole has no lens to sample.
                 let focus = match focus_camera {
-                    Some(c) => ctx.run(c, &mut state.focus, false)?,
+                    Some(c) => ctx.run(c, &[], &mut state.focus, false)?,
                     None => 0,
                 };
                 Some(beauty + focus)
             });
             let Some(rays) = rays else {
-                self.state = backup.expect("a cancelled pass had a cancel flag");
+                std::mem::swap(
+                    &mut self.state,
+                    self.backup
+                        .as_mut()
+                        .expect("a cancelled pass had a cancel flag"),
+                );
                 outcome = Advance::Cancelled;
                 break;
             };
@@ -641,9 +680,9 @@ impl<'s> Progressive<'s> {
         }
         // The output window's pixels of the region's state.
         let region = self.region;
-        let crop = |v: &[PixelAcc]| -> Vec<PixelAcc> {
+        fn crop(v: &[PixelAcc], region: Window, out: Window) -> std::borrow::Cow<'_, [PixelAcc]> {
             if region == out || v.is_empty() {
-                return v.to_vec();
+                return v.into();
             }
             let rw = region.width() as usize;
             (out.y0..out.y1)
@@ -653,9 +692,9 @@ impl<'s> Progressive<'s> {
                     v[row + a..row + b].iter().copied()
                 })
                 .collect()
-        };
-        let beauty_all = crop(&self.state.beauty);
-        let focus_all = crop(&self.state.focus);
+        }
+        let beauty_all = crop(&self.state.beauty, region, out);
+        let focus_all = crop(&self.state.focus, region, out);
         let beauty = &beauty_all;
         let spp_sum = |v: &[PixelAcc]| v.iter().map(|p| p.n as u64).sum::<u64>();
         let flat = |v: Vec<Vec3>| v.iter().flat_map(|c| c.to_array()).collect::<Vec<f32>>();
@@ -838,7 +877,13 @@ impl PassCtx<'_> {
     /// image). Returns the rays traced, or `None` when the cancel flag was
     /// raised: `acc` is then part way through the pass, and the caller
     /// restores it.
-    fn run(&self, camera: &Camera, acc: &mut [PixelAcc], want_hits: bool) -> Option<u64> {
+    fn run(
+        &self,
+        camera: &Camera,
+        lens_choices: &[Option<integrator::LensChoice>],
+        acc: &mut [PixelAcc],
+        want_hits: bool,
+    ) -> Option<u64> {
         let (w, h) = (self.region.width(), self.region.height());
         let (ox, oy) = (self.region.x0, self.region.y0);
         let tiles_x = w.div_ceil(TILE);
@@ -879,9 +924,9 @@ impl PassCtx<'_> {
                                 camera,
                                 self.settings,
                                 self.sampler,
+                                lens_choices.get(k).copied().flatten(),
                                 want_hits,
-                                x,
-                                y,
+                                (x, y),
                                 self.target,
                                 &mut p,
                             );
@@ -938,24 +983,25 @@ fn lens_choice(
     (!choice.is_empty()).then_some(choice)
 }
 
-/// Takes samples `p.n .. target` of pixel `(x, y)` into `p`; returns the
-/// rays traced. Sample indices continue across rounds, so a pixel's
-/// samples are those of a uniform render, summed in the same order.
+/// Takes samples `p.n .. target` of pixel `(x, y)` into `p`, with lens
+/// light sampling's `choice` of lights for it ([`lens_choice`], `None`
+/// without); returns the rays traced. Sample indices continue across
+/// rounds, so a pixel's samples are those of a uniform render, summed in
+/// the same order.
 #[allow(clippy::too_many_arguments)]
 fn sample_pixel(
     scene: &Scene,
     camera: &Camera,
     settings: &Settings,
     sampler: &Sampler,
+    choice: Option<integrator::LensChoice>,
     want_hits: bool,
-    x: u32,
-    y: u32,
+    (x, y): (u32, u32),
     target: u32,
     p: &mut PixelAcc,
 ) -> u64 {
     let mut rays = 0u64;
     let centre = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-    let choice = lens_choice(scene, camera, settings, centre);
     for i in p.n..target {
         let mut s = sampler.start(x, y, i);
         let offset = settings.filter.sample(s.pixel_2d());

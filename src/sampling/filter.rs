@@ -15,25 +15,50 @@ pub enum Filter {
     /// Box of width 1 pixel: offsets uniform in [−½, ½)². The default.
     Box,
     /// Gaussian of standard deviation `sigma` pixels, truncated at
-    /// `radius` pixels on each axis (separable).
-    Gaussian { sigma: f32, radius: f32 },
+    /// `radius` pixels on each axis (separable). Built by
+    /// [`Filter::gaussian`], which computes `erf_r`.
+    Gaussian {
+        sigma: f32,
+        radius: f32,
+        /// `erf(radius / (σ√2))`, the half-width of the erf range the
+        /// truncated inverse CDF maps `u` onto ([`sample_truncated_gaussian`]);
+        /// a per-filter constant, computed once (on the per-sample path it
+        /// cost an f64 `exp` per pixel and pass).
+        erf_r: f32,
+    },
 }
 
 impl Filter {
-    /// Default Gaussian: σ = 0.5 px, radius 1.5 px (3σ).
+    /// Default Gaussian: σ = 0.5 px, radius 1.5 px (3σ); `erf_r` =
+    /// erf(3/√2) (checked against [`erf`] by a test).
     pub const GAUSSIAN_DEFAULT: Filter = Filter::Gaussian {
         sigma: 0.5,
         radius: 1.5,
+        erf_r: 0.997_300_2,
     };
+
+    /// The Gaussian of standard deviation `sigma` pixels truncated at
+    /// `radius` pixels (both > 0).
+    pub fn gaussian(sigma: f32, radius: f32) -> Filter {
+        Filter::Gaussian {
+            sigma,
+            radius,
+            erf_r: erf((radius / (sigma * std::f32::consts::SQRT_2)) as f64) as f32,
+        }
+    }
 
     /// The offset from the pixel centre, in pixels, for `u` ∈ [0,1)².
     #[inline]
     pub fn sample(&self, u: Vec2) -> Vec2 {
         match *self {
             Filter::Box => u - Vec2::splat(0.5),
-            Filter::Gaussian { sigma, radius } => Vec2::new(
-                sample_truncated_gaussian(u.x, sigma, radius),
-                sample_truncated_gaussian(u.y, sigma, radius),
+            Filter::Gaussian {
+                sigma,
+                radius,
+                erf_r,
+            } => Vec2::new(
+                sample_truncated_gaussian(u.x, sigma, radius, erf_r),
+                sample_truncated_gaussian(u.y, sigma, radius, erf_r),
             ),
         }
     }
@@ -55,15 +80,17 @@ impl Filter {
 }
 
 /// Inverse-CDF sample of a normal distribution N(0, σ²) truncated to
-/// [−r, r]: `x = σ√2·erfinv(2·(Φ(−r) + u·(Φ(r) − Φ(−r))) − 1)`.
+/// [−r, r]: `x = σ√2·erfinv(2·(Φ(−r) + u·(Φ(r) − Φ(−r))) − 1)`, which is
+/// `σ√2·erfinv(a·(2u − 1))` with `erf_r = a = erf(r / (σ√2))` (the
+/// filter's constant, [`Filter::gaussian`]).
 ///
 /// Single precision on the per-sample path (Giles' f32 approximation,
 /// [`erfinv_f32`]: offsets within 1e-5 px of the f64 inversion, tested);
 /// the f64 [`erfinv`] with Newton steps cost about a sixth of the demo's
 /// render time.
 #[inline]
-pub fn sample_truncated_gaussian(u: f32, sigma: f32, radius: f32) -> f32 {
-    let a = erf((radius / (sigma * std::f32::consts::SQRT_2)) as f64) as f32;
+pub fn sample_truncated_gaussian(u: f32, sigma: f32, radius: f32, erf_r: f32) -> f32 {
+    let a = erf_r;
     // erf range [-a, a] maps to [-r, r].
     let e = -a + 2.0 * a * u;
     let x = sigma * std::f32::consts::SQRT_2 * erfinv_f32(e);
@@ -148,12 +175,17 @@ mod tests {
             let a = erf((radius / (sigma * std::f32::consts::SQRT_2)) as f64);
             let e = -a + 2.0 * a * u as f64;
             let exact = (sigma as f64 * std::f64::consts::SQRT_2 * erfinv(e)) as f32;
-            let fast = sample_truncated_gaussian(u, sigma, radius);
+            let fast = Filter::gaussian(sigma, radius).sample(Vec2::new(u, 0.5)).x;
             assert!(
                 (fast - exact.clamp(-radius, radius)).abs() < 1e-5,
                 "{u}: {fast} vs {exact}"
             );
         }
+    }
+
+    #[test]
+    fn the_default_gaussian_is_the_built_one() {
+        assert_eq!(Filter::GAUSSIAN_DEFAULT, Filter::gaussian(0.5, 1.5));
     }
 
     #[test]

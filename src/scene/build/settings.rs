@@ -243,7 +243,7 @@ impl Ctx {
                     &film.key("filter_radius"),
                     d.film.filter_radius.unwrap_or(3.0 * sigma as f64),
                 )?;
-                Filter::Gaussian { sigma, radius }
+                Filter::gaussian(sigma, radius)
             }
         })
     }
