@@ -570,6 +570,34 @@ impl<'s> Progressive<'s> {
         cancel: Option<&AtomicBool>,
         progress: Option<Progress>,
     ) -> Advance {
+        self.advance_keeping(target, cancel, progress, true)
+    }
+
+    /// [`Progressive::advance`] for a render that is thrown away when it is
+    /// cancelled (the viewer's, which starts a new one): no copy of the
+    /// state is kept to restore, and a cancelled render is gone (`None`;
+    /// its state would be part way through a pass).
+    pub fn advance_or_drop(
+        mut self,
+        target: u32,
+        cancel: &AtomicBool,
+        progress: Option<Progress>,
+    ) -> Option<Self> {
+        match self.advance_keeping(target, Some(cancel), progress, false) {
+            Advance::Done => Some(self),
+            Advance::Cancelled => None,
+        }
+    }
+
+    /// [`Progressive::advance`]; with `restorable`, a cancelled pass is
+    /// undone from a copy of the state taken before it.
+    fn advance_keeping(
+        &mut self,
+        target: u32,
+        cancel: Option<&AtomicBool>,
+        progress: Option<Progress>,
+        restorable: bool,
+    ) -> Advance {
         let rounds: Vec<(usize, u32)> = match self.settings.adaptive {
             None => vec![(0, target)],
             Some(_) => self
@@ -611,7 +639,7 @@ impl<'s> Progressive<'s> {
         for (round, round_target) in rounds {
             // A cancelled pass is dropped: the state it started from is
             // kept aside (one more copy of the sums, its buffers reused).
-            if cancel.is_some() {
+            if cancel.is_some() && restorable {
                 match &mut self.backup {
                     Some(b) => b.clone_from(&self.state),
                     None => self.backup = Some(self.state.clone()),
@@ -639,12 +667,14 @@ impl<'s> Progressive<'s> {
                 Some(beauty + focus)
             });
             let Some(rays) = rays else {
-                std::mem::swap(
-                    &mut self.state,
-                    self.backup
-                        .as_mut()
-                        .expect("a cancelled pass had a cancel flag"),
-                );
+                if restorable {
+                    std::mem::swap(
+                        &mut self.state,
+                        self.backup
+                            .as_mut()
+                            .expect("a cancelled pass had a cancel flag"),
+                    );
+                }
                 outcome = Advance::Cancelled;
                 break;
             };
@@ -841,14 +871,6 @@ fn still_active(acc: &[PixelAcc], w: u32, h: u32, a: &Adaptive) -> Vec<bool> {
         .collect()
 }
 
-/// One tile's share of a pass: the new state of each of its pixels that
-/// took samples (image index, state), and the rays traced.
-type TileSamples = (Vec<(usize, PixelAcc)>, u64);
-
-/// Tiles rendered between two merges of their pixels into the image
-/// (bounds the temporary copies to `TILE_BATCH·TILE²` pixel states).
-const TILE_BATCH: usize = 512;
-
 /// What one pass over the image needs besides the camera.
 struct PassCtx<'a> {
     scene: &'a Scene,
@@ -872,11 +894,12 @@ impl PassCtx<'_> {
     /// does not depend on the order in which tiles finish or on the thread
     /// count.
     ///
-    /// The new pixel states are written into `acc` a batch of
-    /// [`TILE_BATCH`] tiles at a time (the copies stay small next to the
-    /// image). Returns the rays traced, or `None` when the cancel flag was
-    /// raised: `acc` is then part way through the pass, and the caller
-    /// restores it.
+    /// The tiles update `acc` in place: the state is split into the
+    /// [`TILE`]-pixel pieces of each row, and each tile gets its own rows'
+    /// pieces (no copy of the pixel states, which cost a pass of many
+    /// short passes, the viewer's, a tenth of its time). Returns the rays
+    /// traced, or `None` when the cancel flag was raised: `acc` is then
+    /// part way through the pass, and the caller restores it.
     fn run(
         &self,
         camera: &Camera,
@@ -886,68 +909,66 @@ impl PassCtx<'_> {
     ) -> Option<u64> {
         let (w, h) = (self.region.width(), self.region.height());
         let (ox, oy) = (self.region.x0, self.region.y0);
-        let tiles_x = w.div_ceil(TILE);
-        let n_tiles = tiles_x * h.div_ceil(TILE);
-        // (x, y) of the full image, k the index in the region's state.
-        let tile_pixels = |t: u32| {
-            let (x0, y0) = ((t % tiles_x) * TILE, (t / tiles_x) * TILE);
-            let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
-            (y0..y1)
-                .flat_map(move |y| (x0..x1).map(move |x| (x + ox, y + oy, (y * w + x) as usize)))
-        };
+        let tiles_x = w.div_ceil(TILE) as usize;
         // Which pixels take samples: after the first adaptive round, those
-        // the adaptive test of this pass's own sums keeps on.
-        let active: Vec<bool> = match self.settings.adaptive {
-            Some(a) if self.round > 0 => still_active(acc, w, h, &a),
-            _ => acc.iter().map(|p| p.n < self.target).collect(),
+        // the adaptive test of this pass's own sums keeps on; otherwise
+        // those below the target.
+        let adaptive_active: Option<Vec<bool>> = match self.settings.adaptive {
+            Some(a) if self.round > 0 => Some(still_active(acc, w, h, &a)),
+            _ => None,
         };
-        let work: Vec<u32> = (0..n_tiles)
-            .filter(|&t| tile_pixels(t).any(|(_, _, k)| active[k]))
-            .collect();
-        let cancelled = || self.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-        let mut rays = 0u64;
-        for batch in work.chunks(TILE_BATCH) {
-            let acc_now: &[PixelAcc] = acc;
-            let tiles: Vec<Option<TileSamples>> = batch
-                .par_iter()
-                .map(|&t| {
-                    if cancelled() {
-                        return None;
-                    }
-                    let mut tile_rays = 0u64;
-                    let out = tile_pixels(t)
-                        .filter(|&(_, _, k)| active[k])
-                        .map(|(x, y, k)| {
-                            let mut p = acc_now[k];
-                            tile_rays += sample_pixel(
-                                self.scene,
-                                camera,
-                                self.settings,
-                                self.sampler,
-                                lens_choices.get(k).copied().flatten(),
-                                want_hits,
-                                (x, y),
-                                self.target,
-                                &mut p,
-                            );
-                            (k, p)
-                        })
-                        .collect();
-                    self.ticker.add(1);
-                    Some((out, tile_rays))
-                })
-                .collect();
-            for tile in tiles {
-                let (out, r) = tile?;
-                rays += r;
-                for (k, p) in out {
-                    acc[k] = p;
+        let target = self.target;
+        let active = |k: usize, p: &PixelAcc| match &adaptive_active {
+            Some(v) => v[k],
+            None => p.n < target,
+        };
+        // Tile t = ty·tiles_x + tx: its rows' pieces, top row first.
+        let mut tiles: Vec<Vec<&mut [PixelAcc]>> =
+            Vec::with_capacity(tiles_x * h.div_ceil(TILE) as usize);
+        for band in acc.chunks_mut(TILE as usize * w as usize) {
+            let first = tiles.len();
+            tiles.extend((0..tiles_x).map(|_| Vec::with_capacity(TILE as usize)));
+            for row in band.chunks_mut(w as usize) {
+                for (tx, piece) in row.chunks_mut(TILE as usize).enumerate() {
+                    tiles[first + tx].push(piece);
                 }
             }
         }
-        // Tiles with no pixel to sample still count for the progress.
-        self.ticker.add(n_tiles as u64 - work.len() as u64);
-        Some(rays)
+        let cancelled = || self.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+        tiles
+            .into_par_iter()
+            .enumerate()
+            .map(|(t, mut rows)| {
+                if cancelled() {
+                    return None;
+                }
+                let (x0, y0) = ((t % tiles_x) as u32 * TILE, (t / tiles_x) as u32 * TILE);
+                let mut tile_rays = 0u64;
+                for (dy, row) in rows.iter_mut().enumerate() {
+                    let y = y0 + dy as u32;
+                    for (dx, p) in row.iter_mut().enumerate() {
+                        let x = x0 + dx as u32;
+                        let k = (y * w + x) as usize;
+                        if !active(k, p) {
+                            continue;
+                        }
+                        tile_rays += sample_pixel(
+                            self.scene,
+                            camera,
+                            self.settings,
+                            self.sampler,
+                            lens_choices.get(k).copied().flatten(),
+                            want_hits,
+                            (x + ox, y + oy),
+                            target,
+                            p,
+                        );
+                    }
+                }
+                self.ticker.add(1);
+                Some(tile_rays)
+            })
+            .sum()
     }
 }
 

@@ -131,6 +131,21 @@ fn a_cancelled_pass_leaves_the_last_whole_one() {
 }
 
 #[test]
+fn a_render_advanced_or_dropped_is_the_batch_render_or_gone() {
+    let l = split_plain("sobol", 8);
+    let go = AtomicBool::new(false);
+    let mut p = Some(Progressive::new(&l.scene, &l.settings).unwrap());
+    for n in [1, 2, 4, 8] {
+        p = p.unwrap().advance_or_drop(n, &go, None);
+    }
+    let batch = render(&l.scene, &l.settings, None).unwrap();
+    assert_eq!(p.unwrap().image().pixels, batch.pixels);
+    let stop = AtomicBool::new(true);
+    let q = Progressive::new(&l.scene, &l.settings).unwrap();
+    assert!(q.advance_or_drop(8, &stop, None).is_none());
+}
+
+#[test]
 fn adaptive_rounds_resume_where_they_stopped() {
     let l = load(&SPLIT.replace("max_depth = 2", "max_depth = 2\nsampler = \"sobol\""));
     let batch = render(&l.scene, &l.settings, None).unwrap();

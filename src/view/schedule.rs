@@ -22,7 +22,7 @@
 use super::source::Source;
 use super::state::{ViewState, is_progressive};
 use crate::render::aov::Aov;
-use crate::render::{Advance, Progressive, Rendered, Settings};
+use crate::render::{Progressive, Rendered, Settings};
 use crate::scene::build::LoadedScene;
 use crate::scene::error::SceneError;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -352,12 +352,14 @@ fn run(source: &Source, job: &Job, gate: &Gate, tx: &Sender<Message>) -> Result<
     hold();
     let t0 = Instant::now();
     let paused0 = gate.paused_time();
-    let Ok(mut p) = Progressive::new(&preview.scene, &ps) else {
+    let Ok(p) = Progressive::new(&preview.scene, &ps) else {
         return Ok(());
     };
-    if p.advance(1, Some(&job.cancel), Some(&after_tile)) == Advance::Cancelled {
+    // A cancelled job's render is dropped (the next job starts anew), so
+    // no copy of the state is kept for a restore.
+    let Some(mut p) = p.advance_or_drop(1, &job.cancel, Some(&after_tile)) else {
         return Ok(());
-    }
+    };
     let image = p.image();
     let secs = (t0.elapsed().saturating_sub(gate.paused_time() - paused0)).as_secs_f64();
     send(Message::Frame(Box::new(Frame {
@@ -385,9 +387,10 @@ fn run(source: &Source, job: &Job, gate: &Gate, tx: &Sender<Message>) -> Result<
         // is the same however the samples are split into calls).
         for at in advance_steps(done, n) {
             hold();
-            if prog.advance(at, Some(&job.cancel), Some(&after_tile)) == Advance::Cancelled {
-                return Ok(());
-            }
+            prog = match prog.advance_or_drop(at, &job.cancel, Some(&after_tile)) {
+                Some(p) => p,
+                None => return Ok(()),
+            };
         }
         let image = prog.image();
         let secs = (t.elapsed().saturating_sub(gate.paused_time() - paused0)).as_secs_f64();
