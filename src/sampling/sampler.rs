@@ -361,10 +361,16 @@ impl SampleStream<'_> {
         to_unit(h)
     }
 
-    /// A hash of (pixel, seed, dimension).
+    /// A hash of (pixel, seed, dimension):
+    /// `mix64(pixel_hash ^ mix64(dim ^ DIM_KEY))`, the inner hash from
+    /// [`DIM_SALTS`] for the first dimensions.
     #[inline]
     fn dim_hash(&self, dim: u32) -> u64 {
-        mix64(self.pixel_hash ^ mix64(dim as u64 ^ 0x5bd1_e995_0000_0000))
+        let salt = match DIM_SALTS.get(dim as usize) {
+            Some(&s) => s,
+            None => mix64(dim as u64 ^ DIM_KEY),
+        };
+        mix64(self.pixel_hash ^ salt)
     }
 
     /// The pixel or lens pair (dims 0–1 or 2–3).
@@ -571,10 +577,26 @@ pub fn zsobol_index(morton: u64, index: u32, log2_spp: u32, dim_hash: u64) -> u6
 /// The largest f32 below 1.
 pub const ONE_MINUS_EPS: f32 = 1.0 - f32::EPSILON / 2.0;
 
+/// The key of the per-dimension hash (`SampleStream::dim_hash`).
+const DIM_KEY: u64 = 0x5bd1_e995_0000_0000;
+
+/// `mix64(dim ^ DIM_KEY)` for the first 128 dimensions (camera, lens
+/// light sampling and 17 bounces of the integrator's 7 each), computed at
+/// compile time: one hash less per sample value.
+static DIM_SALTS: [u64; 128] = {
+    let mut t = [0u64; 128];
+    let mut d = 0;
+    while d < t.len() {
+        t[d] = mix64(d as u64 ^ DIM_KEY);
+        d += 1;
+    }
+    t
+};
+
 /// A 64-bit finalizer (splitmix64 / Stafford variant 13): a bijective,
 /// well-avalanched mix.
 #[inline]
-pub fn mix64(mut x: u64) -> u64 {
+pub const fn mix64(mut x: u64) -> u64 {
     x ^= x >> 30;
     x = x.wrapping_mul(0xbf58_476d_1ce4_e5b9);
     x ^= x >> 27;
