@@ -35,23 +35,8 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("-o", "--output", default="mitsuba_bench.exr")
-    ap.add_argument("--variant", default="llvm_ad_rgb",
-                    help="llvm_ad_rgb (needs libLLVM 19) or scalar_rgb")
-    ap.add_argument("--spp", type=int, default=16)
-    ap.add_argument("--threads", type=int, default=0,
-                    help="worker threads (0 = all cores)")
-    args = ap.parse_args()
-
-    t0 = time.perf_counter()
-    import drjit as dr
-    import mitsuba as mi
-
-    mi.set_variant(args.variant)
-    if args.threads > 0:
-        dr.set_thread_count(args.threads)
+def scene_dict(mi, width=640, height=360, spp=16):
+    """The scene as a Mitsuba dict (`mi` is the mitsuba module, variant set)."""
     T = mi.ScalarTransform4f
     ply = os.path.join(HERE, "sphere250k.ply")
     scene = {
@@ -68,11 +53,11 @@ def main():
                                     up=[0.0, 1.0, 0.0]),
             "film": {
                 "type": "hdrfilm",
-                "width": 640,
-                "height": 360,
+                "width": width,
+                "height": height,
                 "rfilter": {"type": "box"},
             },
-            "sampler": {"type": "independent", "sample_count": args.spp},
+            "sampler": {"type": "independent", "sample_count": spp},
         },
         "light": {
             "type": "point",
@@ -97,8 +82,28 @@ def main():
             "bsdf": {"type": "diffuse",
                      "reflectance": {"type": "rgb", "value": [0.7, 0.55, 0.4]}},
         }
+    return scene
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("-o", "--output", default="mitsuba_bench.exr")
+    ap.add_argument("--variant", default="llvm_ad_rgb",
+                    help="llvm_ad_rgb (needs libLLVM 19) or scalar_rgb")
+    ap.add_argument("--spp", type=int, default=16)
+    ap.add_argument("--threads", type=int, default=0,
+                    help="worker threads (0 = all cores)")
+    args = ap.parse_args()
+
+    t0 = time.perf_counter()
+    import drjit as dr
+    import mitsuba as mi
+
+    mi.set_variant(args.variant)
+    if args.threads > 0:
+        dr.set_thread_count(args.threads)
     t1 = time.perf_counter()
-    sc = mi.load_dict(scene)
+    sc = mi.load_dict(scene_dict(mi, spp=args.spp))
     t2 = time.perf_counter()
     img = mi.render(sc, spp=args.spp)
     dr.eval(img)

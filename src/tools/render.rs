@@ -613,7 +613,7 @@ impl fmt::Display for Summary {
         }
         write!(
             f,
-            "wrote {} ({}x{}, {} spp) in {:.2} s render + {:.2} s load: {} samples, {:.2} M rays/s on {} threads",
+            "wrote {} ({}x{}, {} spp) in {:.3} s render + {:.3} s load: {} samples, {:.2} M rays/s on {} threads",
             self.output.display(),
             self.width,
             self.height,
