@@ -24,7 +24,8 @@ lighting: camera ray, one light sample with its shadow ray and one BSDF
 sample, as dofray's integrator with max_depth = 2).
 
 Prints the time of the render call alone (mi.render plus a sync) and of the
-scene load (PLY parse + BVH build), on stderr.
+scene load (PLY parse + BVH build), on stderr. tools/compare/time_to_quality.py
+imports `scene_dict` from here (time to a given relative MSE, docs/benchmarks.md).
 """
 
 import argparse
