@@ -58,7 +58,11 @@ its default, and stratified; Mitsuba with its default independent sampler):
   is extrapolated with relMSE ~ 1/spp and marked "~".
 
 The table gives, per scene and renderer, the spp and the seconds at 0.01
-and at 0.001 and the ratio dofray / Mitsuba of the render-loop seconds.
+and at 0.001, the ratio dofray / Mitsuba of the render-loop seconds, and
+the whole-process seconds at 0.001 (the interpolated render time plus the
+process's fixed rest, the mean over the two bracketing points) and their
+ratio. `--table-from FILE.json` prints the summary and table of an earlier
+`--json` run without rendering.
 """
 
 import argparse
