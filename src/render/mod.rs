@@ -749,11 +749,19 @@ impl<'s> Progressive<'s> {
                     .clone(),
             })
             .collect();
+        // On the render threads: the viewer calls this after every pass,
+        // while they would otherwise wait.
+        let (pixels, spp) = self.pool.install(|| {
+            (
+                beauty.par_iter().map(PixelAcc::radiance).collect(),
+                beauty.par_iter().map(|p| p.n).collect(),
+            )
+        });
         Rendered {
             width: w,
             height: h,
-            pixels: beauty.iter().map(PixelAcc::radiance).collect(),
-            spp: beauty.iter().map(|p| p.n).collect(),
+            pixels,
+            spp,
             layers,
             stats: RenderStats {
                 seconds: self.seconds,

@@ -58,8 +58,11 @@ pub fn full_passes(target: u32, progressive: bool) -> Vec<u32> {
 /// worker adds. A pass to more is made of several calls (the image is the
 /// same, [`Progressive`]), so that one tile's work, and with it the wait
 /// of a pause or a change for the tiles in flight, stays short however
-/// large the pass: a tile of 16 × 16 pixels takes at most 1024 paths.
-pub const STEP_SPP: u32 = 4;
+/// large the pass: a tile of 16 × 16 pixels takes at most 2048 paths
+/// (about 2 ms on the demo). 8, not less: every call costs a pass over
+/// the pixel states and a wait for the last tile, and with 4 a 16-spp
+/// target took one call more.
+pub const STEP_SPP: u32 = 8;
 
 /// The sample counts of the [`Progressive::advance`] calls that take a
 /// pass from `from` to `to` samples per pixel: `from + STEP_SPP`,

@@ -331,10 +331,11 @@ fn progressive_passes_equal_the_batch_render_at_each_spp() {
     assert_eq!(full_passes(16, false), vec![16]);
     let steps = |a, b| super::schedule::advance_steps(a, b).collect::<Vec<u32>>();
     assert_eq!(steps(0, 1), vec![1]);
-    assert_eq!(steps(8, 16), vec![12, 16]);
-    assert_eq!(steps(4, 14), vec![8, 12, 14]);
+    assert_eq!(steps(8, 16), vec![16]);
+    assert_eq!(steps(16, 40), vec![24, 32, 40]);
+    assert_eq!(steps(4, 14), vec![12, 14]);
     assert_eq!(steps(8, 8), Vec::<u32>::new());
-    assert_eq!(steps(u32::MAX - 5, u32::MAX), vec![u32::MAX - 1, u32::MAX]);
+    assert_eq!(steps(u32::MAX - 9, u32::MAX), vec![u32::MAX - 1, u32::MAX]);
 }
 
 #[test]
