@@ -320,7 +320,7 @@ impl SampleStream<'_> {
             }
             SamplerKind::Sobol => {
                 let (i, seed) = sobol_index_seed(self.index, self.dim_hash(d) as u32);
-                sobol_burley::sample(i, 0, seed)
+                sobol_dim0(i, seed)
             }
             SamplerKind::ZSobol => {
                 let i = self.zsobol_index(d);
@@ -465,6 +465,21 @@ fn sobol_index_seed(index: u32, seed: u32) -> (u32, u32) {
             hash32(seed ^ (index / SOBOL_BLOCK).wrapping_mul(0x9e37_79b9)),
         )
     }
+}
+
+/// `sobol_burley::sample(index, 0, seed)`, bit for bit, without its Sobol
+/// evaluation loop: dimension 0 is van der Corput, whose value is the
+/// bit-reversed index, so the crate's bit-reversed Sobol value of the
+/// bit-reversed (shuffled) index is that index's top 16 bits (the crate's
+/// index range) reversed once more; only the index shuffle and the Owen
+/// scramble remain. `index < 2¹⁶`. Tested against the crate.
+#[inline]
+fn sobol_dim0(index: u32, seed: u32) -> f32 {
+    let shuffled_rev = owen_scramble_rev(index.reverse_bits(), hash32(seed ^ 0x79c6_8e4a));
+    let sobol_rev = (shuffled_rev & 0xffff_0000).reverse_bits();
+    // The crate's scramble for dimension 0: `ds = 0`, the first constant.
+    let scramble = seed.wrapping_mul(0x9c8f_2d3b) ^ 0x912f_69ba;
+    u32_to_f32_norm(owen_scramble_rev(sobol_rev, hash32(scramble)).reverse_bits())
 }
 
 /// Owen-scrambles a 32-bit fixed-point value (Burley's hash-based
@@ -930,6 +945,21 @@ mod tests {
         assert!(a.iter().all(|&u| (0.0..1.0).contains(&u)));
         assert_eq!(a, values(&s, 1, 2, 70_000));
         assert_ne!(a, values(&s, 1, 2, 70_000 - SOBOL_BLOCK));
+    }
+
+    #[test]
+    fn sobol_dim0_is_sobol_burley_dimension_0() {
+        let mut seed = 0x1234_5678u32;
+        for index in 0..SOBOL_BLOCK {
+            seed = hash32(seed ^ index);
+            for s in [0, 1, seed, u32::MAX] {
+                assert_eq!(
+                    sobol_dim0(index, s).to_bits(),
+                    sobol_burley::sample(index, 0, s).to_bits(),
+                    "index {index}, seed {s}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -375,8 +375,11 @@ fn second_ctrl_c_quits_at_once_without_writing() {
         .unwrap();
     // Two tiles of 256 pixels: by now every pass takes each tile hundreds
     // of samples per pixel (a tile's work, which the first Ctrl-C waits
-    // for, lasts far longer than the 20 ms to the second one).
-    std::thread::sleep(Duration::from_millis(1500));
+    // for, lasts far longer than the 20 ms to the second one). Passes
+    // double, so the wait makes the tile in flight long: at 1.5 s, with the
+    // faster render loop and other tests running beside it, the first
+    // Ctrl-C once finished and wrote within the 20 ms.
+    std::thread::sleep(Duration::from_millis(3000));
     sigint(&child);
     std::thread::sleep(Duration::from_millis(20));
     sigint(&child);
