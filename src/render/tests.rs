@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::scene::build::{LoadedScene, load_scene_text};
+use std::sync::atomic::Ordering;
 
 fn load(text: &str) -> LoadedScene {
     load_scene_text(text).unwrap_or_else(|e| panic!("{e}"))
