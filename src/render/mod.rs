@@ -34,8 +34,8 @@ pub use window::Window;
 
 use crate::sampling::sampler::{Sampler, SamplerKind};
 use crate::scene::Scene;
-use glam::{Vec2, Vec3};
-use pass::{PassCtx, Ticker, lens_choice};
+use glam::Vec3;
+use pass::{PassCtx, Ticker, lens_choices};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU64};
 use std::time::Instant;
@@ -621,19 +621,7 @@ impl<'s> Progressive<'s> {
         let start = Instant::now();
         if self.lens_choices.is_none() {
             let (scene, settings, region) = (self.scene, &self.settings, self.region);
-            let choices: Vec<Option<integrator::LensChoice>> = self.pool.install(|| {
-                (region.y0..region.y1)
-                    .into_par_iter()
-                    .flat_map_iter(|y| {
-                        (region.x0..region.x1).map(move |x| {
-                            let centre = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-                            lens_choice(scene, &scene.camera, settings, centre)
-                        })
-                    })
-                    .collect()
-            });
-            let any = choices.iter().any(Option::is_some);
-            self.lens_choices = Some(if any { choices } else { Vec::new() });
+            self.lens_choices = Some(self.pool.install(|| lens_choices(scene, settings, region)));
         }
         let lens_choices = self.lens_choices.as_deref().unwrap_or_default();
         let mut outcome = Advance::Done;

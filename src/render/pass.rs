@@ -85,8 +85,9 @@ impl PassCtx<'_> {
     ///
     /// The tiles update `acc` in place: the state is split into the
     /// [`TILE`]-pixel pieces of each row, and each tile gets its own rows'
-    /// pieces (no copy of the pixel states, which cost a pass of many
-    /// short passes, the viewer's, a tenth of its time). Returns the rays
+    /// pieces (no copy of the pixel states out and back, which was about
+    /// a third of the fixed cost of a pass, measured with `perf` on the
+    /// viewer's many short passes). Returns the rays
     /// traced, or `None` when the cancel flag was raised: `acc` is then
     /// part way through the pass, and the caller restores it.
     pub(super) fn run(
@@ -161,17 +162,36 @@ impl PassCtx<'_> {
     }
 }
 
+/// [`lens_choice`] for every pixel of `region` (row-major, in parallel on
+/// the current rayon pool), or an empty vector when no pixel has one.
+pub(super) fn lens_choices(
+    scene: &Scene,
+    settings: &Settings,
+    region: Window,
+) -> Vec<Option<integrator::LensChoice>> {
+    let choices: Vec<Option<integrator::LensChoice>> = (region.y0..region.y1)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            (region.x0..region.x1).map(move |x| {
+                lens_choice(scene, settings, Vec2::new(x as f32 + 0.5, y as f32 + 0.5))
+            })
+        })
+        .collect();
+    if choices.iter().any(Option::is_some) {
+        choices
+    } else {
+        Vec::new()
+    }
+}
+
 /// Lens light sampling's choice of lights for the pixel with centre
 /// `centre` (film coordinates), or `None` when it is off, the camera has
 /// no thin-lens aperture there, or no light can be seen through the focal
 /// points of the pixel's filter footprint (whose spread, from the centre's
-/// focal point to those of the footprint's corners, is the cull's slack).
-pub(super) fn lens_choice(
-    scene: &Scene,
-    camera: &Camera,
-    settings: &Settings,
-    centre: Vec2,
-) -> Option<integrator::LensChoice> {
+/// focal point to those of the footprint's corners, is the cull's slack),
+/// seen by the scene's camera.
+fn lens_choice(scene: &Scene, settings: &Settings, centre: Vec2) -> Option<integrator::LensChoice> {
+    let camera = &scene.camera;
     let auto = match settings.lens_light_sampling {
         LensLightMode::Off => return None,
         LensLightMode::On => false,
