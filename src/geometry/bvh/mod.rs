@@ -46,9 +46,21 @@
 //! its own vector, and the nodes above them link the vectors (`Sub`), so
 //! nothing is concatenated; one depth-first walk packs the whole tree.
 //!
+//! The scene's tree is the 4-wide one built directly from these split
+//! decisions ([`build_wide`], `wide_build.rs`): it stores no binary tree.
+//! [`Bvh::build_tagged`] builds the binary tree itself, which
+//! [`wide::WideBvh::from_binary`] collapses to the same wide tree (the
+//! tests compare them).
+//!
+//! The split search costs little per node: the three axes' sweeps run
+//! side by side, only the best split's boxes are formed, nodes of two
+//! primitives are leaves without binning (see `split_node`), large
+//! nodes are binned into two or four bin sets, and the partition tests
+//! one float per primitive.
+//!
 //! # Layout
 //!
-//! The build produces a depth-first binary tree (flat vectors for the
+//! The binary build produces a depth-first binary tree (flat vectors for the
 //! subtrees built in one task, linked above them, so no subtree is copied
 //! into its parent's vector), which is then packed into
 //! 64-byte [`BvhNode2`]s (one cache line) that hold the boxes and links of
@@ -67,6 +79,9 @@
 //! current closest hit are skipped.
 
 pub mod wide;
+mod wide_build;
+
+pub use wide_build::build as build_wide;
 
 use crate::geometry::Aabb;
 use glam::{IVec4, Vec3, Vec4};
@@ -255,6 +270,15 @@ impl Box4 {
     fn extent(&self) -> Vec3 {
         (self.max - self.min).truncate()
     }
+    /// Surface area of a non-empty box: `2(xy + yz + zx)` of the extent,
+    /// summed in that order (as [`Box4::surface_area`]); an empty box
+    /// gives `+∞` or NaN.
+    #[inline(always)]
+    fn area_unchecked(&self) -> f32 {
+        let e = self.max - self.min;
+        let p = e * glam::Vec4Swizzles::yzxw(e);
+        2.0 * ((p.x + p.y) + p.z)
+    }
     #[inline(always)]
     fn surface_area(&self) -> f32 {
         let e = self.extent();
@@ -284,6 +308,14 @@ impl PrimRef {
         PrimRef {
             min: b.min.extend(f32::from_bits(tag)),
             max: b.max.extend(0.0),
+        }
+    }
+
+    /// The box given to [`PrimRef::new`].
+    pub fn aabb(&self) -> Aabb {
+        Aabb {
+            min: self.min.truncate(),
+            max: self.max.truncate(),
         }
     }
 
@@ -566,23 +598,28 @@ fn leaf_node(bounds: &Box4, first: u32, count: usize) -> BvhNode {
     }
 }
 
-/// Bin indices (x, y, z lanes) of a doubled centroid, `(c − cmin)·scale`
-/// clamped to `0 .. nb`; the same function is used for binning and
-/// partitioning so both agree exactly.
+/// Bin indices (x, y, z lanes) of a doubled centroid: `x = (c − cmin)·scale`
+/// clamped to `[0, nb − 1]` and truncated (the clamp in floats, which is
+/// native SSE2, gives the truncation's integer clamp for every finite
+/// `x`). [`partition_at`] compares the same `x` with the split bin, so
+/// binning and partition agree exactly.
 #[inline(always)]
 fn bins_of(c2: Vec4, cmin: Vec4, scale: Vec4, nb: usize) -> IVec4 {
     ((c2 - cmin) * scale)
+        .clamp(Vec4::ZERO, Vec4::splat((nb - 1) as f32))
         .as_ivec4()
-        .clamp(IVec4::ZERO, IVec4::splat(nb as i32 - 1))
 }
 
-/// A chosen split: axis, first bin of the right side, child boxes.
+/// A chosen split: axis, first bin of the right side, SAH cost, child
+/// boxes, and the binning it was found with (`(c − cmin)·scale` on the
+/// axis, see [`bins_of`]), which the partition reuses.
 struct Split {
     axis: usize,
     bin: usize,
     cost: f32,
     left: Box4,
     right: Box4,
+    scale: f32,
 }
 
 /// Per-axis bins: boxes and counts.
@@ -599,14 +636,14 @@ impl<const N: usize> Bins<N> {
             n: [[0; N]; 3],
         }
     }
-    fn merge(mut self, o: &Bins<N>) -> Bins<N> {
+    /// Adds the boxes and counts of `o` (in place: a `Bins<16>` is 1.7 kB).
+    fn merge_from(&mut self, o: &Bins<N>) {
         for a in 0..3 {
             for i in 0..N {
                 self.b[a][i] = self.b[a][i].union(&o.b[a][i]);
                 self.n[a][i] += o.n[a][i];
             }
         }
-        self
     }
 }
 
@@ -627,17 +664,47 @@ fn bin_refs<const N: usize>(bins: &mut Bins<N>, refs: &[PrimRef], cmin: Vec4, sc
         bins.b[2][iz].grow_box(r.min, r.max);
         bins.n[2][iz] += 1;
     }
-    let mut odd = Bins::<N>::new();
-    let mut pairs = refs.chunks_exact(2);
-    for p in &mut pairs {
-        add(bins, &p[0], cmin, scale);
-        add(&mut odd, &p[1], cmin, scale);
+    if refs.len() < PAIRED_BINNING {
+        for r in refs {
+            add(bins, r, cmin, scale);
+        }
+        return;
     }
-    for r in pairs.remainder() {
+    if refs.len() < QUAD_BINNING {
+        let mut odd = Bins::<N>::new();
+        let mut pairs = refs.chunks_exact(2);
+        for p in &mut pairs {
+            add(bins, &p[0], cmin, scale);
+            add(&mut odd, &p[1], cmin, scale);
+        }
+        for r in pairs.remainder() {
+            add(bins, r, cmin, scale);
+        }
+        bins.merge_from(&odd);
+        return;
+    }
+    let mut more = [Bins::<N>::new(); 3];
+    let mut quads = refs.chunks_exact(4);
+    for p in &mut quads {
+        add(bins, &p[0], cmin, scale);
+        add(&mut more[0], &p[1], cmin, scale);
+        add(&mut more[1], &p[2], cmin, scale);
+        add(&mut more[2], &p[3], cmin, scale);
+    }
+    for r in quads.remainder() {
         add(bins, r, cmin, scale);
     }
-    *bins = bins.merge(&odd);
+    for m in &more {
+        bins.merge_from(m);
+    }
 }
+
+/// Nodes with at least this many primitives are binned into four bin sets.
+const QUAD_BINNING: usize = 512;
+
+/// Nodes with fewer primitives are binned into one bin set: a second set
+/// costs more to clear and merge than the store stalls it saves.
+const PAIRED_BINNING: usize = 64;
 
 /// Bins per axis and `(c − cmin)·scale` factors for a node.
 fn bin_params(n: usize, cb: &Box4) -> (usize, Vec4) {
@@ -672,59 +739,97 @@ fn find_split_n<const N: usize>(refs: &[PrimRef], cb: &Box4) -> Option<Split> {
     let (nb, scale) = bin_params(refs.len(), cb);
     debug_assert_eq!(nb, N);
     let cmin = cb.min;
-    let bins = if refs.len() > PARALLEL_BIN_THRESHOLD {
-        refs.par_chunks(BIN_CHUNK)
+    // Filled in place: a `Bins<16>` is 1.7 kB, which a move would copy.
+    let mut bins = Bins::<N>::new();
+    if refs.len() > PARALLEL_BIN_THRESHOLD {
+        bins = refs
+            .par_chunks(BIN_CHUNK)
             .map(|c| {
                 let mut b = Bins::<N>::new();
                 bin_refs(&mut b, c, cmin, scale);
                 b
             })
-            .reduce(Bins::new, |a, b| a.merge(&b))
+            .reduce(Bins::new, |mut a, b| {
+                a.merge_from(&b);
+                a
+            });
     } else {
-        let mut b = Bins::<N>::new();
-        bin_refs(&mut b, refs, cmin, scale);
-        b
-    };
+        bin_refs(&mut bins, refs, cmin, scale);
+    }
     let ext = cb.extent();
-    let mut best: Option<Split> = None;
+    // The sweeps keep only the best (axis, bin, cost); its child boxes
+    // are unions of the bins afterwards (min/max are exact, so they equal
+    // the sweeps' running boxes).
+    //
+    // Both sweeps run the three axes side by side (three independent
+    // dependency chains); the best split is then the first minimum in
+    // (axis, bin) order, as a sweep of one axis after the other finds.
+    // The unchecked area is used: a running box is empty only where one
+    // side has no primitive, and those splits are never taken.
     let total = refs.len() as u32;
+    let (bb, bn) = (&bins.b, &bins.n);
+    // Right-to-left: area·count of bins i.. .
+    let mut right_cost = [[0.0f32; N]; 3];
+    let mut acc = [Box4::EMPTY; 3];
+    let mut nr = [0u32; 3];
+    for i in (1..N).rev() {
+        for a in 0..3 {
+            acc[a] = acc[a].union(&bb[a][i]);
+            nr[a] += bn[a][i];
+            right_cost[a][i] = acc[a].area_unchecked() * nr[a] as f32;
+        }
+    }
+    let mut cost = [[0.0f32; N]; 3];
+    let mut valid = [[false; N]; 3];
+    let mut acc = [Box4::EMPTY; 3];
+    let mut nl = [0u32; 3];
+    for i in 1..N {
+        for a in 0..3 {
+            acc[a] = acc[a].union(&bb[a][i - 1]);
+            nl[a] += bn[a][i - 1];
+            cost[a][i] = acc[a].area_unchecked() * nl[a] as f32 + right_cost[a][i];
+            valid[a][i] = nl[a] != 0 && nl[a] != total;
+        }
+    }
+    let mut best: Option<(usize, usize, f32)> = None;
     for a in 0..3 {
         if ext[a].partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             continue;
         }
-        let (bb, bn) = (&bins.b[a], &bins.n[a]);
-        // Right-to-left sweep: area·count of bins i.. .
-        let mut right_cost = [0.0f32; N];
-        let mut right_box = [Box4::EMPTY; N];
-        let mut acc = Box4::EMPTY;
-        let mut n = 0u32;
-        for i in (1..nb).rev() {
-            acc = acc.union(&bb[i]);
-            n += bn[i];
-            right_box[i] = acc;
-            right_cost[i] = acc.surface_area() * n as f32;
-        }
-        let mut acc = Box4::EMPTY;
-        let mut nl = 0u32;
-        for i in 1..nb {
-            acc = acc.union(&bb[i - 1]);
-            nl += bn[i - 1];
-            if nl == 0 || nl == total {
-                continue;
-            }
-            let cost = acc.surface_area() * nl as f32 + right_cost[i];
-            if best.as_ref().is_none_or(|b| cost < b.cost) {
-                best = Some(Split {
-                    axis: a,
-                    bin: i,
-                    cost,
-                    left: acc,
-                    right: right_box[i],
-                });
+        for i in 1..N {
+            if valid[a][i] && best.is_none_or(|b| cost[a][i] < b.2) {
+                best = Some((a, i, cost[a][i]));
             }
         }
     }
-    best
+    let (axis, bin, cost) = best?;
+    let union = |s: &[Box4]| s.iter().fold(Box4::EMPTY, |acc, b| acc.union(b));
+    Some(Split {
+        axis,
+        bin,
+        cost,
+        left: union(&bins.b[axis][..bin]),
+        right: union(&bins.b[axis][bin..]),
+        scale: scale[axis],
+    })
+}
+
+/// Partitions `refs` by the split `s` found over centroid box `cb`: the
+/// primitives whose bin on `s.axis` is below `s.bin` first. With [`bins_of`]'s
+/// `x` on that axis (the same IEEE subtraction and product, as a
+/// scalar), the bin `clamp(trunc(x), 0, nb − 1)` is below the integer
+/// `1 ≤ s.bin < nb` exactly when `x < s.bin`, so the partition agrees with
+/// the binning exactly.
+fn partition_at(refs: &mut [PrimRef], cb: &Box4, s: &Split) -> (usize, Box4, Box4) {
+    let (bin, scale) = (s.bin as f32, s.scale);
+    let cmin = cb.min.to_array()[s.axis];
+    let below = move |c2: f32| (c2 - cmin) * scale < bin;
+    match s.axis {
+        0 => partition(refs, |r| below(r.min.x + r.max.x)),
+        1 => partition(refs, |r| below(r.min.y + r.max.y)),
+        2 => partition(refs, |r| below(r.min.z + r.max.z)),
+        a => unreachable!("split axis {a}"),
+    }
 }
 
 /// In-place partition: elements satisfying `pred` first; returns their
@@ -762,7 +867,12 @@ type NodeSplit = Option<(usize, Box4, Box4, Box4, Box4)>;
 /// partitions `refs` in place for a split.
 fn split_node(refs: &mut [PrimRef], bounds: &Box4, cb: &Box4, depth: u32) -> NodeSplit {
     let n = refs.len();
-    if n == 1 {
+    // One primitive is a leaf. So are two above the median depth: the
+    // leaf cost 2·A(N) is never above the split cost C_TRAV·A(N) + (a
+    // binned split's cost, ≥ 0) as C_TRAV ≥ 2, and with no split the node
+    // is a leaf too (n ≤ MAX_LEAF_DEGENERATE); no binning is needed.
+    const _: () = assert!(C_TRAV >= 2.0 && MAX_LEAF >= 2 && MAX_LEAF_DEGENERATE >= 2);
+    if n == 1 || (n == 2 && depth < MEDIAN_DEPTH) {
         return None;
     }
     let split = if depth < MEDIAN_DEPTH {
@@ -777,9 +887,7 @@ fn split_node(refs: &mut [PrimRef], bounds: &Box4, cb: &Box4, depth: u32) -> Nod
             if n <= MAX_LEAF && leaf_cost <= split_cost {
                 return None;
             }
-            let (nb, scale) = bin_params(n, cb);
-            let (axis, cmin, bin) = (s.axis, cb.min, s.bin as i32);
-            let (mid, lc, rc) = partition(refs, |r| bins_of(r.c2(), cmin, scale, nb)[axis] < bin);
+            let (mid, lc, rc) = partition_at(refs, cb, &s);
             (mid, s.left, s.right, lc, rc)
         }
         None => {

@@ -19,6 +19,9 @@
 //! child's two children until it has four children or only leaves
 //! (Wald et al. 2008). Nodes are stored depth first. The collapse is a
 //! pure function of the binary tree, so it is as deterministic as that.
+//! The scene's tree applies the same rule while it builds
+//! (`wide_build.rs`, [`super::build_wide`]), without a binary tree;
+//! [`WideBvh::from_binary`] is the reference it is tested against.
 //!
 //! # Traversal
 //!
@@ -62,7 +65,7 @@ pub struct Node4 {
 }
 
 impl Node4 {
-    const EMPTY: Node4 = Node4 {
+    pub(super) const EMPTY: Node4 = Node4 {
         b: [
             Vec4::INFINITY,
             Vec4::INFINITY,
@@ -74,6 +77,32 @@ impl Node4 {
         child: [0; 4],
         count: [0; 4],
     };
+
+    /// Sets the box of slot `s` to the box of link `l`.
+    pub(super) fn set_box(&mut self, s: usize, l: &BvhNode) {
+        for ax in 0..3 {
+            self.b[ax][s] = l.min[ax];
+            self.b[3 + ax][s] = l.max[ax];
+        }
+    }
+
+    /// Sets the link of slot `s`: a leaf of `count > 0` primitives from
+    /// `child`, or (`count == 0`) interior node `child`.
+    pub(super) fn set_link(&mut self, s: usize, child: u32, count: u32) {
+        self.child[s] = child;
+        self.count[s] = count;
+    }
+
+    /// The node with its interior links moved by `base` (a node vector
+    /// appended at index `base`; leaves and unused slots unchanged).
+    pub(super) fn shifted(mut self, base: u32) -> Node4 {
+        for s in 0..4 {
+            if self.count[s] == 0 && self.b[0][s] <= self.b[3][s] {
+                self.child[s] += base;
+            }
+        }
+        self
+    }
 
     /// Box of child `i` (empty for an unused slot).
     pub fn child_box(&self, i: usize) -> Aabb {
@@ -151,6 +180,11 @@ impl WideBvh {
             root: bin.root,
             nodes,
         }
+    }
+
+    /// The tree of root link `root` (interior: node 0) and `nodes`.
+    pub(super) fn from_parts(root: BvhNode, nodes: Vec<Node4>) -> WideBvh {
+        WideBvh { root, nodes }
     }
 
     fn is_empty(&self) -> bool {

@@ -64,7 +64,7 @@ pub(crate) use sphere::SphereShape;
 pub(crate) use triangle::MeshShape;
 
 use crate::geometry::bvh::wide::{WideBvh, WideRay};
-use crate::geometry::bvh::{BuildPrim, Bvh};
+use crate::geometry::bvh::{self, BuildPrim};
 use crate::geometry::mesh::Mesh;
 use crate::geometry::{Aabb, Ray, Transform};
 use crate::sampling::distribution::Distribution1D;
@@ -150,7 +150,7 @@ pub struct PrimitiveStats {
     /// wide tree, primitive reorder), wall seconds.
     pub build_seconds: f64,
     /// SAH cost of the binary tree and of the 4-wide tree traced
-    /// ([`Bvh::sah_cost`], [`WideBvh::sah_cost`]).
+    /// ([`bvh::Bvh::sah_cost`], [`WideBvh::sah_cost`]).
     pub sah_binary: f64,
     pub sah_wide: f64,
 }
@@ -443,14 +443,20 @@ impl PrimData {
     /// quads (triangles in parallel; `collect` keeps the order).
     fn prim_boxes(&self) -> Vec<BuildPrim> {
         let ok = |b: &Aabb| b.min.is_finite() && b.max.is_finite() && !b.is_empty();
+        // An indexed map collects in place in parallel (a filter would
+        // gather per-thread pieces and copy them); the rare triangles
+        // without a finite box are dropped afterwards, order kept.
         let mut v: Vec<BuildPrim> = (0..self.tris.len())
             .into_par_iter()
-            .filter_map(|i| {
+            .map(|i| {
                 let (p0, p1, p2) = self.tri_vertices(i);
                 let b = triangle::bounds([p0, p1, p2]);
-                ok(&b).then(|| BuildPrim::new(&b, PrimRef::new(PrimKind::Triangle, i).0))
+                BuildPrim::new(&b, PrimRef::new(PrimKind::Triangle, i).0)
             })
             .collect();
+        if !v.par_iter().all(|p| ok(&p.aabb())) {
+            v.retain(|p| ok(&p.aabb()));
+        }
         let mut push = |kind: PrimKind, i: usize, b: Aabb| {
             if ok(&b) {
                 v.push(BuildPrim::new(&b, PrimRef::new(kind, i).0));
@@ -522,16 +528,10 @@ impl PrimitivesBuilder {
     pub fn build(self) -> Primitives {
         let mut d = self.data;
         let start = std::time::Instant::now();
-        let mut binary = Bvh::build_tagged(d.prim_boxes());
-        let bvh = WideBvh::from_binary(&binary);
-        let sah_binary = binary.sah_cost();
+        let (bvh, order, sah_binary) = bvh::build_wide(d.prim_boxes());
         // The tags are the primitive references, in leaf order (mapped in
         // place, no copy).
-        let prims: Vec<PrimRef> = std::mem::take(&mut binary.order)
-            .into_iter()
-            .map(PrimRef)
-            .collect();
-        drop(binary);
+        let prims: Vec<PrimRef> = order.into_iter().map(PrimRef).collect();
         let build_seconds = start.elapsed().as_secs_f64();
         d.shapes = self.shapes.into_iter().map(ShapeParts::finish).collect();
         d.shapes.sort_by_key(|e| e.id);
