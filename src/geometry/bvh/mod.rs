@@ -319,6 +319,16 @@ impl PrimRef {
         }
     }
 
+    /// Surface area of the box.
+    #[inline(always)]
+    fn area(&self) -> f32 {
+        Box4 {
+            min: self.min,
+            max: self.max,
+        }
+        .surface_area()
+    }
+
     /// Twice the centroid (the factor ½ cancels in the binning).
     #[inline(always)]
     fn c2(&self) -> Vec4 {
@@ -874,6 +884,17 @@ fn split_node(refs: &mut [PrimRef], bounds: &Box4, cb: &Box4, depth: u32) -> Nod
     const _: () = assert!(C_TRAV >= 2.0 && MAX_LEAF >= 2 && MAX_LEAF_DEGENERATE >= 2);
     if n == 1 || (n == 2 && depth < MEDIAN_DEPTH) {
         return None;
+    }
+    // Up to MAX_LEAF primitives, a lower bound settles most nodes: every
+    // split costs at least the sum of the primitives' own areas (each
+    // lies in one side, whose box holds its box), so when that sum
+    // reaches (n − C_TRAV)·A(N) the SAH makes a leaf. The margin of 10⁻⁴
+    // covers the float rounding of both costs.
+    if n <= MAX_LEAF && depth < MEDIAN_DEPTH {
+        let own: f32 = refs.iter().map(|r| r.area()).sum();
+        if own >= (n as f32 - C_TRAV) * bounds.surface_area() * (1.0 + 1e-4) {
+            return None;
+        }
     }
     let split = if depth < MEDIAN_DEPTH {
         find_split(refs, cb)

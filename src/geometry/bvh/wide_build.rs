@@ -39,20 +39,13 @@ struct Kid {
 }
 
 impl Kid {
-    /// Decides the binary node over `refs[lo..hi]` (partitioning it in
-    /// place when it splits).
-    fn decide(
-        refs: &mut [PrimRef],
-        lo: usize,
-        hi: usize,
-        bounds: Box4,
-        cb: Box4,
-        depth: u32,
-    ) -> Kid {
-        let split = split_node(&mut refs[lo..hi], &bounds, &cb, depth);
+    /// Decides the binary node over `refs`, which start at `lo` in the
+    /// slice being built (partitioning them in place when it splits).
+    fn decide(refs: &mut [PrimRef], lo: usize, bounds: Box4, cb: Box4, depth: u32) -> Kid {
+        let split = split_node(refs, &bounds, &cb, depth);
         Kid {
             lo,
-            hi,
+            hi: lo + refs.len(),
             bounds,
             depth,
             split,
@@ -79,11 +72,16 @@ fn kids_of(refs: &mut [PrimRef], top: &Kid, sah: &mut f64) -> ([Kid; 4], usize) 
     let open = |refs: &mut [PrimRef], k: &Kid, sah: &mut f64| {
         let (mid, lb, rb, lc, rc) = k.split.expect("only interior nodes are opened");
         *sah += C_TRAV as f64 * k.area() as f64;
-        let m = k.lo + mid;
-        (
-            Kid::decide(refs, k.lo, m, lb, lc, k.depth + 1),
-            Kid::decide(refs, m, k.hi, rb, rc, k.depth + 1),
-        )
+        let (l, r) = refs[k.lo..k.hi].split_at_mut(mid);
+        let d = k.depth + 1;
+        let mut left = move || Kid::decide(l, k.lo, lb, lc, d);
+        let mut right = move || Kid::decide(r, k.lo + mid, rb, rc, d);
+        // Large children are decided (binned and partitioned) in parallel.
+        if k.hi - k.lo > PARALLEL_THRESHOLD {
+            rayon::join(left, right)
+        } else {
+            (left(), right())
+        }
     };
     let (l, r) = open(refs, top, sah);
     let mut kids = [l, r, l, r];
@@ -241,7 +239,7 @@ pub fn build(mut refs: Vec<BuildPrim>) -> (WideBvh, Vec<u32>, f64) {
     }
     let n = refs.len();
     let (bounds, cb) = (bounds_of(&refs), centroid_bounds(&refs));
-    let root = Kid::decide(&mut refs, 0, n, bounds, cb, 0);
+    let root = Kid::decide(&mut refs, 0, bounds, cb, 0);
     let root_link = leaf_node(&bounds, 0, n);
     let (nodes, sah) = if root.split.is_some() {
         let (part, sah) = build_part(&mut refs, &root, 0);
