@@ -362,8 +362,7 @@ impl Bvh {
         if refs.is_empty() {
             return Bvh::default();
         }
-        let bounds = bounds_of(&refs);
-        let cb = centroid_bounds(&refs);
+        let (bounds, cb) = bounds_and_centroids(&refs);
         let sub = build_par(&mut refs, 0, bounds, cb, 0);
         let order = refs.par_iter().map(PrimRef::id).collect();
         drop(refs);
@@ -565,35 +564,23 @@ fn pack(flat: &[BvhNode], i: usize, out: &mut Vec<BvhNode2>) -> BvhNode {
     }
 }
 
-fn bounds_of(refs: &[PrimRef]) -> Box4 {
+/// The box of the primitives and the box of their doubled centroids, in
+/// one pass (in parallel over fixed chunks for large inputs; min/max are
+/// exact, so the result does not depend on the schedule).
+fn bounds_and_centroids(refs: &[PrimRef]) -> (Box4, Box4) {
     let f = |s: &[PrimRef]| {
-        let mut b = Box4::EMPTY;
+        let (mut b, mut c) = (Box4::EMPTY, Box4::EMPTY);
         for r in s {
             b.grow_box(r.min, r.max);
+            c.grow(r.c2());
         }
-        b
+        (b, c)
     };
     if refs.len() > PARALLEL_BIN_THRESHOLD {
-        refs.par_chunks(BIN_CHUNK)
-            .map(f)
-            .reduce(|| Box4::EMPTY, |a, b| a.union(&b))
-    } else {
-        f(refs)
-    }
-}
-
-fn centroid_bounds(refs: &[PrimRef]) -> Box4 {
-    let f = |s: &[PrimRef]| {
-        let mut b = Box4::EMPTY;
-        for r in s {
-            b.grow(r.c2());
-        }
-        b
-    };
-    if refs.len() > PARALLEL_BIN_THRESHOLD {
-        refs.par_chunks(BIN_CHUNK)
-            .map(f)
-            .reduce(|| Box4::EMPTY, |a, b| a.union(&b))
+        refs.par_chunks(BIN_CHUNK).map(f).reduce(
+            || (Box4::EMPTY, Box4::EMPTY),
+            |a, b| (a.0.union(&b.0), a.1.union(&b.1)),
+        )
     } else {
         f(refs)
     }
@@ -927,13 +914,8 @@ fn split_node(refs: &mut [PrimRef], bounds: &Box4, cb: &Box4, depth: u32) -> Nod
                 });
             }
             let (l, r) = refs.split_at(mid);
-            (
-                mid,
-                bounds_of(l),
-                bounds_of(r),
-                centroid_bounds(l),
-                centroid_bounds(r),
-            )
+            let ((lb, lc), (rb, rc)) = (bounds_and_centroids(l), bounds_and_centroids(r));
+            (mid, lb, rb, lc, rc)
         }
     };
     debug_assert!(r.0 > 0 && r.0 < n);

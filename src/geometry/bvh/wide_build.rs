@@ -13,12 +13,13 @@
 //!
 //! Nodes over more than [`PARALLEL_THRESHOLD`] primitives build their
 //! children in parallel (rayon); the parts are linked ([`Part`]) and
-//! copied once, in depth-first order, into the final vector.
+//! copied once, in depth-first order and in parallel, into the final
+//! vector.
 
 use super::wide::{Node4, WideBvh};
 use super::{
-    Box4, BuildPrim, BvhNode, C_TRAV, PARALLEL_THRESHOLD, PrimRef, bounds_of, centroid_bounds,
-    leaf_node, split_node,
+    Box4, BuildPrim, BvhNode, C_TRAV, PARALLEL_THRESHOLD, PrimRef, bounds_and_centroids, leaf_node,
+    split_node,
 };
 use rayon::prelude::*;
 
@@ -156,29 +157,54 @@ enum Part {
 }
 
 impl Part {
-    fn len(&self) -> usize {
+    /// Lays the part out depth first from index `base`: appends its
+    /// pieces (with their first index) to `pieces`, fills the links of its
+    /// nodes above the threshold, and returns the index after it.
+    fn lay_out<'a>(&'a self, base: u32, pieces: &mut Vec<(u32, Piece<'a>)>) -> u32 {
         match self {
-            Part::Flat(v) => v.len(),
-            Part::Split(_, kids) => 1 + kids.iter().map(|(_, p)| p.len()).sum::<usize>(),
+            Part::Flat(v) => {
+                pieces.push((base, Piece::Flat(v)));
+                base + v.len() as u32
+            }
+            Part::Split(node, kids) => {
+                let k = pieces.len();
+                pieces.push((base, Piece::Node(*node)));
+                let mut node = *node;
+                let mut next = base + 1;
+                for (s, p) in kids {
+                    node.set_link(*s, next, 0);
+                    next = p.lay_out(next, pieces);
+                }
+                pieces[k].1 = Piece::Node(node);
+                next
+            }
         }
     }
 
-    /// Appends the part to `out` depth first; returns its root's index.
-    fn flatten(self, out: &mut Vec<Node4>) -> u32 {
-        let base = out.len() as u32;
-        match self {
-            Part::Flat(v) => out.extend(v.into_iter().map(|n| n.shifted(base))),
-            Part::Split(mut node, kids) => {
-                out.push(Node4::EMPTY);
-                for (s, p) in kids {
-                    let i = p.flatten(out);
-                    node.set_link(s, i, 0);
-                }
-                out[base as usize] = node;
+    /// The final node vector, written in parallel (each node is a copy of
+    /// its piece's, the links of a flat part moved by its first index).
+    fn flatten(&self) -> Vec<Node4> {
+        let mut pieces = Vec::new();
+        let total = self.lay_out(0, &mut pieces) as usize;
+        let starts: Vec<usize> = pieces.iter().map(|p| p.0 as usize).collect();
+        let mut out = Vec::with_capacity(total);
+        out.par_extend((0..total).into_par_iter().map(|i| {
+            let k = starts.partition_point(|&s| s <= i) - 1;
+            match pieces[k].1 {
+                Piece::Node(n) => n,
+                Piece::Flat(v) => v[i - starts[k]].shifted(starts[k] as u32),
             }
-        }
-        base
+        }));
+        out
     }
+}
+
+/// A run of the final node vector: one node built above the parallel
+/// threshold (links final), or a flat part (links local to it).
+#[derive(Clone, Copy)]
+enum Piece<'a> {
+    Node(Node4),
+    Flat(&'a [Node4]),
 }
 
 /// Builds the part at interior node `top` (see [`build_flat`]); the
@@ -238,14 +264,12 @@ pub fn build(mut refs: Vec<BuildPrim>) -> (WideBvh, Vec<u32>, f64) {
         );
     }
     let n = refs.len();
-    let (bounds, cb) = (bounds_of(&refs), centroid_bounds(&refs));
+    let (bounds, cb) = bounds_and_centroids(&refs);
     let root = Kid::decide(&mut refs, 0, bounds, cb, 0);
     let root_link = leaf_node(&bounds, 0, n);
     let (nodes, sah) = if root.split.is_some() {
         let (part, sah) = build_part(&mut refs, &root, 0);
-        let mut nodes = Vec::with_capacity(part.len());
-        part.flatten(&mut nodes);
-        (nodes, sah)
+        (part.flatten(), sah)
     } else {
         (Vec::new(), root.leaf_cost())
     };
