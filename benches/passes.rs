@@ -1,5 +1,6 @@
 //! Cost of rendering in passes (`dofray render`'s schedule,
-//! `tools::render::pass_schedule`) against one pass of the same samples:
+//! `tools::render::pass_schedule`, with its smallest step of 1 sample:
+//! the most passes it makes) against one pass of the same samples:
 //! the demo at 320×180, 64 spp, sobol, with a cancel flag in both (so both
 //! keep the backup copy of the sums per pass). Runs alternate, 5 each; the
 //! median wall-clock seconds and their ratio are printed.
@@ -30,7 +31,7 @@ fn main() {
     };
     let passes = || {
         let mut p = Progressive::new(scene, settings).unwrap();
-        for t in pass_schedule(0, settings.spp) {
+        for t in pass_schedule(0, settings.spp, 1) {
             assert_eq!(p.advance(t, Some(&flag), None), Advance::Done);
         }
         p.image()
@@ -52,7 +53,7 @@ fn main() {
     let (ma, mb) = (median(&mut a), median(&mut b));
     println!(
         "one pass: {ma:.3} s, {} passes: {mb:.3} s, ratio {:.3} (median of 5, {} threads)",
-        pass_schedule(0, settings.spp).len(),
+        pass_schedule(0, settings.spp, 1).len(),
         mb / ma,
         rayon::current_num_threads()
     );

@@ -11,9 +11,12 @@
 //! A render without adaptive sampling goes in passes ending at the sample
 //! counts of [`pass_schedule`]: 1, 2, 4, 8, … per pixel, doubling until a
 //! pass would add more than an eighth of the total, then steps of an
-//! eighth (`ceil(spp / 8)`) up to `spp`. Every boundary is a complete
-//! image, so a Ctrl-C loses at most the pass in flight: at most an eighth
-//! of the render, and early on a few samples. With adaptive sampling the
+//! eighth (`ceil(spp / 8)`) up to `spp`; after the first pass, each pass
+//! also holds at least [`PASS_SECONDS`] of work at the first pass's rate,
+//! since a pass has fixed costs. Every boundary is a complete image, so a
+//! Ctrl-C loses at most the pass in flight: at most an eighth of the
+//! render or about a second of work, whichever is more. The image does
+//! not depend on the passes. With adaptive sampling the
 //! passes are its rounds (`min_spp`, `2·min_spp`, …).
 //!
 //! An interrupted render writes the image at the samples reached (its
@@ -75,9 +78,9 @@ pub fn cancel_on_ctrl_c() -> Result<&'static AtomicBool, Error> {
 
 /// Sample counts per pixel at the end of each pass of a render from
 /// `start` to `total` samples (see the module docs): doubling from 1,
-/// each step at most `ceil(total / 8)`; ends with `total`; empty when
-/// `start ≥ total`.
-pub fn pass_schedule(start: u32, total: u32) -> Vec<u32> {
+/// each step at most `ceil(total / 8)` but at least `min_step` (≥ 1);
+/// ends with `total`; empty when `start ≥ total`.
+pub fn pass_schedule(start: u32, total: u32, min_step: u32) -> Vec<u32> {
     let cap = total.div_ceil(8).max(1);
     let mut out = Vec::new();
     let mut b = 1u32;
@@ -85,12 +88,32 @@ pub fn pass_schedule(start: u32, total: u32) -> Vec<u32> {
         if b > start {
             out.push(b);
         }
-        b = b.saturating_add(b.min(cap)).min(total);
+        b = b.saturating_add(b.min(cap).max(min_step)).min(total);
     }
     if total > start {
         out.push(total);
     }
     out
+}
+
+/// Wall-clock seconds of work a pass may hold beyond an eighth of the
+/// render: the passes after the first take at least
+/// `PASS_SECONDS / (seconds per sample of the first pass)` samples, so a
+/// short render is not cut into passes whose fixed costs (every pixel
+/// visited again, the BVH fetched again from memory for each pass)
+/// outweigh what an interruption could lose. (bench.toml at 16 spp: 9
+/// passes cost 1.33× one pass; see docs/benchmarks.md.)
+pub const PASS_SECONDS: f64 = 1.0;
+
+/// The smallest pass after a first pass of `samples` per pixel that took
+/// `seconds`: [`PASS_SECONDS`] of work at that rate (at least 1 sample).
+pub fn min_pass_step(samples: u32, seconds: f64) -> u32 {
+    let per_sample = seconds / f64::from(samples.max(1));
+    if per_sample > 0.0 && per_sample.is_finite() {
+        (PASS_SECONDS / per_sample).clamp(1.0, f64::from(u32::MAX)) as u32
+    } else {
+        1
+    }
 }
 
 /// Whether a sampler's patterns do not depend on the planned total, so
@@ -361,7 +384,15 @@ impl RenderJob {
             let total = self.settings.spp;
             let mut outcome = Advance::Done;
             let mut prev = start;
-            for target in pass_schedule(start, total) {
+            // The first pass as scheduled; the later ones at least
+            // PASS_SECONDS of work each at its rate.
+            let mut schedule = pass_schedule(start, total, 1);
+            schedule.truncate(1);
+            let mut timed = false;
+            let mut i = 0;
+            while let Some(&target) = schedule.get(i) {
+                i += 1;
+                let t0 = Instant::now();
                 // Progress over the whole render: tiles × samples.
                 let (before, step, all) = (prev - start, target - prev, total - start);
                 let pass_progress = |done: u64, tiles: u64| {
@@ -375,6 +406,11 @@ impl RenderJob {
                 outcome = p.advance(target, cancel, Some(&pass_progress));
                 if outcome == Advance::Cancelled {
                     break;
+                }
+                if !timed {
+                    timed = true;
+                    let step = min_pass_step(target - prev, t0.elapsed().as_secs_f64());
+                    schedule.extend(pass_schedule(target, total, step));
                 }
                 prev = target;
             }
@@ -644,6 +680,7 @@ mod tests {
 
     #[test]
     fn passes_double_then_step_by_an_eighth() {
+        let pass_schedule = |start, total| pass_schedule(start, total, 1);
         assert_eq!(pass_schedule(0, 1), vec![1]);
         assert_eq!(pass_schedule(0, 16), vec![1, 2, 4, 6, 8, 10, 12, 14, 16]);
         let s = pass_schedule(0, 1024);
@@ -660,6 +697,31 @@ mod tests {
             for &b in &s {
                 assert!(b > prev && b - prev <= cap.max(prev.min(cap)).max(1));
                 prev = b;
+            }
+        }
+    }
+
+    #[test]
+    fn passes_hold_at_least_the_minimum_step() {
+        // A short render: one pass after the first.
+        assert_eq!(pass_schedule(1, 16, 22), vec![16]);
+        // The demo at 64 spp, 85 ms a sample: steps of 11.
+        let step = min_pass_step(1, 0.085);
+        assert_eq!(step, 11);
+        assert_eq!(pass_schedule(1, 64, step), vec![12, 23, 34, 45, 56, 64]);
+        // Slow samples: the eighth-of-the-total schedule is kept.
+        assert_eq!(min_pass_step(1, 5.0), 1);
+        assert_eq!(pass_schedule(1, 16, 1), vec![2, 4, 6, 8, 10, 12, 14, 16]);
+        // Degenerate timings fall back to single samples.
+        assert_eq!(min_pass_step(1, 0.0), 1);
+        assert_eq!(min_pass_step(4, f64::NAN), 1);
+        assert_eq!(min_pass_step(1, 1e-12), u32::MAX);
+        // Every schedule still ends at the total with growing counts.
+        for step in [1, 3, 50, u32::MAX] {
+            for total in 1..200 {
+                let s = pass_schedule(0, total, step);
+                assert_eq!(*s.last().unwrap(), total);
+                assert!(s.windows(2).all(|w| w[0] < w[1]));
             }
         }
     }
