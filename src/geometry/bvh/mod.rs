@@ -1,11 +1,13 @@
-//! A bounding volume hierarchy over axis-aligned boxes: binned-SAH build
-//! (parallel with rayon, deterministic) and ordered stack traversal.
+//! A bounding volume hierarchy over axis-aligned boxes: the binned-SAH
+//! split decisions (parallel with rayon, deterministic), the binary tree
+//! they make, and the 4-wide tree the tracer walks ([`wide`], built
+//! directly by [`build_wide`]).
 //!
 //! # Why a hand-written BVH (and not `obvhs` or `bvh`)
 //!
 //! * It is fast to build on the 2-core build machine (see
 //!   `benches/bvh.rs` and `docs/benchmarks.md`), and the tree traced is
-//!   the 4-wide one collapsed from it ([`wide`]): 58 bytes per triangle
+//!   the 4-wide one made from its decisions ([`wide`]): 58 bytes per triangle
 //!   for all primitive and BVH storage on the benchmark scene. `obvhs` (faster to trace
 //!   with its 8-wide CWBVH) would add an indirection layer (its own
 //!   primitive ids and triangle copies) and a dependency whose
@@ -72,11 +74,8 @@
 //!
 //! # Traversal
 //!
-//! Both children are tested against the ray (slab test with precomputed
-//! reciprocal direction, far distance enlarged by `1 + 2γ₃` as in Ize 2013
-//! so that the test is conservative), the nearer is visited first and the
-//! farther is pushed with its entry distance; popped entries beyond the
-//! current closest hit are skipped.
+//! The tracer walks the 4-wide tree ([`wide`]); the binary tree is the
+//! reference the wide build is tested against, and is not traced.
 
 pub mod wide;
 mod wide_build;
@@ -115,8 +114,6 @@ pub const MEDIAN_DEPTH: u32 = 32;
 /// Cost of visiting an interior node (two box tests) relative to one
 /// primitive test, in the SAH: `C = C_TRAV·A(N) + A(L)·|L| + A(R)·|R|`.
 pub const C_TRAV: f32 = 2.0;
-/// Traversal stack size (≥ the largest possible depth).
-const STACK_SIZE: usize = 64;
 
 /// A child reference with its box, 32 bytes: either a leaf (`count > 0`,
 /// primitives `a .. a + count`) or an interior node (`count == 0`, `a` =
@@ -153,63 +150,6 @@ impl BvhNode {
         Aabb {
             min: Vec3::from_array(self.min),
             max: Vec3::from_array(self.max),
-        }
-    }
-
-    /// Slab test: entry distance of the ray into the box if it overlaps
-    /// `[0, t_max]`.
-    ///
-    /// The near and far planes per axis are chosen by the sign of the
-    /// direction (Williams et al. 2005), so a zero direction component
-    /// gives `±∞` or, for an origin exactly on that face, `0·∞ = NaN`;
-    /// `f32::max`/`min` return the other operand for a NaN, so that face
-    /// is ignored, which is exact (the ray stays in the slab plane).
-    #[inline(always)]
-    fn hit(&self, r: &BoxRay, t_max: f32) -> Option<f32> {
-        let pick = |k: usize| {
-            if r.neg[k] {
-                (self.max[k], self.min[k])
-            } else {
-                (self.min[k], self.max[k])
-            }
-        };
-        let (nx, fx) = pick(0);
-        let (ny, fy) = pick(1);
-        let (nz, fz) = pick(2);
-        let near = ((nx - r.o[0]) * r.inv[0])
-            .max((ny - r.o[1]) * r.inv[1])
-            .max((nz - r.o[2]) * r.inv[2])
-            .max(0.0);
-        let far = ((fx - r.o[0]) * r.inv[0])
-            .min((fy - r.o[1]) * r.inv[1])
-            .min((fz - r.o[2]) * r.inv[2])
-            * ROBUST_FAR;
-        let far = far.min(t_max);
-        if near <= far { Some(near) } else { None }
-    }
-}
-
-/// `1 + 2γ₃`, γₙ = nε/(1 − nε), ε = 2⁻²⁴ (PBRT, Ize 2013).
-const ROBUST_FAR: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
-
-/// Ray data precomputed for box tests.
-#[derive(Clone, Copy, Debug)]
-pub struct BoxRay {
-    o: [f32; 3],
-    /// `1/d` per component (`±∞` for a zero component, sign of the zero).
-    inv: [f32; 3],
-    /// `inv < 0` per component: the max face is the near one.
-    neg: [bool; 3],
-}
-
-impl BoxRay {
-    #[inline]
-    pub fn new(o: Vec3, d: Vec3) -> Self {
-        let inv = d.recip().to_array();
-        Self {
-            o: o.to_array(),
-            inv,
-            neg: inv.map(|v| v.is_sign_negative()),
         }
     }
 }
@@ -395,115 +335,6 @@ impl Bvh {
 
     fn is_empty(&self) -> bool {
         !self.root.is_leaf() && self.nodes.is_empty()
-    }
-
-    /// Closest-hit traversal. `leaf(first, count, t_max)` intersects the
-    /// primitives `first .. first + count` and lowers `*t_max` to the
-    /// distance of any closer hit it finds; subtrees whose box starts beyond
-    /// the current `t_max` are skipped.
-    #[inline]
-    pub fn traverse_closest(
-        &self,
-        ray: &BoxRay,
-        mut t_max: f32,
-        mut leaf: impl FnMut(usize, usize, &mut f32),
-    ) {
-        if self.is_empty() || self.root.hit(ray, t_max).is_none() {
-            return;
-        }
-        let mut stack = [(0u32, 0u32, 0f32); STACK_SIZE];
-        let mut sp = 0usize;
-        let (mut a, mut count) = (self.root.a, self.root.count);
-        loop {
-            if count > 0 {
-                leaf(a as usize, count as usize, &mut t_max);
-            } else {
-                let [c0, c1] = &self.nodes[a as usize].children;
-                let h0 = c0.hit(ray, t_max);
-                let h1 = c1.hit(ray, t_max);
-                match (h0, h1) {
-                    (Some(t0), Some(t1)) => {
-                        let (n, f, tf) = if t0 <= t1 { (c0, c1, t1) } else { (c1, c0, t0) };
-                        stack[sp] = (f.a, f.count, tf);
-                        sp += 1;
-                        (a, count) = (n.a, n.count);
-                        continue;
-                    }
-                    (Some(_), None) => {
-                        (a, count) = (c0.a, c0.count);
-                        continue;
-                    }
-                    (None, Some(_)) => {
-                        (a, count) = (c1.a, c1.count);
-                        continue;
-                    }
-                    (None, None) => {}
-                }
-            }
-            // Pop the next entry still in front of the closest hit.
-            loop {
-                if sp == 0 {
-                    return;
-                }
-                sp -= 1;
-                let (na, nc, t) = stack[sp];
-                if t <= t_max {
-                    (a, count) = (na, nc);
-                    break;
-                }
-            }
-        }
-    }
-
-    /// Any-hit traversal: stops as soon as `leaf(first, count)` returns
-    /// true and returns true then.
-    #[inline]
-    pub fn traverse_any(
-        &self,
-        ray: &BoxRay,
-        t_max: f32,
-        mut leaf: impl FnMut(usize, usize) -> bool,
-    ) -> bool {
-        if self.is_empty() || self.root.hit(ray, t_max).is_none() {
-            return false;
-        }
-        let mut stack = [(0u32, 0u32); STACK_SIZE];
-        let mut sp = 0usize;
-        let (mut a, mut count) = (self.root.a, self.root.count);
-        loop {
-            if count > 0 {
-                if leaf(a as usize, count as usize) {
-                    return true;
-                }
-            } else {
-                let [c0, c1] = &self.nodes[a as usize].children;
-                let h0 = c0.hit(ray, t_max);
-                let h1 = c1.hit(ray, t_max);
-                match (h0, h1) {
-                    (Some(t0), Some(t1)) => {
-                        let (n, f) = if t0 <= t1 { (c0, c1) } else { (c1, c0) };
-                        stack[sp] = (f.a, f.count);
-                        sp += 1;
-                        (a, count) = (n.a, n.count);
-                        continue;
-                    }
-                    (Some(_), None) => {
-                        (a, count) = (c0.a, c0.count);
-                        continue;
-                    }
-                    (None, Some(_)) => {
-                        (a, count) = (c1.a, c1.count);
-                        continue;
-                    }
-                    (None, None) => {}
-                }
-            }
-            if sp == 0 {
-                return false;
-            }
-            sp -= 1;
-            (a, count) = stack[sp];
-        }
     }
 
     /// SAH cost of the tree relative to its root box:
@@ -1071,7 +902,7 @@ mod tests {
         let boxes = vec![Aabb::from_points(Vec3::ZERO, Vec3::ONE); 5000];
         let bvh = Bvh::build(&boxes);
         assert_eq!(check(&bvh, &boxes, &bvh.root), 5000);
-        assert!(bvh.depth() < STACK_SIZE);
+        assert!(bvh.depth() < (MEDIAN_DEPTH + 30) as usize);
     }
 
     #[test]

@@ -30,8 +30,8 @@
 //! picked by the sign of the direction (one array index per axis, the
 //! same for all four lanes), giving the entry and exit distances of all
 //! four children in six subtractions, six multiplications and the
-//! min/max reductions, with the exit enlarged by `1 + 2γ₃` as in the
-//! binary tree (conservative, Ize 2013). A zero direction component with
+//! min/max reductions, with the exit enlarged by `1 + 2γ₃` so that the
+//! test is conservative (Ize 2013). A zero direction component with
 //! the origin exactly on a plane gives `0·∞ = NaN`; the reductions are
 //! ordered so that a NaN lane yields the other operand (SSE `maxps`/
 //! `minps` return their second operand when either is NaN, as does
@@ -131,7 +131,8 @@ impl Node4 {
     }
 }
 
-/// `1 + 2γ₃` (see [`super`]).
+/// `1 + 2γ₃`, γₙ = nε/(1 − nε), ε = 2⁻²⁴ (PBRT, Ize 2013): the exit
+/// distance enlarged so that the slab test is conservative.
 const ROBUST_FAR: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
 
 /// A ray prepared for [`Node4`] box tests: origin and reciprocal direction
@@ -264,8 +265,10 @@ impl WideBvh {
         rec(&self.nodes, 0, ar) / ar
     }
 
-    /// Closest-hit traversal; `leaf(first, count, t_max)` as in
-    /// [`Bvh::traverse_closest`].
+    /// Closest-hit traversal: `leaf(first, count, t_max)` intersects the
+    /// primitives `first .. first + count` and lowers `*t_max` to the
+    /// distance of any closer hit it finds; subtrees whose box starts
+    /// beyond the current `t_max` are skipped.
     #[inline]
     pub fn traverse_closest(
         &self,

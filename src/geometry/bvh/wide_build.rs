@@ -18,14 +18,10 @@
 
 use super::wide::{Node4, WideBvh};
 use super::{
-    Box4, BuildPrim, BvhNode, C_TRAV, PARALLEL_THRESHOLD, PrimRef, bounds_and_centroids, leaf_node,
-    split_node,
+    Box4, BuildPrim, BvhNode, C_TRAV, NodeSplit, PARALLEL_THRESHOLD, PrimRef, bounds_and_centroids,
+    leaf_node, split_node,
 };
 use rayon::prelude::*;
-
-/// How a binary node is split: left count, child boxes, child centroid
-/// boxes (see [`super::split_node`]).
-type Split = (usize, Box4, Box4, Box4, Box4);
 
 /// A binary node while a wide node is assembled: primitives `lo .. hi`
 /// of the slice being built, its box and centroid box, its binary depth,
@@ -36,7 +32,7 @@ struct Kid {
     hi: usize,
     bounds: Box4,
     depth: u32,
-    split: Option<Split>,
+    split: NodeSplit,
 }
 
 impl Kid {
