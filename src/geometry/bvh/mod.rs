@@ -843,18 +843,23 @@ fn build_rec(
     build_rec(out, rrefs, first + mid as u32, rb, rc, depth + 1);
 }
 
+/// A fixed-seed value in `[0, 1)` for the tests (a 64-bit LCG, its top 24
+/// bits).
+#[cfg(test)]
+fn test_unit(s: &mut u64) -> f32 {
+    *s = s
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    ((*s >> 40) as f32) / (1u64 << 24) as f32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn random_boxes(n: usize, seed: u64) -> Vec<Aabb> {
         let mut s = seed;
-        let mut rnd = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 40) as f32) / (1u64 << 24) as f32
-        };
+        let mut rnd = move || test_unit(&mut s);
         (0..n)
             .map(|_| {
                 let c = Vec3::new(rnd(), rnd(), rnd()) * 100.0;

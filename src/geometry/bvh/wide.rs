@@ -435,12 +435,7 @@ fn collapse(bin: &Bvh, i: usize, out: &mut Vec<Node4>) -> u32 {
 mod tests {
     use super::*;
 
-    fn rnd(s: &mut u64) -> f32 {
-        *s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*s >> 40) as f32) / (1u64 << 24) as f32
-    }
+    use super::super::test_unit as rnd;
 
     fn random_boxes(n: usize, seed: u64) -> Vec<Aabb> {
         let mut s = seed;

@@ -295,12 +295,7 @@ mod tests {
     /// with many identical boxes (degenerate centroids, median splits).
     fn boxes(n: usize, seed: u64, clustered: bool) -> Vec<Aabb> {
         let mut s = seed;
-        let mut rnd = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 40) as f32) / (1u64 << 24) as f32
-        };
+        let mut rnd = move || super::super::test_unit(&mut s);
         (0..n)
             .map(|i| {
                 let c = if clustered {
