@@ -46,10 +46,55 @@ use super::{Bvh, BvhNode};
 use crate::geometry::Aabb;
 use glam::{Vec3, Vec4};
 
-/// Traversal stack entries: a node pushes at most 3 entries per level,
-/// and the binary tree's depth bound ([`super::MEDIAN_DEPTH`] + 30) bounds
-/// the wide tree's depth.
-const STACK_SIZE: usize = 3 * (super::MEDIAN_DEPTH as usize + 32) + 4;
+/// Traversal stack entries held on the call stack. A node pushes at most
+/// 3 entries, so the trees of real scenes (depth 9–10 on the benchmark
+/// meshes) stay well below it; deeper ones (degenerate inputs split by
+/// median down to [`super::MEDIAN_DEPTH`] + 30 levels) go on in
+/// [`Stack::spill`]. A full-depth array would be zeroed for every ray:
+/// 2.3 kB, 2.6 % of the benchmark render in `memset`.
+const STACK_INLINE: usize = 32;
+
+/// A traversal stack: the first [`STACK_INLINE`] entries inline, the rest
+/// on the heap (allocated only when a ray needs it).
+struct Stack<T: Copy> {
+    inline: [T; STACK_INLINE],
+    len: usize,
+    spill: Vec<T>,
+}
+
+impl<T: Copy> Stack<T> {
+    #[inline(always)]
+    fn new(zero: T) -> Self {
+        Stack {
+            inline: [zero; STACK_INLINE],
+            len: 0,
+            spill: Vec::new(),
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, e: T) {
+        if self.len < STACK_INLINE {
+            self.inline[self.len] = e;
+        } else {
+            self.spill.push(e);
+        }
+        self.len += 1;
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<T> {
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        if self.len < STACK_INLINE {
+            Some(self.inline[self.len])
+        } else {
+            self.spill.pop()
+        }
+    }
+}
 
 /// A 4-wide interior node: child boxes in SoA form and child links (see
 /// the module docs).
@@ -283,8 +328,7 @@ impl WideBvh {
             leaf(self.root.a as usize, self.root.count as usize, &mut t_max);
             return;
         }
-        let mut stack = [(0u32, 0u32, 0f32); STACK_SIZE];
-        let mut sp = 0usize;
+        let mut stack = Stack::new((0u32, 0u32, 0f32));
         let (mut a, mut count) = (0u32, 0u32);
         loop {
             if count > 0 {
@@ -317,19 +361,16 @@ impl WideBvh {
                         k += 1;
                     }
                     for &i in ids[1..k].iter().rev() {
-                        stack[sp] = (n.child[i], n.count[i], t[i]);
-                        sp += 1;
+                        stack.push((n.child[i], n.count[i], t[i]));
                     }
                     (a, count) = (n.child[ids[0]], n.count[ids[0]]);
                     continue;
                 }
             }
             loop {
-                if sp == 0 {
+                let Some((na, nc, t)) = stack.pop() else {
                     return;
-                }
-                sp -= 1;
-                let (na, nc, t) = stack[sp];
+                };
                 if t <= t_max {
                     (a, count) = (na, nc);
                     break;
@@ -353,8 +394,7 @@ impl WideBvh {
         if self.root.is_leaf() {
             return leaf(self.root.a as usize, self.root.count as usize);
         }
-        let mut stack = [(0u32, 0u32); STACK_SIZE];
-        let mut sp = 0usize;
+        let mut stack = Stack::new((0u32, 0u32));
         let (mut a, mut count) = (0u32, 0u32);
         loop {
             if count > 0 {
@@ -370,18 +410,16 @@ impl WideBvh {
                     while mask != 0 {
                         let j = mask.trailing_zeros() as usize;
                         mask &= mask - 1;
-                        stack[sp] = (n.child[j], n.count[j]);
-                        sp += 1;
+                        stack.push((n.child[j], n.count[j]));
                     }
                     (a, count) = (n.child[i], n.count[i]);
                     continue;
                 }
             }
-            if sp == 0 {
+            let Some(next) = stack.pop() else {
                 return false;
-            }
-            sp -= 1;
-            (a, count) = stack[sp];
+            };
+            (a, count) = next;
         }
     }
 }
@@ -543,6 +581,48 @@ mod tests {
                 assert!(any.binary_search(i).is_ok(), "box {i} missed (any)");
             }
         }
+    }
+
+    /// A deep tree makes the traversal push more than [`STACK_INLINE`]
+    /// entries: nested boxes `[0, 1.2^i]³` (the SAH peels the largest off
+    /// at every level, a chain down to the median levels), all entered by
+    /// the ray, so each level pushes its siblings. Every primitive must
+    /// still be visited once, by both traversals.
+    #[test]
+    fn deep_trees_spill_the_stack_and_visit_everything() {
+        let n = 400;
+        let boxes: Vec<Aabb> = (0..n)
+            .map(|i| Aabb::from_points(Vec3::ZERO, Vec3::splat(1.2f32.powi(i as i32 % 200))))
+            .collect();
+        let bin = Bvh::build(&boxes);
+        let w = WideBvh::from_binary(&bin);
+        assert!(w.depth() > STACK_INLINE / 2, "depth {}", w.depth());
+        let ray = WideRay::new(Vec3::new(0.5, 0.5, -1.0), Vec3::Z);
+        let mut seen = vec![0u32; n];
+        w.traverse_closest(&ray, f32::INFINITY, |f, c, _| {
+            for slot in f..f + c {
+                seen[bin.order[slot] as usize] += 1;
+            }
+        });
+        assert!(seen.iter().all(|&k| k == 1));
+        let mut seen = vec![0u32; n];
+        w.traverse_any(&ray, f32::INFINITY, |f, c| {
+            for slot in f..f + c {
+                seen[bin.order[slot] as usize] += 1;
+            }
+            false
+        });
+        assert!(seen.iter().all(|&k| k == 1));
+        // The stack itself, past its inline part and back.
+        let mut st = Stack::new(0usize);
+        for i in 0..3 * STACK_INLINE {
+            st.push(i);
+        }
+        assert!(!st.spill.is_empty());
+        for i in (0..3 * STACK_INLINE).rev() {
+            assert_eq!(st.pop(), Some(i));
+        }
+        assert_eq!(st.pop(), None);
     }
 
     #[test]
