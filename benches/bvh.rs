@@ -7,9 +7,9 @@
 //! per triangle, SAH cost of the binary and the 4-wide tree, and rays/s
 //! (closest hit and any hit) for primary-like (camera raster order) and
 //! incoherent (random origin and direction) rays with 1 and 2 threads. Then the shipped benchmark scene
-//! `scenes/bench/bench.toml` end to end (load + BVH build, render) with 1
-//! and 2 threads: CPU seconds, wall seconds and rays/s (see
-//! `docs/benchmarks.md`).
+//! `scenes/bench/bench.toml` end to end (load + BVH build, render in one
+//! pass, without the image write) with 1 and 2 threads at 16 and 64 spp:
+//! CPU seconds, wall seconds and rays/s (see `docs/benchmarks.md`).
 
 mod common;
 
@@ -116,9 +116,10 @@ fn bench_scene() {
         "== {} (end to end, without the image write)",
         path.display()
     );
-    for threads in [1i64, 2] {
+    for (threads, spp) in [(1i64, 16i64), (2, 16), (1, 64), (2, 64)] {
         let ov = Overrides {
             threads: Some(threads),
+            spp: Some(spp),
             ..Default::default()
         };
         let (c0, t0) = (cpu_seconds(), Instant::now());
@@ -134,7 +135,7 @@ fn bench_scene() {
         let c2 = cpu_seconds();
         let st = loaded.scene.primitives.stats();
         println!(
-            "  {threads} thread(s): load + BVH {:.2} CPU-s ({:.2} s wall, BVH {:.2} s wall, {:.1} B/triangle); render {:.2} CPU-s ({:.2} s wall), {} rays, {:.2} Mrays/s, {:.2} Mrays per CPU-s; total {:.2} CPU-s",
+            "  {threads} thread(s), {spp} spp: load + BVH {:.2} CPU-s ({:.2} s wall, BVH {:.2} s wall, {:.1} B/triangle); render {:.2} CPU-s ({:.2} s wall), {} rays, {:.2} Mrays/s, {:.2} Mrays per CPU-s; total {:.2} CPU-s, {:.2} s wall",
             c1 - c0,
             (t1 - t0).as_secs_f64(),
             st.build_seconds,
@@ -144,7 +145,8 @@ fn bench_scene() {
             r.stats.rays,
             r.stats.rays as f64 / r.stats.seconds / 1e6,
             r.stats.rays as f64 / (c2 - c1) / 1e6,
-            c2 - c0
+            c2 - c0,
+            t0.elapsed().as_secs_f64()
         );
     }
 }
