@@ -36,6 +36,29 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
+def thinlens_sensor(mi, *, fov, aperture_radius, focus_distance, origin, target,
+                    width, height, spp):
+    """A dofray thin-lens camera as a Mitsuba sensor: vertical fov in
+    degrees, aperture radius and focus distance in scene units, up +y, box
+    pixel filter, the independent sampler with `spp` samples per pixel."""
+    return {
+        "type": "thinlens",
+        "fov": fov,
+        "fov_axis": "y",
+        "aperture_radius": aperture_radius,
+        "focus_distance": focus_distance,
+        "to_world": mi.ScalarTransform4f().look_at(origin=origin, target=target,
+                                                   up=[0.0, 1.0, 0.0]),
+        "film": {
+            "type": "hdrfilm",
+            "width": width,
+            "height": height,
+            "rfilter": {"type": "box"},
+        },
+        "sampler": {"type": "independent", "sample_count": spp},
+    }
+
+
 def scene_dict(mi, width=640, height=360, spp=16):
     """The scene as a Mitsuba dict (`mi` is the mitsuba module, variant set)."""
     T = mi.ScalarTransform4f
@@ -43,23 +66,9 @@ def scene_dict(mi, width=640, height=360, spp=16):
     scene = {
         "type": "scene",
         "integrator": {"type": "path", "max_depth": 2},
-        "sensor": {
-            "type": "thinlens",
-            "fov": 35.0,
-            "fov_axis": "y",
-            "aperture_radius": 0.08,
-            "focus_distance": 9.0,
-            "to_world": T().look_at(origin=[0.0, 2.0, 9.0],
-                                    target=[0.0, 0.8, 0.0],
-                                    up=[0.0, 1.0, 0.0]),
-            "film": {
-                "type": "hdrfilm",
-                "width": width,
-                "height": height,
-                "rfilter": {"type": "box"},
-            },
-            "sampler": {"type": "independent", "sample_count": spp},
-        },
+        "sensor": thinlens_sensor(mi, fov=35.0, aperture_radius=0.08, focus_distance=9.0,
+                                  origin=[0.0, 2.0, 9.0], target=[0.0, 0.8, 0.0],
+                                  width=width, height=height, spp=spp),
         "light": {
             "type": "point",
             "position": [3.0, 8.0, 6.0],
@@ -103,18 +112,27 @@ def main():
     mi.set_variant(args.variant)
     if args.threads > 0:
         dr.set_thread_count(args.threads)
+    render_timed(mi, dr, scene_dict(mi, spp=args.spp), args.spp, 0, args.output,
+                 args.variant, t0)
+
+
+def render_timed(mi, dr, scene, spp, seed, output, variant, t0):
+    """Loads the scene dict, renders it (evaluated and synchronised),
+    writes `output`, and prints the import (from `t0`), load + BVH, render
+    and write seconds to stderr; returns the image."""
     t1 = time.perf_counter()
-    sc = mi.load_dict(scene_dict(mi, spp=args.spp))
+    sc = mi.load_dict(scene)
     t2 = time.perf_counter()
-    img = mi.render(sc, spp=args.spp)
+    img = mi.render(sc, spp=spp, seed=seed)
     dr.eval(img)
     dr.sync_thread()
     t3 = time.perf_counter()
-    mi.util.write_bitmap(args.output, img)
+    mi.util.write_bitmap(output, img)
     t4 = time.perf_counter()
-    print(f"mitsuba {mi.__version__} {args.variant}: import {t1 - t0:.3f} s, "
+    print(f"mitsuba {mi.__version__} {variant}: import {t1 - t0:.3f} s, "
           f"load + BVH {t2 - t1:.3f} s, render {t3 - t2:.3f} s, "
           f"write {t4 - t3:.3f} s", file=sys.stderr)
+    return img
 
 
 if __name__ == "__main__":

@@ -43,6 +43,8 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PLY = os.path.join(ROOT, "scenes", "bench", "torus1600.ply")
+sys.path.insert(0, os.path.join(ROOT, "scenes", "bench"))
+from mitsuba_bench import render_timed, thinlens_sensor  # noqa: E402  (shared with bench)
 
 # (centre, radius, material) as in large-emitters.toml.
 SPHERES = [
@@ -71,23 +73,9 @@ def scene_dict(mi, width=640, height=360, spp=16):
     scene = {
         "type": "scene",
         "integrator": {"type": "path", "max_depth": 1},
-        "sensor": {
-            "type": "thinlens",
-            "fov": 40.0,
-            "fov_axis": "y",
-            "aperture_radius": 0.15,
-            "focus_distance": 8.0,
-            "to_world": T().look_at(origin=[0.0, 1.0, 8.0],
-                                    target=[0.0, 1.0, 0.0],
-                                    up=[0.0, 1.0, 0.0]),
-            "film": {
-                "type": "hdrfilm",
-                "width": width,
-                "height": height,
-                "rfilter": {"type": "box"},
-            },
-            "sampler": {"type": "independent", "sample_count": spp},
-        },
+        "sensor": thinlens_sensor(mi, fov=40.0, aperture_radius=0.15, focus_distance=8.0,
+                                  origin=[0.0, 1.0, 8.0], target=[0.0, 1.0, 0.0],
+                                  width=width, height=height, spp=spp),
     }
     for i, (c, r, mat) in enumerate(SPHERES):
         scene[f"sphere{i}"] = {
@@ -140,18 +128,8 @@ def main():
     # Read before rendering: mi.Bitmap's EXR reader hung after a render
     # with llvm_ad_rgb (3.9.1).
     ref = np.array(mi.Bitmap(args.compare)) if args.compare else None
-    t1 = time.perf_counter()
-    sc = mi.load_dict(scene_dict(mi, args.width, args.height, args.spp))
-    t2 = time.perf_counter()
-    img = mi.render(sc, spp=args.spp, seed=args.seed)
-    dr.eval(img)
-    dr.sync_thread()
-    t3 = time.perf_counter()
-    mi.util.write_bitmap(args.output, img)
-    t4 = time.perf_counter()
-    print(f"mitsuba {mi.__version__} {args.variant}: import {t1 - t0:.3f} s, "
-          f"load + BVH {t2 - t1:.3f} s, render {t3 - t2:.3f} s, "
-          f"write {t4 - t3:.3f} s", file=sys.stderr)
+    img = render_timed(mi, dr, scene_dict(mi, args.width, args.height, args.spp),
+                       args.spp, args.seed, args.output, args.variant, t0)
     if args.compare:
         print(f"relMSE(mitsuba, {args.compare}) = "
               f"{relative_mse(np.array(img), ref):.6f}", file=sys.stderr)
