@@ -55,6 +55,15 @@ impl Kid {
         leaf_node(&self.bounds, 0, 0).aabb().surface_area()
     }
 
+    /// The same node with its range starting at 0 (for its own slice).
+    fn rebased(&self) -> Kid {
+        Kid {
+            lo: 0,
+            hi: self.hi - self.lo,
+            ..*self
+        }
+    }
+
     /// SAH term of a leaf, `|l|·A(l)`.
     fn leaf_cost(&self) -> f64 {
         self.area() as f64 * (self.hi - self.lo) as f64
@@ -131,12 +140,13 @@ fn build_flat(
     for (s, c) in kids[..k].iter().enumerate() {
         place(&mut node, s, c, first, sah);
         if c.split.is_some() {
-            let sub = Kid {
-                lo: 0,
-                hi: c.hi - c.lo,
-                ..*c
-            };
-            let i = build_flat(out, &mut refs[c.lo..c.hi], &sub, first + c.lo as u32, sah);
+            let i = build_flat(
+                out,
+                &mut refs[c.lo..c.hi],
+                &c.rebased(),
+                first + c.lo as u32,
+                sah,
+            );
             node.set_link(s, i, 0);
         }
     }
@@ -223,16 +233,7 @@ fn build_part(refs: &mut [PrimRef], top: &Kid, first: u32) -> (Part, f64) {
         let (mine, tail) = rest.split_at_mut(c.hi - c.lo);
         rest = tail;
         if c.split.is_some() {
-            jobs.push((
-                s,
-                mine,
-                Kid {
-                    lo: 0,
-                    hi: c.hi - c.lo,
-                    ..*c
-                },
-                first + c.lo as u32,
-            ));
+            jobs.push((s, mine, c.rebased(), first + c.lo as u32));
         }
     }
     let parts: Vec<(usize, (Part, f64))> = jobs
