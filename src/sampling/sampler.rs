@@ -28,7 +28,11 @@
 //! and supports images up to 2¹⁶ pixels a side and 2²⁰ samples per pixel.
 
 use glam::Vec2;
-use sobol_burley::parts::{hash as hash32, owen_scramble_rev, u32_to_f32_norm};
+use sobol_burley::parts::{
+    Int4, hash as hash32, hash_int4, owen_scramble_int4_rev, owen_scramble_rev, sobol_int4_rev,
+    u32_to_f32_norm,
+};
+use std::sync::OnceLock;
 
 /// Which sample pattern to use (`[render] sampler`, `--sampler`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -347,7 +351,7 @@ impl SampleStream<'_> {
                 // the values of `sample(i, 0..4, seed)` in one SIMD pass,
                 // cheaper than two scalar calls.
                 let (i, seed) = sobol_index_seed(self.index, self.dim_hash(d) as u32);
-                let p = sobol_burley::sample_4d(i, 0, seed);
+                let p = sobol_4d(i, seed);
                 Vec2::new(p[0], p[1])
             }
             SamplerKind::ZSobol => self.zsobol_2d(d),
@@ -389,7 +393,7 @@ impl SampleStream<'_> {
                 let p = *self.sobol_camera.get_or_insert_with(|| {
                     let seed = (self.pixel_hash ^ (self.pixel_hash >> 32)) as u32;
                     let (i, seed) = sobol_index_seed(self.index, seed);
-                    sobol_burley::sample_4d(i, 0, seed)
+                    sobol_4d(i, seed)
                 });
                 if d == DIM_PIXEL {
                     Vec2::new(p[0], p[1])
@@ -465,6 +469,49 @@ fn sobol_index_seed(index: u32, seed: u32) -> (u32, u32) {
             hash32(seed ^ (index / SOBOL_BLOCK).wrapping_mul(0x9e37_79b9)),
         )
     }
+}
+
+/// The bit-reversed Sobol values (dimensions 0–3) of the top two index
+/// bytes: `[0][b]` of the bit-reversed index `b << 24`, `[1][b]` of
+/// `b << 16` (`sobol_burley::parts::sobol_int4_rev(_, 0)`). 8 KiB, built
+/// once.
+fn sobol_tables() -> &'static [[[u32; 4]; 256]; 2] {
+    static TABLES: OnceLock<[[[u32; 4]; 256]; 2]> = OnceLock::new();
+    TABLES.get_or_init(|| {
+        let mut t = [[[0u32; 4]; 256]; 2];
+        for b in 0..256u32 {
+            t[0][b as usize] = sobol_int4_rev(b << 24, 0).into();
+            t[1][b as usize] = sobol_int4_rev(b << 16, 0).into();
+        }
+        t
+    })
+}
+
+/// `sobol_burley::sample_4d(index, 0, seed)`, bit for bit, with the Sobol
+/// evaluation by table: the crate's bit-reversed Sobol value is the xor of
+/// the direction vectors of the set bits among the top 16 bits of the
+/// (bit-reversed, shuffled) index, so it is the xor of one entry per
+/// byte of [`sobol_tables`] instead of a loop over the bits (data
+/// dependent, so mispredicted). `index < 2¹⁶`. Tested against the crate
+/// over every index.
+#[inline]
+fn sobol_4d(index: u32, seed: u32) -> [f32; 4] {
+    let shuffled_rev = owen_scramble_rev(index.reverse_bits(), hash32(seed ^ 0x79c6_8e4a));
+    let t = sobol_tables();
+    let hi = t[0][(shuffled_rev >> 24) as usize];
+    let lo = t[1][((shuffled_rev >> 16) & 0xff) as usize];
+    let sobol = Int4::from(std::array::from_fn::<u32, 4, _>(|k| hi[k] ^ lo[k]));
+    // The crate's scramble for dimension set 0.
+    let s = seed.wrapping_mul(0x9c8f_2d3b);
+    let scramble = Int4::from([
+        s ^ 0x912f_69ba,
+        s ^ 0x174f_18ab,
+        s ^ 0x691e_72ca,
+        s ^ 0xb40c_c1b8,
+    ]);
+    owen_scramble_int4_rev(sobol, hash_int4(scramble))
+        .reverse_bits()
+        .to_f32_norm()
 }
 
 /// `sobol_burley::sample(index, 0, seed)`, bit for bit, without its Sobol
@@ -956,6 +1003,22 @@ mod tests {
                 assert_eq!(
                     sobol_dim0(index, s).to_bits(),
                     sobol_burley::sample(index, 0, s).to_bits(),
+                    "index {index}, seed {s}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn sobol_4d_is_sobol_burley_sample_4d() {
+        let mut seed = 0x9e37_79b9u32;
+        for index in 0..SOBOL_BLOCK {
+            seed = hash32(seed ^ index);
+            for s in [0, 1, seed, u32::MAX] {
+                let want = sobol_burley::sample_4d(index, 0, s).map(f32::to_bits);
+                assert_eq!(
+                    sobol_4d(index, s).map(f32::to_bits),
+                    want,
                     "index {index}, seed {s}"
                 );
             }
