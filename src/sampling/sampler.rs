@@ -347,12 +347,9 @@ impl SampleStream<'_> {
             }
             SamplerKind::Stratified | SamplerKind::Uniform => self.grid_2d(d),
             SamplerKind::Sobol => {
-                // Dims 0–1 of the pair's own sequence: `sample_4d` gives
-                // the values of `sample(i, 0..4, seed)` in one SIMD pass,
-                // cheaper than two scalar calls.
+                // Dims 0–1 of the pair's own sequence.
                 let (i, seed) = sobol_index_seed(self.index, self.dim_hash(d) as u32);
-                let p = sobol_4d(i, seed);
-                Vec2::new(p[0], p[1])
+                sobol_2d(i, seed)
             }
             SamplerKind::ZSobol => self.zsobol_2d(d),
         }
@@ -512,6 +509,23 @@ fn sobol_4d(index: u32, seed: u32) -> [f32; 4] {
     owen_scramble_int4_rev(sobol, hash_int4(scramble))
         .reverse_bits()
         .to_f32_norm()
+}
+
+/// Dimensions 0–1 of [`sobol_4d`] (so of `sobol_burley::sample_4d(index,
+/// 0, seed)`), bit for bit, in scalar code: the crate's lanes are
+/// independent, and two scalar lanes cost less than its four SIMD ones
+/// (its 32-bit lane multiply is emulated below SSE4.1). `index < 2¹⁶`.
+#[inline]
+fn sobol_2d(index: u32, seed: u32) -> Vec2 {
+    let shuffled_rev = owen_scramble_rev(index.reverse_bits(), hash32(seed ^ 0x79c6_8e4a));
+    let t = sobol_tables();
+    let hi = t[0][(shuffled_rev >> 24) as usize];
+    let lo = t[1][((shuffled_rev >> 16) & 0xff) as usize];
+    let s = seed.wrapping_mul(0x9c8f_2d3b);
+    let lane = |k: usize, c: u32| {
+        u32_to_f32_norm(owen_scramble_rev(hi[k] ^ lo[k], hash32(s ^ c)).reverse_bits())
+    };
+    Vec2::new(lane(0, 0x912f_69ba), lane(1, 0x174f_18ab))
 }
 
 /// `sobol_burley::sample(index, 0, seed)`, bit for bit, without its Sobol
@@ -1010,7 +1024,7 @@ mod tests {
     }
 
     #[test]
-    fn sobol_4d_is_sobol_burley_sample_4d() {
+    fn sobol_4d_and_2d_are_sobol_burley_sample_4d() {
         let mut seed = 0x9e37_79b9u32;
         for index in 0..SOBOL_BLOCK {
             seed = hash32(seed ^ index);
@@ -1020,6 +1034,12 @@ mod tests {
                     sobol_4d(index, s).map(f32::to_bits),
                     want,
                     "index {index}, seed {s}"
+                );
+                let p = sobol_2d(index, s);
+                assert_eq!(
+                    [p.x.to_bits(), p.y.to_bits()],
+                    [want[0], want[1]],
+                    "2D: index {index}, seed {s}"
                 );
             }
         }
