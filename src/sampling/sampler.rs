@@ -493,22 +493,31 @@ fn sobol_tables() -> &'static [[[u32; 4]; 256]; 2] {
 /// over every index.
 #[inline]
 fn sobol_4d(index: u32, seed: u32) -> [f32; 4] {
+    let (sobol, s) = sobol_rev_lanes(index, seed);
+    let scramble = Int4::from(SCRAMBLE_SET0.map(|c| s ^ c));
+    owen_scramble_int4_rev(sobol.into(), hash_int4(scramble))
+        .reverse_bits()
+        .to_f32_norm()
+}
+
+/// The crate's per-lane scramble constants of dimension set 0: lane `k`
+/// is Owen-scrambled with `hash(seed·0x9c8f2d3b ^ SCRAMBLE_SET0[k])`.
+const SCRAMBLE_SET0: [u32; 4] = [0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8];
+
+/// The crate's bit-reversed, unscrambled Sobol lanes (dimensions 0–3) of
+/// sample `index` of the sequence `seed` (its index shuffled by `seed`,
+/// then looked up in [`sobol_tables`]), and the lanes' scramble base
+/// `seed·0x9c8f2d3b`.
+#[inline(always)]
+fn sobol_rev_lanes(index: u32, seed: u32) -> ([u32; 4], u32) {
     let shuffled_rev = owen_scramble_rev(index.reverse_bits(), hash32(seed ^ 0x79c6_8e4a));
     let t = sobol_tables();
     let hi = t[0][(shuffled_rev >> 24) as usize];
     let lo = t[1][((shuffled_rev >> 16) & 0xff) as usize];
-    let sobol = Int4::from(std::array::from_fn::<u32, 4, _>(|k| hi[k] ^ lo[k]));
-    // The crate's scramble for dimension set 0.
-    let s = seed.wrapping_mul(0x9c8f_2d3b);
-    let scramble = Int4::from([
-        s ^ 0x912f_69ba,
-        s ^ 0x174f_18ab,
-        s ^ 0x691e_72ca,
-        s ^ 0xb40c_c1b8,
-    ]);
-    owen_scramble_int4_rev(sobol, hash_int4(scramble))
-        .reverse_bits()
-        .to_f32_norm()
+    (
+        std::array::from_fn(|k| hi[k] ^ lo[k]),
+        seed.wrapping_mul(0x9c8f_2d3b),
+    )
 }
 
 /// Dimensions 0–1 of [`sobol_4d`] (so of `sobol_burley::sample_4d(index,
@@ -517,15 +526,12 @@ fn sobol_4d(index: u32, seed: u32) -> [f32; 4] {
 /// (its 32-bit lane multiply is emulated below SSE4.1). `index < 2¹⁶`.
 #[inline]
 fn sobol_2d(index: u32, seed: u32) -> Vec2 {
-    let shuffled_rev = owen_scramble_rev(index.reverse_bits(), hash32(seed ^ 0x79c6_8e4a));
-    let t = sobol_tables();
-    let hi = t[0][(shuffled_rev >> 24) as usize];
-    let lo = t[1][((shuffled_rev >> 16) & 0xff) as usize];
-    let s = seed.wrapping_mul(0x9c8f_2d3b);
-    let lane = |k: usize, c: u32| {
-        u32_to_f32_norm(owen_scramble_rev(hi[k] ^ lo[k], hash32(s ^ c)).reverse_bits())
+    let (sobol, s) = sobol_rev_lanes(index, seed);
+    let lane = |k: usize| {
+        let scramble = hash32(s ^ SCRAMBLE_SET0[k]);
+        u32_to_f32_norm(owen_scramble_rev(sobol[k], scramble).reverse_bits())
     };
-    Vec2::new(lane(0, 0x912f_69ba), lane(1, 0x174f_18ab))
+    Vec2::new(lane(0), lane(1))
 }
 
 /// `sobol_burley::sample(index, 0, seed)`, bit for bit, without its Sobol
@@ -539,7 +545,7 @@ fn sobol_dim0(index: u32, seed: u32) -> f32 {
     let shuffled_rev = owen_scramble_rev(index.reverse_bits(), hash32(seed ^ 0x79c6_8e4a));
     let sobol_rev = (shuffled_rev & 0xffff_0000).reverse_bits();
     // The crate's scramble for dimension 0: `ds = 0`, the first constant.
-    let scramble = seed.wrapping_mul(0x9c8f_2d3b) ^ 0x912f_69ba;
+    let scramble = seed.wrapping_mul(0x9c8f_2d3b) ^ SCRAMBLE_SET0[0];
     u32_to_f32_norm(owen_scramble_rev(sobol_rev, hash32(scramble)).reverse_bits())
 }
 
