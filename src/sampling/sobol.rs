@@ -68,24 +68,35 @@ pub fn sobol_4d(index: u32, seed: u32) -> [f32; 4] {
         .to_f32_norm()
 }
 
-/// The crate's per-lane scramble constants of dimension set 0: lane `k`
-/// is Owen-scrambled with `hash(seed·0x9c8f2d3b ^ SCRAMBLE_SET0[k])`.
+/// The crate's per-lane scramble constants of dimension set 0 (see
+/// `scramble_base`).
 const SCRAMBLE_SET0: [u32; 4] = [0x912f_69ba, 0x174f_18ab, 0x691e_72ca, 0xb40c_c1b8];
+
+/// The crate's index shuffle: the bit-reversed `index` Owen-scrambled by
+/// `seed`, which makes each seed's sequence a different, statistically
+/// independent Sobol sequence.
+#[inline(always)]
+fn shuffled_rev(index: u32, seed: u32) -> u32 {
+    owen_scramble_rev(index.reverse_bits(), hash32(seed ^ 0x79c6_8e4a))
+}
+
+/// The crate's scramble base of sequence `seed`: lane `k` is scrambled
+/// with `hash(scramble_base(seed) ^ SCRAMBLE_SET0[k])`.
+#[inline(always)]
+fn scramble_base(seed: u32) -> u32 {
+    seed.wrapping_mul(0x9c8f_2d3b)
+}
 
 /// The crate's bit-reversed, unscrambled Sobol lanes (dimensions 0–3) of
 /// sample `index` of the sequence `seed` (its index shuffled by `seed`,
-/// then looked up in `sobol_tables`), and the lanes' scramble base
-/// `seed·0x9c8f2d3b`.
+/// then looked up in `sobol_tables`), and the lanes' scramble base.
 #[inline(always)]
 fn sobol_rev_lanes(index: u32, seed: u32) -> ([u32; 4], u32) {
-    let shuffled_rev = owen_scramble_rev(index.reverse_bits(), hash32(seed ^ 0x79c6_8e4a));
+    let shuffled_rev = shuffled_rev(index, seed);
     let t = sobol_tables();
     let hi = t[0][(shuffled_rev >> 24) as usize];
     let lo = t[1][((shuffled_rev >> 16) & 0xff) as usize];
-    (
-        std::array::from_fn(|k| hi[k] ^ lo[k]),
-        seed.wrapping_mul(0x9c8f_2d3b),
-    )
+    (std::array::from_fn(|k| hi[k] ^ lo[k]), scramble_base(seed))
 }
 
 /// Dimensions 0–1 of [`sobol_4d`] (so of `sobol_burley::sample_4d(index,
@@ -110,10 +121,9 @@ pub fn sobol_2d(index: u32, seed: u32) -> Vec2 {
 /// scramble remain. `index < 2¹⁶`. Tested against the crate.
 #[inline]
 pub fn sobol_dim0(index: u32, seed: u32) -> f32 {
-    let shuffled_rev = owen_scramble_rev(index.reverse_bits(), hash32(seed ^ 0x79c6_8e4a));
-    let sobol_rev = (shuffled_rev & 0xffff_0000).reverse_bits();
+    let sobol_rev = (shuffled_rev(index, seed) & 0xffff_0000).reverse_bits();
     // The crate's scramble for dimension 0: `ds = 0`, the first constant.
-    let scramble = seed.wrapping_mul(0x9c8f_2d3b) ^ SCRAMBLE_SET0[0];
+    let scramble = scramble_base(seed) ^ SCRAMBLE_SET0[0];
     u32_to_f32_norm(owen_scramble_rev(sobol_rev, hash32(scramble)).reverse_bits())
 }
 
