@@ -388,7 +388,6 @@ impl RenderJob {
             // PASS_SECONDS of work each at its rate.
             let mut schedule = pass_schedule(start, total, 1);
             schedule.truncate(1);
-            let mut timed = false;
             let mut i = 0;
             while let Some(&target) = schedule.get(i) {
                 i += 1;
@@ -407,8 +406,8 @@ impl RenderJob {
                 if outcome == Advance::Cancelled {
                     break;
                 }
-                if !timed {
-                    timed = true;
+                if i == 1 {
+                    // After the first pass: the rest of the schedule.
                     let step = min_pass_step(target - prev, t0.elapsed().as_secs_f64());
                     schedule.extend(pass_schedule(target, total, step));
                 }
