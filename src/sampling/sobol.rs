@@ -238,27 +238,19 @@ pub fn zsobol_index(morton: u64, index: u32, log2_spp: u32, dim_hash: u64) -> u6
 mod tests {
     use super::*;
 
+    /// `sobol_4d`, `sobol_2d` and `sobol_dim0` against the crate, bit for
+    /// bit, over every index with four seeds each.
     #[test]
-    fn sobol_dim0_is_sobol_burley_dimension_0() {
-        let mut seed = 0x1234_5678u32;
+    fn sobol_4d_2d_and_dim0_are_sobol_burleys() {
+        let mut seed = 0x9e37_79b9u32;
         for index in 0..SOBOL_BLOCK {
             seed = hash32(seed ^ index);
             for s in [0, 1, seed, u32::MAX] {
                 assert_eq!(
                     sobol_dim0(index, s).to_bits(),
                     sobol_burley::sample(index, 0, s).to_bits(),
-                    "index {index}, seed {s}"
+                    "dim 0: index {index}, seed {s}"
                 );
-            }
-        }
-    }
-
-    #[test]
-    fn sobol_4d_and_2d_are_sobol_burley_sample_4d() {
-        let mut seed = 0x9e37_79b9u32;
-        for index in 0..SOBOL_BLOCK {
-            seed = hash32(seed ^ index);
-            for s in [0, 1, seed, u32::MAX] {
                 let want = sobol_burley::sample_4d(index, 0, s).map(f32::to_bits);
                 assert_eq!(
                     sobol_4d(index, s).map(f32::to_bits),
