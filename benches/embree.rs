@@ -15,7 +15,15 @@
 //! `DOFRAY_EMBREE_VERBOSE=1` (Embree's device report: ISA, build settings),
 //! `DOFRAY_EMBREE_HUGEPAGES=0` (Embree without transparent huge pages, its
 //! Linux default; dofray's memory has them only where the system's
-//! `transparent_hugepage/enabled` is `always`).
+//! `transparent_hugepage/enabled` is `always`), `DOFRAY_EMBREE_ISA=sse2`
+//! (or `sse4.2`, `avx`, `avx2`, `avx512`: Embree's kernels for that
+//! instruction set; dofray's release build is SSE2), and
+//! `DOFRAY_BENCH_PROFILE=dofray` (or `embree`): one pass of that engine
+//! alone over each set on the main thread, nothing timed, for
+//! `valgrind --tool=callgrind --collect-atstart=no
+//! --toggle-collect='*profile_pass*' --cache-sim=yes --branch-sim=yes`
+//! (instruction, cache-miss and branch-miss counts per ray where the VM
+//! has no hardware counters).
 //!
 //! Geometry: `scenes/bench/bench.toml` as dofray loads it (5 ×
 //! `sphere250k.ply` = 1 254 400 triangles and the ground quad); Embree gets
@@ -52,7 +60,9 @@ use dofray::geometry::shapes::Primitives;
 use dofray::geometry::{Ray, spawn_ray_to};
 use dofray::scene::build::{Overrides, load_scene_file};
 use dofray::shading::light::Light;
-use embree3::{BufferUsage, Config, Device, Format, GeometryKind, IntersectContext, RayHit, Scene};
+use embree3::{
+    BufferUsage, Config, Device, Format, GeometryKind, IntersectContext, Isa, RayHit, Scene,
+};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -111,9 +121,24 @@ fn embree_scene(p: &Primitives) -> EmbreeScene {
     // dofray's allocations get them only where the system enables them for
     // all memory. `DOFRAY_EMBREE_HUGEPAGES=0` turns them off for Embree.
     let hugepages = std::env::var("DOFRAY_EMBREE_HUGEPAGES").map_or(true, |v| v != "0");
+    // `DOFRAY_EMBREE_ISA=sse2` (sse4.2, avx, avx2, avx512): Embree's
+    // kernels for that instruction set instead of the best the CPU has.
+    let isa = std::env::var("DOFRAY_EMBREE_ISA")
+        .ok()
+        .map(|v| match v.as_str() {
+            "sse2" => Isa::Sse2,
+            "sse4.2" => Isa::Sse4_2,
+            "avx" => Isa::Avx,
+            "avx2" => Isa::Avx2,
+            "avx512" => Isa::Avx512,
+            other => {
+                panic!("DOFRAY_EMBREE_ISA={other}: expected sse2, sse4.2, avx, avx2 or avx512")
+            }
+        });
     let device = Device::with_config(Config {
         verbose: if verbose { 1 } else { 0 },
         hugepages,
+        isa,
         ..Config::default()
     })
     .expect("Embree device");
@@ -249,6 +274,29 @@ fn run(
             .sum::<usize>()
     });
     (hits, t0.elapsed().as_secs_f64(), thread_cpu_seconds() - c0)
+}
+
+/// One pass of `engine` over `set` on the calling thread; the number of
+/// hits. Not inlined, so that a profiler can collect inside it alone.
+#[inline(never)]
+fn profile_pass(
+    engine: Engine,
+    p: &Primitives,
+    e: &Scene,
+    set: &[Query],
+    kind: Kind,
+    coherent: bool,
+) -> usize {
+    let mut ctx = context(coherent);
+    set.iter()
+        .filter(|q| {
+            match engine {
+                Engine::Dofray => dofray_trace(p, q, kind),
+                Engine::Embree => embree_trace(e, &mut ctx, q, kind),
+            }
+            .is_finite()
+        })
+        .count()
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -453,6 +501,22 @@ fn main() {
         only.as_ref()
             .is_none_or(|o| o.split(',').any(|w| w == name))
     };
+    // `DOFRAY_BENCH_PROFILE=dofray` (or `embree`): one untimed pass of
+    // that engine alone on this thread, no cross-check, for instruction
+    // and cache profiles (`valgrind --tool=callgrind
+    // --toggle-collect=embree::profile_pass`).
+    if let Ok(engine) = std::env::var("DOFRAY_BENCH_PROFILE") {
+        let engine = match engine.as_str() {
+            "dofray" => Engine::Dofray,
+            "embree" => Engine::Embree,
+            other => panic!("DOFRAY_BENCH_PROFILE={other}: expected dofray or embree"),
+        };
+        for &(name, set, kind, coherent) in sets.iter().filter(|s| wanted(s.0)) {
+            let hits = profile_pass(engine, p, &e.scene, set, kind, coherent);
+            println!("  profile {name}: {} rays, {hits} hits", set.len());
+        }
+        return;
+    }
     for &(name, set, kind, coherent) in sets.iter().filter(|s| wanted(s.0)) {
         cross_check(name, p, &e.scene, set, kind, coherent);
     }

@@ -7,13 +7,15 @@
 //!
 //! * It is fast to build on the 2-core build machine (see
 //!   `benches/bvh.rs` and `docs/benchmarks.md`), and the tree traced is
-//!   the 4-wide one made from its decisions ([`wide`]): 58 bytes per triangle
-//!   for all primitive and BVH storage on the benchmark scene. `obvhs` (faster to trace
-//!   with its 8-wide CWBVH) would add an indirection layer (its own
-//!   primitive ids and triangle copies) and a dependency whose
-//!   thread-count determinism we would have to verify.
+//!   the 4-wide one made from its decisions ([`wide`]), whose leaves are
+//!   whole blocks of four primitives that the tracer tests at once
+//!   (53 bytes per triangle for nodes and leaf blocks on the benchmark
+//!   scene). `obvhs` (faster to trace with its 8-wide CWBVH) would add an
+//!   indirection layer (its own primitive ids and triangle copies) and a
+//!   dependency whose thread-count determinism we would have to verify.
 //! * The primitives are stored in BVH leaf order by [`crate::geometry::shapes`],
-//!   so a leaf is a contiguous range of tagged primitive references and no
+//!   so a leaf is a contiguous range of slots in its blocks, with the
+//!   tagged primitive references and the triangles' vertices, and no
 //!   extra indirection or per-primitive "primitive id" table is needed;
 //!   spheres, quads and triangles share one tree (an enum-like tag, no
 //!   trait objects).
@@ -34,12 +36,16 @@
 //! bounds on the way, so no separate pass is needed; the split
 //! plane minimising
 //!
-//! `C = C_trav · A(N) + C_isect · (A(L)·|L| + A(R)·|R|)`
+//! `C = C_trav · A(N) + A(L)·B(|L|) + A(R)·B(|R|)`
 //!
-//! (`A` = box surface area, `C_isect = 1`, `C_trav` = [`C_TRAV`]) is chosen and the
-//! primitives are partitioned in place. A node becomes a leaf when it holds
-//! at most [`MAX_LEAF`] primitives and the leaf cost `A(N)·|N|` is not
-//! larger than the best split, or when no split separates the centroids
+//! (`A` = box surface area, `B(n) = ⌈n/4⌉` the [`LEAF_BLOCK`]s of four
+//! primitives that the tracer tests at once ([`blocks`]), `C_trav` =
+//! [`C_TRAV`] per block test) is chosen and the primitives are
+//! partitioned in place. A node of at most one block is a leaf (its
+//! leaf cost `A(N)` is below any split's); up to [`MAX_LEAF`] primitives
+//! (two blocks) it is a leaf when the leaf cost `A(N)·B(|N|)` is not
+//! larger than the best split; and it is one when no split separates the
+//! centroids
 //! (then up to [`MAX_LEAF_DEGENERATE`] primitives; above that an object
 //! median split is forced). Below depth [`MEDIAN_DEPTH`] the build switches
 //! to median splits so the depth, and the traversal stack, stay bounded.
@@ -97,8 +103,13 @@ pub const SMALL_NODE: usize = 32;
 pub const BINS_TINY: usize = 4;
 /// Nodes up to this size use [`BINS_TINY`] bins.
 pub const TINY_NODE: usize = 6;
-/// Largest leaf the SAH may choose.
-pub const MAX_LEAF: usize = 4;
+/// Primitives a leaf tests at once: the lanes of one leaf block (the
+/// tracer stores each leaf as whole blocks of this many slots and tests
+/// the triangles of a block in one SIMD test).
+pub const LEAF_BLOCK: usize = 4;
+/// Largest leaf the SAH may choose (two blocks; nodes of up to one block
+/// are always leaves).
+pub const MAX_LEAF: usize = 2 * LEAF_BLOCK;
 /// Largest leaf made when the centroids cannot be separated.
 pub const MAX_LEAF_DEGENERATE: usize = 16;
 /// Nodes with more primitives than this build their children in parallel.
@@ -111,9 +122,18 @@ const BIN_CHUNK: usize = 1 << 14;
 /// Depth from which only median splits are made (bounds the tree depth to
 /// `MEDIAN_DEPTH + 30` for at most 2³⁰ primitives).
 pub const MEDIAN_DEPTH: u32 = 32;
-/// Cost of visiting an interior node (two box tests) relative to one
-/// primitive test, in the SAH: `C = C_TRAV·A(N) + A(L)·|L| + A(R)·|R|`.
-pub const C_TRAV: f32 = 2.0;
+/// Cost of visiting a binary interior node (two box tests; half of a
+/// 4-wide node's visit) relative to testing one leaf block of up to
+/// [`LEAF_BLOCK`] primitives, in the SAH: `C = C_TRAV·A(N) + A(L)·B(|L|)
+/// + A(R)·B(|R|)` with `B(n) = ⌈n/LEAF_BLOCK⌉` ([`blocks`]).
+pub const C_TRAV: f32 = 1.0;
+
+/// `⌈n / LEAF_BLOCK⌉`: the leaf blocks `n` primitives fill, the SAH's
+/// intersection cost of a leaf of `n` primitives.
+#[inline(always)]
+pub fn blocks(n: usize) -> f32 {
+    n.div_ceil(LEAF_BLOCK) as f32
+}
 
 /// A child reference with its box, 32 bytes: either a leaf (`count > 0`,
 /// primitives `a .. a + count`) or an interior node (`count == 0`, `a` =
@@ -259,16 +279,6 @@ impl PrimRef {
         }
     }
 
-    /// Surface area of the box.
-    #[inline(always)]
-    fn area(&self) -> f32 {
-        Box4 {
-            min: self.min,
-            max: self.max,
-        }
-        .surface_area()
-    }
-
     /// Twice the centroid (the factor ½ cancels in the binning).
     #[inline(always)]
     fn c2(&self) -> Vec4 {
@@ -338,14 +348,14 @@ impl Bvh {
     }
 
     /// SAH cost of the tree relative to its root box:
-    /// `Σ_interior C_trav·A(n)/A(root) + Σ_leaves |l|·A(l)/A(root)`,
-    /// `C_trav` = [`C_TRAV`] (the expected cost of a random ray that hits
-    /// the root box, in primitive tests).
+    /// `Σ_interior C_trav·A(n)/A(root) + Σ_leaves B(|l|)·A(l)/A(root)`,
+    /// `C_trav` = [`C_TRAV`], `B` = [`blocks`] (the expected cost of a
+    /// random ray that hits the root box, in leaf block tests).
     pub fn sah_cost(&self) -> f64 {
         fn rec(nodes: &[BvhNode2], c: &BvhNode) -> f64 {
             let a = c.aabb().surface_area() as f64;
             if c.is_leaf() {
-                a * c.count as f64
+                a * blocks(c.count as usize) as f64
             } else {
                 let [l, r] = &nodes[c.a as usize].children;
                 C_TRAV as f64 * a + rec(nodes, l) + rec(nodes, r)
@@ -604,7 +614,7 @@ fn find_split_n<const N: usize>(refs: &[PrimRef], cb: &Box4) -> Option<Split> {
         for a in 0..3 {
             acc[a] = acc[a].union(&bb[a][i]);
             nr[a] += bn[a][i];
-            right_cost[a][i] = acc[a].area_unchecked() * nr[a] as f32;
+            right_cost[a][i] = acc[a].area_unchecked() * blocks(nr[a] as usize);
         }
     }
     let mut cost = [[0.0f32; N]; 3];
@@ -615,7 +625,7 @@ fn find_split_n<const N: usize>(refs: &[PrimRef], cb: &Box4) -> Option<Split> {
         for a in 0..3 {
             acc[a] = acc[a].union(&bb[a][i - 1]);
             nl[a] += bn[a][i - 1];
-            cost[a][i] = acc[a].area_unchecked() * nl[a] as f32 + right_cost[a][i];
+            cost[a][i] = acc[a].area_unchecked() * blocks(nl[a] as usize) + right_cost[a][i];
             valid[a][i] = nl[a] != 0 && nl[a] != total;
         }
     }
@@ -695,24 +705,15 @@ type NodeSplit = Option<(usize, Box4, Box4, Box4, Box4)>;
 /// partitions `refs` in place for a split.
 fn split_node(refs: &mut [PrimRef], bounds: &Box4, cb: &Box4, depth: u32) -> NodeSplit {
     let n = refs.len();
-    // One primitive is a leaf. So are two above the median depth: the
-    // leaf cost 2·A(N) is never above the split cost C_TRAV·A(N) + (a
-    // binned split's cost, ≥ 0) as C_TRAV ≥ 2, and with no split the node
-    // is a leaf too (n ≤ MAX_LEAF_DEGENERATE); no binning is needed.
-    const _: () = assert!(C_TRAV >= 2.0 && MAX_LEAF >= 2 && MAX_LEAF_DEGENERATE >= 2);
-    if n == 1 || (n == 2 && depth < MEDIAN_DEPTH) {
+    // One primitive is a leaf. So is any node of up to one block above
+    // the median depth: its leaf cost B(n)·A(N) = A(N) is never above a
+    // split's C_TRAV·A(N) + (the split's cost, ≥ 0) as C_TRAV ≥ 1, and
+    // with no split it is a leaf too (n ≤ MAX_LEAF_DEGENERATE); no
+    // binning is needed.
+    const _: () =
+        assert!(C_TRAV >= 1.0 && MAX_LEAF >= LEAF_BLOCK && MAX_LEAF_DEGENERATE >= MAX_LEAF);
+    if n == 1 || (n <= LEAF_BLOCK && depth < MEDIAN_DEPTH) {
         return None;
-    }
-    // Up to MAX_LEAF primitives, a lower bound settles most nodes: every
-    // split costs at least the sum of the primitives' own areas (each
-    // lies in one side, whose box holds its box), so when that sum
-    // reaches (n − C_TRAV)·A(N) the SAH makes a leaf. The margin of 10⁻⁴
-    // covers the float rounding of both costs.
-    if n <= MAX_LEAF && depth < MEDIAN_DEPTH {
-        let own: f32 = refs.iter().map(|r| r.area()).sum();
-        if own >= (n as f32 - C_TRAV) * bounds.surface_area() * (1.0 + 1e-4) {
-            return None;
-        }
     }
     let split = if depth < MEDIAN_DEPTH {
         find_split(refs, cb)
@@ -721,7 +722,7 @@ fn split_node(refs: &mut [PrimRef], bounds: &Box4, cb: &Box4, depth: u32) -> Nod
     };
     let r = match split {
         Some(s) => {
-            let leaf_cost = bounds.surface_area() * n as f32;
+            let leaf_cost = bounds.surface_area() * blocks(n);
             let split_cost = C_TRAV * bounds.surface_area() + s.cost;
             if n <= MAX_LEAF && leaf_cost <= split_cost {
                 return None;

@@ -7,7 +7,9 @@
 //! four children in structure-of-arrays form (`b[0..3]` = min x, y, z;
 //! `b[3..6]` = max x, y, z, one [`Vec4`] lane per child), then the four
 //! child links: `count[i] > 0` is a leaf holding primitives
-//! `child[i] .. child[i] + count[i]` (in the binary tree's leaf order),
+//! `child[i] .. child[i] + count[i]` (in the binary tree's leaf order,
+//! or, after [`WideBvh::align_leaves`], from a multiple of
+//! [`super::LEAF_BLOCK`]),
 //! `count[i] == 0` an interior node `child[i]` of [`WideBvh::nodes`], and
 //! an unused slot has the empty box (min = +∞, max = −∞), which no ray
 //! enters.
@@ -237,6 +239,50 @@ impl WideBvh {
         !self.root.is_leaf() && self.nodes.is_empty()
     }
 
+    /// Lays the leaves out in whole blocks: each leaf's primitive slots
+    /// `order[first .. first + count]` are copied to a new start that is a
+    /// multiple of [`super::LEAF_BLOCK`], leaves in node order (so the
+    /// leaves of one node lie side by side), and the links are moved
+    /// there. Returns the new slot array: its length a multiple of
+    /// `LEAF_BLOCK`, `pad` in the slots no leaf holds.
+    pub fn align_leaves<T: Copy>(&mut self, order: &[T], pad: T) -> Vec<T> {
+        const B: usize = super::LEAF_BLOCK;
+        let mut out = Vec::with_capacity(order.len() + order.len() / 2);
+        let mut place = |first: &mut u32, count: u32| {
+            let src = &order[*first as usize..(*first + count) as usize];
+            *first = out.len() as u32;
+            out.extend_from_slice(src);
+            out.resize(out.len().next_multiple_of(B), pad);
+        };
+        if self.root.is_leaf() {
+            place(&mut self.root.a, self.root.count);
+        }
+        for n in &mut self.nodes {
+            for s in 0..4 {
+                if n.count[s] > 0 {
+                    place(&mut n.child[s], n.count[s]);
+                }
+            }
+        }
+        out.shrink_to_fit();
+        out
+    }
+
+    /// Every leaf link `(first, count)`: the root's for a tiny tree, else
+    /// those of the nodes, in node and slot order.
+    pub fn leaf_links(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        let root = self
+            .root
+            .is_leaf()
+            .then_some((self.root.a, self.root.count));
+        let nodes = self.nodes.iter().flat_map(|n| {
+            (0..4)
+                .filter(|&s| n.count[s] > 0)
+                .map(|s| (n.child[s], n.count[s]))
+        });
+        root.into_iter().chain(nodes)
+    }
+
     /// Bytes held by the nodes.
     pub fn bytes(&self) -> usize {
         self.nodes.capacity() * std::mem::size_of::<Node4>()
@@ -249,16 +295,7 @@ impl WideBvh {
 
     /// Number of nodes, interior and leaves.
     pub fn node_count(&self) -> usize {
-        let leaves: usize = self
-            .nodes
-            .iter()
-            .map(|n| n.count.iter().filter(|&&c| c > 0).count())
-            .sum();
-        if self.root.is_leaf() {
-            1
-        } else {
-            self.nodes.len() + leaves
-        }
+        self.nodes.len() + self.leaf_links().count()
     }
 
     /// Maximum depth of interior nodes below the root (root = 0).
@@ -279,16 +316,17 @@ impl WideBvh {
     }
 
     /// SAH cost of the tree relative to its root box:
-    /// `Σ_interior C_trav·A(n)/A(root) + Σ_leaves |l|·A(l)/A(root)`
+    /// `Σ_interior C_trav·A(n)/A(root) + Σ_leaves B(|l|)·A(l)/A(root)`
     /// with `C_trav` = [`super::C_TRAV`] per node visit (one SIMD test of
-    /// four boxes costs about as much as the binary tree's two).
+    /// four boxes costs about as much as the binary tree's two) and `B` =
+    /// [`super::blocks`].
     pub fn sah_cost(&self) -> f64 {
         let ar = self.root.aabb().surface_area() as f64;
         if self.is_empty() || ar <= 0.0 {
             return 0.0;
         }
         if self.root.is_leaf() {
-            return self.root.count as f64;
+            return super::blocks(self.root.count as usize) as f64;
         }
         fn rec(nodes: &[Node4], i: usize, a_self: f64) -> f64 {
             let n = &nodes[i];
@@ -300,7 +338,7 @@ impl WideBvh {
                 }
                 let a = b.surface_area() as f64;
                 c += if n.count[k] > 0 {
-                    a * n.count[k] as f64
+                    a * super::blocks(n.count[k] as usize) as f64
                 } else {
                     rec(nodes, n.child[k] as usize, a)
                 };

@@ -18,8 +18,8 @@
 
 use super::wide::{Node4, WideBvh};
 use super::{
-    Box4, BuildPrim, BvhNode, C_TRAV, NodeSplit, PARALLEL_THRESHOLD, PrimRef, bounds_and_centroids,
-    leaf_node, split_node,
+    Box4, BuildPrim, BvhNode, C_TRAV, NodeSplit, PARALLEL_THRESHOLD, PrimRef, blocks,
+    bounds_and_centroids, leaf_node, split_node,
 };
 use rayon::prelude::*;
 
@@ -64,9 +64,9 @@ impl Kid {
         }
     }
 
-    /// SAH term of a leaf, `|l|·A(l)`.
+    /// SAH term of a leaf, `B(|l|)·A(l)` ([`blocks`]).
     fn leaf_cost(&self) -> f64 {
-        self.area() as f64 * (self.hi - self.lo) as f64
+        self.area() as f64 * blocks(self.hi - self.lo) as f64
     }
 }
 
@@ -113,7 +113,7 @@ fn kids_of(refs: &mut [PrimRef], top: &Kid, sah: &mut f64) -> ([Kid; 4], usize) 
 }
 
 /// The kid's box in slot `s` of `node`; a leaf kid also gets its link
-/// (primitives from slot `first + lo`) and adds `|l|·A(l)` to `sah`.
+/// (primitives from slot `first + lo`) and adds `B(|l|)·A(l)` to `sah`.
 fn place(node: &mut Node4, s: usize, c: &Kid, first: u32, sah: &mut f64) {
     let l = leaf_node(&c.bounds, first + c.lo as u32, c.hi - c.lo);
     node.set_box(s, &l);

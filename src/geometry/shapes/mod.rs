@@ -42,17 +42,18 @@
 //!
 //! # Memory
 //!
-//! Per triangle: 12 B of indices, 4 B of BVH primitive reference (leaf
-//! order), ~14 B of 4-wide BVH nodes (128-byte nodes, ≤ 4 primitives per
-//! leaf) and 4 B of the area CDF for light sampling; per vertex 12 B
-//! position (+12 B normal, +8 B uv, +8 B second uv, +16 B tangent, each
-//! only when the mesh has it). A leaf test reads the reference, the
-//! indices and the three positions. The leaf-order copy of the vertices
-//! (36 B/triangle) was dropped for the memory target; its effect on
-//! trace speed was not measured on its own (see docs/benchmarks.md).
-//! [`Primitives::stats`] reports the capacity of every vector, and
-//! separately what traversal reads.
+//! Per triangle: 12 B of indices, a slot of a leaf block (160 B per four
+//! slots: the three world vertices in SIMD lanes and the primitive
+//! reference; see [`leaf`]), ~11 B of 4-wide BVH nodes (128-byte nodes,
+//! leaves of up to two blocks) and 4 B of the area CDF for light
+//! sampling; per vertex 12 B position (+12 B normal, +8 B uv, +8 B second
+//! uv, +16 B tangent, each only when the mesh has it). Traversal and the
+//! leaf tests read only the nodes and the blocks (spheres and quads from
+//! their arrays); a closest hit's record reads the hit triangle's indices
+//! and vertex attributes. [`Primitives::stats`] reports the capacity of
+//! every vector, and separately what traversal reads.
 
+mod leaf;
 mod quad;
 mod sphere;
 #[cfg(test)]
@@ -71,6 +72,7 @@ use crate::sampling::distribution::Distribution1D;
 use crate::scene::build::{Ctx, R};
 use crate::scene::file::{KeyPath, ShapeDesc};
 use glam::{Mat4, Vec2, Vec3, Vec4};
+use leaf::LeafBlock;
 use quad::Quad;
 use rayon::prelude::*;
 use sphere::Sphere;
@@ -142,9 +144,11 @@ pub struct PrimitiveStats {
     pub bvh_nodes: usize,
     /// Bytes held by primitive and BVH storage.
     pub bytes: usize,
-    /// Bytes of what closest-hit and any-hit traversal read: the wide
-    /// BVH nodes, the primitive references, the triangle indices and the
-    /// world positions (plus spheres and quads).
+    /// Bytes of what closest-hit and any-hit traversal and the
+    /// intersection tests read: the wide BVH nodes and the leaf blocks
+    /// (primitive references and triangle vertices), plus spheres and
+    /// quads. (A closest hit's record then reads the hit triangle's
+    /// indices and vertex data.)
     pub trace_bytes: usize,
     /// BVH build time (primitive boxes, binary SAH build, collapse to the
     /// wide tree, primitive reorder), wall seconds.
@@ -328,13 +332,22 @@ impl PrimKind {
 /// A compact (4-byte) primitive reference in BVH leaf order: the
 /// [`PrimKind`] in the top two bits, the index into that kind's array in
 /// the low 30. Built only by [`PrimRef::new`] and decoded only by
-/// [`PrimRef::kind`], so the tag is always one of the kinds.
+/// [`PrimRef::kind`], so the tag is always one of the kinds; the fourth
+/// tag is [`PrimRef::PAD`], an empty leaf slot, which is never decoded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct PrimRef(u32);
 
 impl PrimRef {
     const SHIFT: u32 = 30;
     const INDEX_MASK: u32 = (1 << Self::SHIFT) - 1;
+    /// An empty slot of a leaf block (tag 3, no kind).
+    const PAD: PrimRef = PrimRef(3 << Self::SHIFT);
+
+    /// True for a triangle (false for [`PrimRef::PAD`]).
+    #[inline(always)]
+    fn is_triangle(self) -> bool {
+        self.0 >> Self::SHIFT == PrimKind::Triangle as u32
+    }
 
     #[inline]
     fn new(kind: PrimKind, index: usize) -> Self {
@@ -528,10 +541,13 @@ impl PrimitivesBuilder {
     pub fn build(self) -> Primitives {
         let mut d = self.data;
         let start = std::time::Instant::now();
-        let (bvh, order, sah_binary) = bvh::build_wide(d.prim_boxes());
-        // The tags are the primitive references, in leaf order (mapped in
-        // place, no copy).
-        let prims: Vec<PrimRef> = order.into_iter().map(PrimRef).collect();
+        let (mut bvh, order, sah_binary) = bvh::build_wide(d.prim_boxes());
+        // The tags are the primitive references, in leaf order; each leaf
+        // moves to whole blocks.
+        let slots = bvh.align_leaves(&order, PrimRef::PAD.0);
+        drop(order);
+        let slots: Vec<PrimRef> = slots.into_iter().map(PrimRef).collect();
+        let leaves = leaf::blocks(&slots, &d);
         let build_seconds = start.elapsed().as_secs_f64();
         d.shapes = self.shapes.into_iter().map(ShapeParts::finish).collect();
         d.shapes.sort_by_key(|e| e.id);
@@ -540,7 +556,7 @@ impl PrimitivesBuilder {
             d,
             bounds: bvh.bounds(),
             bvh,
-            prims,
+            leaves,
             build_seconds,
             sah_binary,
         }
@@ -551,57 +567,112 @@ impl PrimitivesBuilder {
 pub struct Primitives {
     d: PrimData,
     bvh: WideBvh,
-    /// Primitive references in BVH leaf order.
-    prims: Vec<PrimRef>,
+    /// The leaves, in blocks of four slots: leaf slot `s` is lane `s % 4`
+    /// of block `s / 4` ([`leaf`]).
+    leaves: Vec<LeafBlock>,
     bounds: Aabb,
     build_seconds: f64,
     /// SAH cost of the binary tree the wide one was collapsed from.
     sah_binary: f64,
 }
 
-/// Closest hit found so far: primitive reference and two parameters
-/// (triangle barycentrics b1, b2 or quad a, b).
+/// Closest hit found so far: the leaf slot hit (block `slot / 4`, lane
+/// `slot % 4`) and two parameters (triangle barycentrics b1, b2 or quad
+/// a, b).
 #[derive(Clone, Copy)]
 struct RawHit {
     t: f32,
-    prim: PrimRef,
+    slot: u32,
     s: f32,
     r: f32,
 }
 
 impl Primitives {
-    /// Tests one primitive; on a hit closer than `t_max`, returns it.
+    /// Tests one primitive (scalar tests); on a hit closer than `t_max`,
+    /// returns its `(t, s, r)` (see [`RawHit`]).
     #[inline(always)]
-    fn test_prim(&self, slot: usize, ray: &Ray, tr: &TriRay, t_max: f32) -> Option<RawHit> {
-        let r = self.prims[slot];
+    fn test_prim(&self, r: PrimRef, ray: &Ray, tr: &TriRay, t_max: f32) -> Option<(f32, f32, f32)> {
         let i = r.index() as usize;
         match r.kind() {
             PrimKind::Triangle => {
                 let (p0, p1, p2) = self.d.tri_vertices(i);
-                triangle::intersect(tr, p0, p1, p2, t_max).map(|(t, s, r2)| RawHit {
-                    t,
-                    prim: r,
-                    s,
-                    r: r2,
-                })
+                triangle::intersect(tr, p0, p1, p2, t_max)
             }
             PrimKind::Sphere => self.d.spheres[i]
                 .intersect(ray.o, ray.d, t_max)
-                .map(|t| RawHit {
-                    t,
-                    prim: r,
-                    s: 0.0,
-                    r: 0.0,
-                }),
-            PrimKind::Quad => self.d.quads[i]
-                .intersect(ray.o, ray.d, t_max)
-                .map(|(t, a, b)| RawHit {
-                    t,
-                    prim: r,
-                    s: a,
-                    r: b,
-                }),
+                .map(|t| (t, 0.0, 0.0)),
+            PrimKind::Quad => self.d.quads[i].intersect(ray.o, ray.d, t_max),
         }
+    }
+
+    /// The first block of the leaf of slots `first .. first + count`, and
+    /// its blocks.
+    #[inline(always)]
+    fn leaf_blocks(&self, first: usize, count: usize) -> (usize, &[LeafBlock]) {
+        let b0 = first / bvh::LEAF_BLOCK;
+        (
+            b0,
+            &self.leaves[b0..(first + count).div_ceil(bvh::LEAF_BLOCK)],
+        )
+    }
+
+    /// Closest hit in a leaf whose blocks start at block `b0`: lowers
+    /// `*tm` and sets `best` for each hit closer than `*tm`, slot by slot
+    /// in leaf order (the triangles of a block tested at once, the same
+    /// `t` as the scalar test).
+    #[inline(always)]
+    fn leaf_closest(
+        &self,
+        (b0, blocks): (usize, &[LeafBlock]),
+        ray: &Ray,
+        tr: &TriRay,
+        tm: &mut f32,
+        best: &mut Option<RawHit>,
+    ) {
+        for (bi, b) in blocks.iter().enumerate() {
+            let (tri, other) = b.lanes();
+            let h = triangle::intersect4(tr, &b.p, tri, *tm);
+            let mut todo = h.mask | other;
+            while todo != 0 {
+                let j = todo.trailing_zeros() as usize;
+                todo &= todo - 1;
+                let hit = if h.mask >> j & 1 == 1 {
+                    Some((h.t[j], h.b1[j], h.b2[j])).filter(|x| x.0 < *tm)
+                } else {
+                    self.test_prim(b.refs[j], ray, tr, *tm)
+                };
+                if let Some((t, s, r)) = hit {
+                    *tm = t;
+                    let slot = ((b0 + bi) * bvh::LEAF_BLOCK + j) as u32;
+                    *best = Some(RawHit { t, slot, s, r });
+                }
+            }
+        }
+    }
+
+    /// True if any primitive of the leaf is hit closer than `t_max`.
+    #[inline(always)]
+    fn leaf_any(
+        &self,
+        (_, blocks): (usize, &[LeafBlock]),
+        ray: &Ray,
+        tr: &TriRay,
+        t_max: f32,
+    ) -> bool {
+        blocks.iter().any(|b| {
+            let (tri, mut other) = b.lanes();
+            if triangle::intersect4(tr, &b.p, tri, t_max).mask != 0 {
+                return true;
+            }
+            while other != 0 {
+                let j = other.trailing_zeros() as usize;
+                other &= other - 1;
+                if self.test_prim(b.refs[j], ray, tr, t_max).is_some() {
+                    return true;
+                }
+            }
+            false
+        })
     }
 
     /// The closest hit with `t < t_max`.
@@ -610,26 +681,23 @@ impl Primitives {
         let br = WideRay::new(ray.o, ray.d);
         let mut best: Option<RawHit> = None;
         self.bvh.traverse_closest(&br, t_max, |first, count, tm| {
-            for slot in first..first + count {
-                if let Some(h) = self.test_prim(slot, ray, &tr, *tm) {
-                    *tm = h.t;
-                    best = Some(h);
-                }
-            }
+            self.leaf_closest(self.leaf_blocks(first, count), ray, &tr, tm, &mut best);
         });
         best.map(|h| self.finish(ray, h))
     }
 
-    /// Reference closest hit by testing every primitive (O(n); tests and
-    /// debugging).
+    /// Reference closest hit by testing every primitive with the scalar
+    /// tests, in leaf order (O(n); tests and debugging).
     pub fn intersect_brute_force(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         let tr = TriRay::new(ray);
         let mut tm = t_max;
         let mut best = None;
-        for slot in 0..self.prims.len() {
-            if let Some(h) = self.test_prim(slot, ray, &tr, tm) {
-                tm = h.t;
-                best = Some(h);
+        let slots = self.leaves.iter().flat_map(|b| b.refs);
+        for (slot, r) in slots.enumerate().filter(|(_, r)| *r != PrimRef::PAD) {
+            if let Some((t, s, r)) = self.test_prim(r, ray, &tr, tm) {
+                tm = t;
+                let slot = slot as u32;
+                best = Some(RawHit { t, slot, s, r });
             }
         }
         best.map(|h| self.finish(ray, h))
@@ -640,16 +708,24 @@ impl Primitives {
         let tr = TriRay::new(ray);
         let br = WideRay::new(ray.o, ray.d);
         self.bvh.traverse_any(&br, t_max, |first, count| {
-            (first..first + count).any(|slot| self.test_prim(slot, ray, &tr, t_max).is_some())
+            self.leaf_any(self.leaf_blocks(first, count), ray, &tr, t_max)
         })
     }
 
     /// Fills in a [`Hit`] from the raw record.
     fn finish(&self, ray: &Ray, h: RawHit) -> Hit {
-        let i = h.prim.index();
+        const B: usize = bvh::LEAF_BLOCK;
+        let block = &self.leaves[h.slot as usize / B];
+        let prim = block.refs[h.slot as usize % B];
+        let i = prim.index();
         let d = &self.d;
-        match h.prim.kind() {
-            PrimKind::Triangle => d.finish_triangle(i, h.t, h.s, h.r),
+        match prim.kind() {
+            // The vertices from the block (hot in cache; the same floats as
+            // `positions`).
+            PrimKind::Triangle => {
+                let p = block.vertices(h.slot as usize % B);
+                d.finish_triangle(i, p, h.t, h.s, h.r)
+            }
             PrimKind::Sphere => d.spheres[i as usize].finish(ray, h.t, &d.inv_xforms),
             PrimKind::Quad => d.quads[i as usize].finish(h.t, h.s, h.r, &d.inv_xforms),
         }
@@ -794,14 +870,9 @@ impl Primitives {
             + vb(&d.inv_xforms)
             + meshes
             + shapes
-            + vb(&self.prims)
+            + vb(&self.leaves)
             + self.bvh.bytes();
-        let trace_bytes = vb(&d.positions)
-            + vb(&d.tris)
-            + vb(&d.spheres)
-            + vb(&d.quads)
-            + vb(&self.prims)
-            + self.bvh.bytes();
+        let trace_bytes = vb(&d.spheres) + vb(&d.quads) + vb(&self.leaves) + self.bvh.bytes();
         PrimitiveStats {
             triangles: d.tris.len(),
             spheres: d.spheres.len(),

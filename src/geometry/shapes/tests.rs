@@ -387,7 +387,7 @@ fn scene(prims: &[TestPrim]) -> Primitives {
 }
 
 /// The BVH against brute force on one random scene: closest hit (the
-/// same `t` within 1e-5 relative; the same shape unless two hits tie)
+/// same `t`, bit for bit; the same shape unless two hits tie)
 /// and any hit (exactly the same answer), for each ray as given, with a
 /// finite `t_max`, and along the major axis of its direction from a grid
 /// point (flat boxes and rays parallel to slabs).
@@ -421,12 +421,9 @@ fn check_bvh_against_brute_force(case: u64, prims: &[TestPrim], rays: &[(Vec3, V
             match (a, b) {
                 (None, None) => {}
                 (Some(a), Some(b)) => {
-                    assert!(
-                        (a.t - b.t).abs() <= 1e-5 * a.t.max(1.0),
-                        "{at}: t {} vs {}",
-                        a.t,
-                        b.t
-                    );
+                    // Bit for bit: the leaves' 4-wide triangle test is
+                    // the brute force's scalar test, lane by lane.
+                    assert_eq!(a.t.to_bits(), b.t.to_bits(), "{at}: t {} vs {}", a.t, b.t);
                     assert!(
                         a.shape == b.shape || a.t == b.t,
                         "{at}: shape {} vs {}",
@@ -692,4 +689,159 @@ fn world_geometry_is_the_traced_geometry() {
         .unwrap();
     assert_eq!(h.shape, 2);
     assert!((h.t - 1.0).abs() < 1e-6);
+}
+
+/// A leaf block's vertex lanes for `tris` (lanes past `tris.len()` NaN,
+/// as [`leaf::LeafBlock`] leaves them).
+fn soa(tris: &[[Vec3; 3]]) -> [Vec4; 9] {
+    let mut p = [Vec4::NAN; 9];
+    for (j, t) in tris.iter().enumerate() {
+        for v in 0..3 {
+            for k in 0..3 {
+                p[3 * v + k][j] = t[v][k];
+            }
+        }
+    }
+    p
+}
+
+/// The 4-wide triangle test against the scalar one, lane by lane, bit for
+/// bit (`t`, `b1`, `b2` as bits, hit or miss), for 1–4 filled lanes and
+/// every lane mask: random triangles and rays, grid triangles hit by axis
+/// rays from grid points (edge functions exactly zero: the double
+/// precision fallback), zero-area triangles (collinear or repeated
+/// vertices) and finite `t_max`. Lanes outside the mask never hit.
+#[test]
+fn intersect4_agrees_bit_for_bit_with_the_scalar_test() {
+    let mut g = Lcg(0x5EED_0004);
+    let (mut hits, mut fallbacks, mut checked) = (0usize, 0usize, 0usize);
+    for case in 0..20_000 {
+        let grid = case % 2 == 1;
+        let n = 1 + case % 4;
+        let tris: Vec<[Vec3; 3]> = (0..n)
+            .map(|_| {
+                let a = g.v3(4.0, grid);
+                let (b, c) = (a + g.v3(3.0, grid), a + g.v3(3.0, grid));
+                match (g.f() * 10.0) as u32 {
+                    0 => [a, b, a + (b - a) * 0.5], // collinear
+                    1 => [a, a, c],                 // repeated vertex
+                    _ => [a, b, c],
+                }
+            })
+            .collect();
+        // Aimed at a point of one of the triangles (a vertex of it for a
+        // grid case half the time), from a random point, or along an axis
+        // from a grid point (edge functions exactly zero).
+        let [p0, p1, p2] = tris[(g.f() * n as f32) as usize % n];
+        let (b1, b2) = (g.f(), g.f());
+        let aim = if grid && g.f() < 0.5 {
+            p1
+        } else {
+            p0 + (p1 - p0) * b1 * 0.7 + (p2 - p0) * b2 * 0.3
+        };
+        let (o, d) = if grid && g.f() < 0.5 {
+            let k = (g.f() * 3.0) as usize % 3;
+            let mut d = Vec3::ZERO;
+            d[k] = if g.f() < 0.5 { -1.0 } else { 1.0 };
+            (aim.round() - d * (1.0 + (g.f() * 5.0).round()), d)
+        } else if g.f() < 0.2 {
+            (g.v3(6.0, grid), g.dir())
+        } else {
+            let o = g.v3(6.0, grid);
+            (o, (aim - o).normalize_or(Vec3::X))
+        };
+        let t_max = if g.f() < 0.5 {
+            f32::INFINITY
+        } else {
+            1.0 + 9.0 * g.f()
+        };
+        let ray = Ray::new(o, d);
+        let tr = TriRay::new(&ray);
+        let p = soa(&tris);
+        // All filled lanes, then a random subset of them.
+        let full = (1u32 << n) - 1;
+        for lanes in [full, full & (g.f() * 16.0) as u32] {
+            let h = triangle::intersect4(&tr, &p, lanes, t_max);
+            assert_eq!(
+                h.mask & !lanes,
+                0,
+                "case {case}: lanes outside {lanes:b} report hits"
+            );
+            for (j, [p0, p1, p2]) in tris.iter().enumerate() {
+                let want = (lanes >> j & 1 == 1)
+                    .then(|| triangle::intersect(&tr, *p0, *p1, *p2, t_max))
+                    .flatten();
+                let got = (h.mask >> j & 1 == 1).then(|| (h.t[j], h.b1[j], h.b2[j]));
+                let bits =
+                    |x: Option<(f32, f32, f32)>| x.map(|(a, b, c)| [a, b, c].map(f32::to_bits));
+                assert_eq!(
+                    bits(got),
+                    bits(want),
+                    "case {case} lane {j} of {n} (lanes {lanes:b}): {tris:?} {ray:?}"
+                );
+                hits += want.is_some() as usize;
+                checked += 1;
+                let (a, b, c) = (*p0 - o, *p1 - o, *p2 - o);
+                fallbacks += (a.cross(b).dot(d) == 0.0 || b.cross(c).dot(d) == 0.0) as usize;
+            }
+        }
+    }
+    // The cases must exercise both hits and the exact-zero edge cases.
+    assert!(hits > checked / 20, "{hits} hits of {checked}");
+    assert!(
+        fallbacks > checked / 50,
+        "{fallbacks} zero edges of {checked}"
+    );
+}
+
+/// The leaf blocks of random scenes: every primitive of the tree in
+/// exactly one slot; a triangle's lane holds exactly the floats of its
+/// vertices and every other lane NaN; padding only after a leaf's last
+/// primitive, in its last block; and every leaf starts at a block.
+#[test]
+fn leaf_blocks_hold_each_primitive_once_with_its_vertices() {
+    let mut g = Lcg(0x1EAF_0004);
+    for case in 0..64 {
+        let n = 1 + (g.f() * 200.0) as usize;
+        let prims: Vec<TestPrim> = (0..n).map(|_| g.prim()).collect();
+        let s = scene(&prims);
+        let mut seen = std::collections::HashSet::new();
+        for (bi, b) in s.leaves.iter().enumerate() {
+            let mut padded = false;
+            for (j, &r) in b.refs.iter().enumerate() {
+                if r == PrimRef::PAD {
+                    padded = true;
+                    assert!(b.p.iter().all(|v| v[j].is_nan()), "case {case} block {bi}");
+                    continue;
+                }
+                assert!(!padded, "case {case} block {bi}: a primitive after padding");
+                assert!(seen.insert(r.0), "case {case}: {r:?} twice");
+                if r.is_triangle() {
+                    let (p0, p1, p2) = s.d.tri_vertices(r.index() as usize);
+                    let bits = |v: [Vec3; 3]| v.map(|p| p.to_array().map(f32::to_bits));
+                    assert_eq!(bits(b.vertices(j)), bits([p0, p1, p2]), "case {case}");
+                } else {
+                    assert!(b.p.iter().all(|v| v[j].is_nan()), "case {case} block {bi}");
+                }
+            }
+        }
+        let st = s.stats();
+        assert_eq!(
+            seen.len(),
+            st.triangles + st.spheres + st.quads,
+            "case {case}"
+        );
+        // Every leaf link starts at a block and its blocks hold its
+        // primitives, padding after.
+        for (first, count) in s.bvh.leaf_links() {
+            let (first, count) = (first as usize, count as usize);
+            assert_eq!(first % bvh::LEAF_BLOCK, 0, "case {case}");
+            let (_, blocks) = s.leaf_blocks(first, count);
+            let filled = blocks
+                .iter()
+                .flat_map(|b| b.refs)
+                .filter(|r| *r != PrimRef::PAD);
+            assert_eq!(filled.count(), count, "case {case}");
+        }
+    }
 }

@@ -18,7 +18,7 @@ use crate::sampling::distribution::Distribution1D;
 use crate::sampling::warp::square_to_triangle;
 use crate::scene::build::{Ctx, R};
 use crate::scene::file::{KeyPath, ShapeDesc};
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 use std::path::{Path, PathBuf};
 
 /// One `add_mesh` call: a contiguous range of triangles and vertices.
@@ -165,6 +165,98 @@ pub(super) fn intersect(
     }
 }
 
+/// Results of [`intersect4`]: bit `j` of `mask` set if lane `j` is hit,
+/// with its `(t, b1, b2)` in lane `j` of the arrays.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Hits4 {
+    pub(super) mask: u32,
+    pub(super) t: [f32; 4],
+    pub(super) b1: [f32; 4],
+    pub(super) b2: [f32; 4],
+}
+
+impl Hits4 {
+    const NONE: Hits4 = Hits4 {
+        mask: 0,
+        t: [0.0; 4],
+        b1: [0.0; 4],
+        b2: [0.0; 4],
+    };
+}
+
+/// [`intersect`] of the triangles in the lanes `lanes` (bit `j` = lane
+/// `j`) of a leaf block's vertices `p` (`p[3·v + k]` = vertex `v`, axis
+/// `k`, one SIMD lane per triangle; see [`super::leaf`]). Every lane is
+/// bit for bit the scalar test: the same operations in the same order, no
+/// fused multiply-add, the same comparisons; a block where a lane's edge
+/// function is exactly zero is tested lane by lane with the scalar test
+/// (its double precision fallback). Lanes outside `lanes` report no hit.
+#[inline(always)]
+pub(super) fn intersect4(r: &TriRay, p: &[Vec4; 9], lanes: u32, t_max: f32) -> Hits4 {
+    if lanes == 0 {
+        return Hits4::NONE;
+    }
+    let (kx, ky, kz) = (r.kx, r.ky, r.kz);
+    let (ox, oy, oz) = (
+        Vec4::splat(r.o[kx]),
+        Vec4::splat(r.o[ky]),
+        Vec4::splat(r.o[kz]),
+    );
+    let (sx, sy) = (Vec4::splat(r.sx), Vec4::splat(r.sy));
+    // Vertex `v` minus the ray origin, on the axes kx, ky, kz.
+    let rel = |v: usize| (p[3 * v + kx] - ox, p[3 * v + ky] - oy, p[3 * v + kz] - oz);
+    let (a_x, a_y, az0) = rel(0);
+    let (b_x, b_y, bz0) = rel(1);
+    let (c_x, c_y, cz0) = rel(2);
+    let ax = a_x - sx * az0;
+    let ay = a_y - sy * az0;
+    let bx = b_x - sx * bz0;
+    let by = b_y - sy * bz0;
+    let cx = c_x - sx * cz0;
+    let cy = c_y - sy * cz0;
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    let zero = Vec4::ZERO;
+    let z = u.cmpeq(zero) | v.cmpeq(zero) | w.cmpeq(zero);
+    if z.bitmask() & lanes != 0 {
+        // An exactly-zero edge function: the scalar test, lane by lane.
+        let mut h = Hits4::NONE;
+        let mut m = lanes;
+        while m != 0 {
+            let j = m.trailing_zeros() as usize;
+            m &= m - 1;
+            let q = |v: usize| Vec3::new(p[3 * v][j], p[3 * v + 1][j], p[3 * v + 2][j]);
+            if let Some((t, b1, b2)) = intersect(r, q(0), q(1), q(2), t_max) {
+                h.mask |= 1 << j;
+                (h.t[j], h.b1[j], h.b2[j]) = (t, b1, b2);
+            }
+        }
+        return h;
+    }
+    let neg = u.cmplt(zero) | v.cmplt(zero) | w.cmplt(zero);
+    let pos = u.cmpgt(zero) | v.cmpgt(zero) | w.cmpgt(zero);
+    let outside = (neg & pos).bitmask();
+    if outside & lanes == lanes {
+        // The ray passes outside every triangle (most tests end here).
+        return Hits4::NONE;
+    }
+    let det = u + v + w;
+    let sz = Vec4::splat(r.sz);
+    let (az, bz, cz) = (sz * az0, sz * bz0, sz * cz0);
+    let ts = u * az + v * bz + w * cz;
+    let inv = Vec4::ONE / det;
+    let t = ts * inv;
+    let miss = det.cmpeq(zero) | ts.cmpeq(zero) | (ts.cmplt(zero) ^ det.cmplt(zero));
+    let hit = t.cmplt(Vec4::splat(t_max)) & t.cmpgt(zero);
+    Hits4 {
+        mask: hit.bitmask() & !(miss.bitmask() | outside) & lanes,
+        t: t.to_array(),
+        b1: (v * inv).to_array(),
+        b2: (w * inv).to_array(),
+    }
+}
+
 impl PrimData {
     /// World vertices of global triangle `i`.
     #[inline(always)]
@@ -180,13 +272,20 @@ impl PrimData {
         &self.meshes[k - 1]
     }
 
-    /// The hit on global triangle `i` at distance `t`, barycentrics `(b1,
+    /// The hit on global triangle `i` (world vertices `p0 p1 p2`, the
+    /// floats of `positions`) at distance `t`, barycentrics `(b1,
     /// b2)`: interpolated position, shading normal (flipped into the
     /// hemisphere of `ng`) and uv.
-    pub(super) fn finish_triangle(&self, i: u32, t: f32, b1: f32, b2: f32) -> Hit {
+    pub(super) fn finish_triangle(
+        &self,
+        i: u32,
+        [p0, p1, p2]: [Vec3; 3],
+        t: f32,
+        b1: f32,
+        b2: f32,
+    ) -> Hit {
         let m = self.mesh_of(i);
         let [ia, ib, ic] = self.tris[i as usize];
-        let (p0, p1, p2) = self.tri_vertices(i as usize);
         let b0 = 1.0 - b1 - b2;
         let p = p0 * b0 + p1 * b1 + p2 * b2;
         let ng = m.ng(p0, p1, p2);
