@@ -38,14 +38,15 @@
 //!
 //! `C = C_trav · A(N) + A(L)·B(|L|) + A(R)·B(|R|)`
 //!
-//! (`A` = box surface area, `B(n) = ⌈n/4⌉` the [`LEAF_BLOCK`]s of four
-//! primitives that the tracer tests at once ([`blocks`]), `C_trav` =
-//! [`C_TRAV`] per block test) is chosen and the primitives are
-//! partitioned in place. A node of at most one block is a leaf (its
-//! leaf cost `A(N)` is below any split's); up to [`MAX_LEAF`] primitives
-//! (two blocks) it is a leaf when the leaf cost `A(N)·B(|N|)` is not
-//! larger than the best split; and it is one when no split separates the
-//! centroids
+//! (`A` = box surface area, `B(w) = ⌈w/4⌉` the [`LEAF_BLOCK`]s of four
+//! lanes that the tracer tests at once ([`blocks`]) for the summed weight
+//! `w` of a side's primitives (1 for a triangle, 4 for a primitive tested
+//! alone: [`PrimRef::with_weight`]), `C_trav` = [`C_TRAV`] per block
+//! test) is chosen and the primitives are partitioned in place. A node
+//! of at most one block's weight is a leaf (its leaf cost `A(N)` is below
+//! any split's); up to [`MAX_LEAF`] primitives it is a leaf when the leaf
+//! cost `A(N)·B(w)` is not larger than the best split; and it is one
+//! when no split separates the centroids
 //! (then up to [`MAX_LEAF_DEGENERATE`] primitives; above that an object
 //! median split is forced). Below depth [`MEDIAN_DEPTH`] the build switches
 //! to median splits so the depth, and the traversal stack, stay bounded.
@@ -128,8 +129,10 @@ pub const MEDIAN_DEPTH: u32 = 32;
 /// + A(R)·B(|R|)` with `B(n) = ⌈n/LEAF_BLOCK⌉` ([`blocks`]).
 pub const C_TRAV: f32 = 1.0;
 
-/// `⌈n / LEAF_BLOCK⌉`: the leaf blocks `n` primitives fill, the SAH's
-/// intersection cost of a leaf of `n` primitives.
+/// `⌈n / LEAF_BLOCK⌉`: the leaf blocks `n` lanes fill, the SAH's
+/// intersection cost of a leaf of weight `n` (its primitive count when
+/// all are tested in blocks; the reported SAH costs count every
+/// primitive as one lane).
 #[inline(always)]
 pub fn blocks(n: usize) -> f32 {
     n.div_ceil(LEAF_BLOCK) as f32
@@ -262,13 +265,31 @@ pub struct PrimRef {
 pub type BuildPrim = PrimRef;
 
 impl PrimRef {
-    /// Box `b` (finite, non-empty) with tag `tag`.
+    /// Box `b` (finite, non-empty) with tag `tag`, tested in a block lane
+    /// (weight 1, see [`PrimRef::with_weight`]).
     #[inline]
     pub fn new(b: &Aabb, tag: u32) -> Self {
+        Self::with_weight(b, tag, 1)
+    }
+
+    /// Box `b` with tag `tag` and SAH weight `lanes`: the block lanes its
+    /// test costs, 1 for a primitive tested with three others in one
+    /// SIMD test, [`LEAF_BLOCK`] for one tested alone (its own block's
+    /// worth). A leaf's intersection cost is `B(Σ weights)` ([`blocks`]).
+    /// Stored in `max.w` (exact for these small integers).
+    #[inline]
+    pub fn with_weight(b: &Aabb, tag: u32, lanes: u32) -> Self {
+        debug_assert!((1..=LEAF_BLOCK as u32).contains(&lanes));
         PrimRef {
             min: b.min.extend(f32::from_bits(tag)),
-            max: b.max.extend(0.0),
+            max: b.max.extend(lanes as f32),
         }
+    }
+
+    /// The SAH weight given to [`PrimRef::with_weight`].
+    #[inline(always)]
+    fn weight(&self) -> u32 {
+        self.max.w as u32
     }
 
     /// The box given to [`PrimRef::new`].
@@ -460,7 +481,8 @@ struct Split {
     scale: f32,
 }
 
-/// Per-axis bins: boxes and counts.
+/// Per-axis bins: boxes and summed SAH weights ([`PrimRef::with_weight`];
+/// the primitive count where every weight is 1).
 #[derive(Clone, Copy)]
 struct Bins<const N: usize> {
     b: [[Box4; N]; 3],
@@ -495,12 +517,13 @@ fn bin_refs<const N: usize>(bins: &mut Bins<N>, refs: &[PrimRef], cmin: Vec4, sc
     fn add<const N: usize>(bins: &mut Bins<N>, r: &PrimRef, cmin: Vec4, scale: Vec4) {
         let i = bins_of(r.c2(), cmin, scale, N);
         let (ix, iy, iz) = (i.x as usize, i.y as usize, i.z as usize);
+        let w = r.weight();
         bins.b[0][ix].grow_box(r.min, r.max);
-        bins.n[0][ix] += 1;
+        bins.n[0][ix] += w;
         bins.b[1][iy].grow_box(r.min, r.max);
-        bins.n[1][iy] += 1;
+        bins.n[1][iy] += w;
         bins.b[2][iz].grow_box(r.min, r.max);
-        bins.n[2][iz] += 1;
+        bins.n[2][iz] += w;
     }
     if refs.len() < PAIRED_BINNING {
         for r in refs {
@@ -604,7 +627,8 @@ fn find_split_n<const N: usize>(refs: &[PrimRef], cb: &Box4) -> Option<Split> {
     // (axis, bin) order, as a sweep of one axis after the other finds.
     // The unchecked area is used: a running box is empty only where one
     // side has no primitive, and those splits are never taken.
-    let total = refs.len() as u32;
+    // Weights, not counts: a side is empty exactly when its weight is 0.
+    let total: u32 = bins.n[0].iter().sum();
     let (bb, bn) = (&bins.b, &bins.n);
     // Right-to-left: area·count of bins i.. .
     let mut right_cost = [[0.0f32; N]; 3];
@@ -705,14 +729,20 @@ type NodeSplit = Option<(usize, Box4, Box4, Box4, Box4)>;
 /// partitions `refs` in place for a split.
 fn split_node(refs: &mut [PrimRef], bounds: &Box4, cb: &Box4, depth: u32) -> NodeSplit {
     let n = refs.len();
-    // One primitive is a leaf. So is any node of up to one block above
-    // the median depth: its leaf cost B(n)·A(N) = A(N) is never above a
-    // split's C_TRAV·A(N) + (the split's cost, ≥ 0) as C_TRAV ≥ 1, and
-    // with no split it is a leaf too (n ≤ MAX_LEAF_DEGENERATE); no
-    // binning is needed.
+    // The summed SAH weight, needed only where a leaf is allowed.
+    let w = if n <= MAX_LEAF {
+        refs.iter().map(|r| r.weight() as usize).sum()
+    } else {
+        usize::MAX
+    };
+    // One primitive is a leaf. So is any node of up to one block of
+    // weight above the median depth: its leaf cost B(w)·A(N) = A(N) is
+    // never above a split's C_TRAV·A(N) + (the split's cost, ≥ 0) as
+    // C_TRAV ≥ 1, and with no split it is a leaf too (n ≤
+    // MAX_LEAF_DEGENERATE); no binning is needed.
     const _: () =
         assert!(C_TRAV >= 1.0 && MAX_LEAF >= LEAF_BLOCK && MAX_LEAF_DEGENERATE >= MAX_LEAF);
-    if n == 1 || (n <= LEAF_BLOCK && depth < MEDIAN_DEPTH) {
+    if n == 1 || (w <= LEAF_BLOCK && depth < MEDIAN_DEPTH) {
         return None;
     }
     let split = if depth < MEDIAN_DEPTH {
@@ -722,7 +752,7 @@ fn split_node(refs: &mut [PrimRef], bounds: &Box4, cb: &Box4, depth: u32) -> Nod
     };
     let r = match split {
         Some(s) => {
-            let leaf_cost = bounds.surface_area() * blocks(n);
+            let leaf_cost = bounds.surface_area() * blocks(w);
             let split_cost = C_TRAV * bounds.surface_area() + s.cost;
             if n <= MAX_LEAF && leaf_cost <= split_cost {
                 return None;
@@ -900,6 +930,46 @@ mod tests {
             assert!(seen.iter().enumerate().all(|(i, &v)| i as u32 == v));
         }
         assert!(Bvh::build(&[]).is_empty());
+    }
+
+    /// Leaves are sized in blocks: a node of one block's weight is a leaf
+    /// (four weight-1 boxes, however far apart), but a primitive of a
+    /// whole block's weight is split off from its neighbours when the SAH
+    /// says so: one large box of weight 4 and three small boxes far from
+    /// it make a leaf of the three and a leaf of the one.
+    #[test]
+    fn leaves_are_sized_by_their_block_weight() {
+        let small =
+            |x: f32| Aabb::from_points(Vec3::new(x, 0.0, 0.0), Vec3::new(x + 0.1, 0.1, 0.1));
+        let big = Aabb::from_points(Vec3::splat(-10.0), Vec3::new(-8.0, 2.0, 2.0));
+        let boxes = [big, small(20.0), small(21.0), small(22.0)];
+        let prims = |w0: u32| {
+            boxes
+                .iter()
+                .enumerate()
+                .map(|(i, b)| BuildPrim::with_weight(b, i as u32, if i == 0 { w0 } else { 1 }))
+                .collect::<Vec<_>>()
+        };
+        let light = Bvh::build_tagged(prims(1));
+        assert!(
+            light.root.is_leaf(),
+            "four weight-1 boxes: one block, a leaf"
+        );
+        assert_eq!(light.root.count, 4);
+        let heavy = Bvh::build_tagged(prims(LEAF_BLOCK as u32));
+        assert!(!heavy.root.is_leaf(), "weight 7 is two blocks: split");
+        let mut leaves: Vec<Vec<u32>> = heavy.nodes[0]
+            .children
+            .iter()
+            .map(|c| {
+                assert!(c.is_leaf());
+                let mut v = heavy.order[c.a as usize..(c.a + c.count) as usize].to_vec();
+                v.sort_unstable();
+                v
+            })
+            .collect();
+        leaves.sort();
+        assert_eq!(leaves, vec![vec![0], vec![1, 2, 3]]);
     }
 
     #[test]

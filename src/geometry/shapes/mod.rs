@@ -470,9 +470,12 @@ impl PrimData {
         if !v.par_iter().all(|p| ok(&p.aabb())) {
             v.retain(|p| ok(&p.aabb()));
         }
+        // Spheres and quads are tested one by one, not in a block's lanes:
+        // each weighs a whole block in the SAH.
         let mut push = |kind: PrimKind, i: usize, b: Aabb| {
             if ok(&b) {
-                v.push(BuildPrim::new(&b, PrimRef::new(kind, i).0));
+                let lanes = bvh::LEAF_BLOCK as u32;
+                v.push(BuildPrim::with_weight(&b, PrimRef::new(kind, i).0, lanes));
             }
         };
         for (i, s) in self.spheres.iter().enumerate() {
