@@ -245,6 +245,31 @@ fn context(coherent: bool) -> IntersectContext {
     }
 }
 
+/// The number of hits among `qs`, traced by `engine` on the calling
+/// thread.
+#[inline(always)]
+fn hits(
+    engine: Engine,
+    p: &Primitives,
+    e: &Scene,
+    qs: &[Query],
+    kind: Kind,
+    coherent: bool,
+) -> usize {
+    match engine {
+        Engine::Dofray => qs
+            .iter()
+            .filter(|q| dofray_trace(p, q, kind).is_finite())
+            .count(),
+        Engine::Embree => {
+            let mut ctx = context(coherent);
+            qs.iter()
+                .filter(|q| embree_trace(e, &mut ctx, q, kind).is_finite())
+                .count()
+        }
+    }
+}
+
 /// Traces every query with `threads` rayon threads; returns the number of
 /// hits (so no call is optimised away), wall seconds and CPU seconds.
 fn run(
@@ -259,18 +284,7 @@ fn run(
     let (t0, c0) = (Instant::now(), thread_cpu_seconds());
     let hits = pool.install(|| {
         set.par_chunks(CHUNK)
-            .map(|c| match engine {
-                Engine::Dofray => c
-                    .iter()
-                    .filter(|q| dofray_trace(p, q, kind).is_finite())
-                    .count(),
-                Engine::Embree => {
-                    let mut ctx = context(coherent);
-                    c.iter()
-                        .filter(|q| embree_trace(e, &mut ctx, q, kind).is_finite())
-                        .count()
-                }
-            })
+            .map(|c| hits(engine, p, e, c, kind, coherent))
             .sum::<usize>()
     });
     (hits, t0.elapsed().as_secs_f64(), thread_cpu_seconds() - c0)
@@ -287,16 +301,7 @@ fn profile_pass(
     kind: Kind,
     coherent: bool,
 ) -> usize {
-    let mut ctx = context(coherent);
-    set.iter()
-        .filter(|q| {
-            match engine {
-                Engine::Dofray => dofray_trace(p, q, kind),
-                Engine::Embree => embree_trace(e, &mut ctx, q, kind),
-            }
-            .is_finite()
-        })
-        .count()
+    hits(engine, p, e, set, kind, coherent)
 }
 
 fn median(v: &mut [f64]) -> f64 {
