@@ -20,7 +20,7 @@ use rayon::prelude::*;
 const _: () = assert!(LEAF_BLOCK == 4, "a block is one Vec4 lane per slot");
 
 /// One block of four leaf slots.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug)]
 pub(super) struct LeafBlock {
     /// World vertex `v` (0, 1, 2), axis `k` (x, y, z) of the triangles of
     /// the four lanes: `p[3·v + k]`, lane `j` = slot `j`; NaN in lanes

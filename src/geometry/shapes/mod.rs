@@ -44,7 +44,7 @@
 //!
 //! Per triangle: 12 B of indices, a slot of a leaf block (160 B per four
 //! slots: the three world vertices in SIMD lanes and the primitive
-//! reference; see [`leaf`]), ~11 B of 4-wide BVH nodes (128-byte nodes,
+//! reference; see `leaf.rs`), ~11 B of 4-wide BVH nodes (128-byte nodes,
 //! leaves of up to two blocks) and 4 B of the area CDF for light
 //! sampling; per vertex 12 B position (+12 B normal, +8 B uv, +8 B second
 //! uv, +16 B tangent, each only when the mesh has it). Traversal and the
@@ -571,7 +571,7 @@ pub struct Primitives {
     d: PrimData,
     bvh: WideBvh,
     /// The leaves, in blocks of four slots: leaf slot `s` is lane `s % 4`
-    /// of block `s / 4` ([`leaf`]).
+    /// of block `s / 4` (`leaf.rs`).
     leaves: Vec<LeafBlock>,
     bounds: Aabb,
     build_seconds: f64,
