@@ -36,7 +36,7 @@
 //! bounds on the way, so no separate pass is needed; the split
 //! plane minimising
 //!
-//! `C = C_trav · A(N) + A(L)·B(|L|) + A(R)·B(|R|)`
+//! `C = C_trav · A(N) + A(L)·B(w_L) + A(R)·B(w_R)`
 //!
 //! (`A` = box surface area, `B(w) = ⌈w/4⌉` the [`LEAF_BLOCK`]s of four
 //! lanes that the tracer tests at once ([`blocks`]) for the summed weight
@@ -125,8 +125,9 @@ const BIN_CHUNK: usize = 1 << 14;
 pub const MEDIAN_DEPTH: u32 = 32;
 /// Cost of visiting a binary interior node (two box tests; half of a
 /// 4-wide node's visit) relative to testing one leaf block of up to
-/// [`LEAF_BLOCK`] primitives, in the SAH: `C = C_TRAV·A(N) + A(L)·B(|L|)
-/// + A(R)·B(|R|)` with `B(n) = ⌈n/LEAF_BLOCK⌉` ([`blocks`]).
+/// [`LEAF_BLOCK`] primitives, in the SAH: `C = C_TRAV·A(N) + A(L)·B(w_L)
+/// + A(R)·B(w_R)` with `B(w) = ⌈w/LEAF_BLOCK⌉` ([`blocks`]) of the sides'
+/// summed weights ([`PrimRef::with_weight`]).
 pub const C_TRAV: f32 = 1.0;
 
 /// `⌈n / LEAF_BLOCK⌉`: the leaf blocks `n` lanes fill, the SAH's
