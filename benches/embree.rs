@@ -21,7 +21,7 @@
 //! `DOFRAY_BENCH_PROFILE=dofray` (or `embree`): one pass of that engine
 //! alone over each set on the main thread, nothing timed, for
 //! `valgrind --tool=callgrind --collect-atstart=no
-//! --toggle-collect='*profile_pass*' --cache-sim=yes --branch-sim=yes`
+//! --toggle-collect='*count_hits*' --cache-sim=yes --branch-sim=yes`
 //! (instruction, cache-miss and branch-miss counts per ray where the VM
 //! has no hardware counters).
 //!
@@ -246,9 +246,10 @@ fn context(coherent: bool) -> IntersectContext {
 }
 
 /// The number of hits among `qs`, traced by `engine` on the calling
-/// thread.
-#[inline(always)]
-fn hits(
+/// thread. Not inlined (one call per chunk of the timed runs), so that a
+/// profiler can collect inside it alone.
+#[inline(never)]
+fn count_hits(
     engine: Engine,
     p: &Primitives,
     e: &Scene,
@@ -284,24 +285,10 @@ fn run(
     let (t0, c0) = (Instant::now(), thread_cpu_seconds());
     let hits = pool.install(|| {
         set.par_chunks(CHUNK)
-            .map(|c| hits(engine, p, e, c, kind, coherent))
+            .map(|c| count_hits(engine, p, e, c, kind, coherent))
             .sum::<usize>()
     });
     (hits, t0.elapsed().as_secs_f64(), thread_cpu_seconds() - c0)
-}
-
-/// One pass of `engine` over `set` on the calling thread; the number of
-/// hits. Not inlined, so that a profiler can collect inside it alone.
-#[inline(never)]
-fn profile_pass(
-    engine: Engine,
-    p: &Primitives,
-    e: &Scene,
-    set: &[Query],
-    kind: Kind,
-    coherent: bool,
-) -> usize {
-    hits(engine, p, e, set, kind, coherent)
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -509,7 +496,7 @@ fn main() {
     // `DOFRAY_BENCH_PROFILE=dofray` (or `embree`): one untimed pass of
     // that engine alone on this thread, no cross-check, for instruction
     // and cache profiles (`valgrind --tool=callgrind
-    // --toggle-collect=embree::profile_pass`).
+    // --toggle-collect=embree::count_hits`).
     if let Ok(engine) = std::env::var("DOFRAY_BENCH_PROFILE") {
         let engine = match engine.as_str() {
             "dofray" => Engine::Dofray,
@@ -517,7 +504,7 @@ fn main() {
             other => panic!("DOFRAY_BENCH_PROFILE={other}: expected dofray or embree"),
         };
         for &(name, set, kind, coherent) in sets.iter().filter(|s| wanted(s.0)) {
-            let hits = profile_pass(engine, p, &e.scene, set, kind, coherent);
+            let hits = count_hits(engine, p, &e.scene, set, kind, coherent);
             println!("  profile {name}: {} rays, {hits} hits", set.len());
         }
         return;
