@@ -47,55 +47,32 @@
 use super::{Bvh, BvhNode};
 use crate::geometry::Aabb;
 use glam::{Vec3, Vec4};
+use std::cell::Cell;
 
-/// Traversal stack entries held on the call stack. A node pushes at most
-/// 3 entries, so the trees of real scenes (depth 9–10 on the benchmark
-/// meshes) stay well below it; deeper ones (degenerate inputs split by
-/// median down to [`super::MEDIAN_DEPTH`] + 30 levels) go on in
-/// [`Stack::spill`]. A full-depth array would be zeroed for every ray:
-/// 2.3 kB, 2.6 % of the benchmark render in `memset`.
-const STACK_INLINE: usize = 32;
-
-/// A traversal stack: the first [`STACK_INLINE`] entries inline, the rest
-/// on the heap (allocated only when a ray needs it).
-struct Stack<T: Copy> {
-    inline: [T; STACK_INLINE],
-    len: usize,
-    spill: Vec<T>,
+/// The traversal stack of a ray: a vector per thread and per traversal
+/// kind, reused by every ray, so a ray neither allocates nor clears
+/// stack memory (an inline array would be zeroed for every ray: 256–384
+/// bytes, about 4 % of a shadow ray's instructions). A traversal started
+/// inside another on the same thread (none is) would find an empty
+/// vector and grow its own: correct, only slower.
+fn with_stack<T: 'static, R>(
+    key: &'static std::thread::LocalKey<Cell<Vec<T>>>,
+    f: impl FnOnce(&mut Vec<T>) -> R,
+) -> R {
+    key.with(|cell| {
+        let mut stack = cell.take();
+        stack.clear();
+        let r = f(&mut stack);
+        cell.set(stack);
+        r
+    })
 }
 
-impl<T: Copy> Stack<T> {
-    #[inline(always)]
-    fn new(zero: T) -> Self {
-        Stack {
-            inline: [zero; STACK_INLINE],
-            len: 0,
-            spill: Vec::new(),
-        }
-    }
-
-    #[inline(always)]
-    fn push(&mut self, e: T) {
-        if self.len < STACK_INLINE {
-            self.inline[self.len] = e;
-        } else {
-            self.spill.push(e);
-        }
-        self.len += 1;
-    }
-
-    #[inline(always)]
-    fn pop(&mut self) -> Option<T> {
-        if self.len == 0 {
-            return None;
-        }
-        self.len -= 1;
-        if self.len < STACK_INLINE {
-            Some(self.inline[self.len])
-        } else {
-            self.spill.pop()
-        }
-    }
+thread_local! {
+    /// [`WideBvh::traverse_closest`]'s stack: (child, count, entry distance).
+    static CLOSEST_STACK: Cell<Vec<(u32, u32, f32)>> = const { Cell::new(Vec::new()) };
+    /// [`WideBvh::traverse_any`]'s stack: (child, count).
+    static ANY_STACK: Cell<Vec<(u32, u32)>> = const { Cell::new(Vec::new()) };
 }
 
 /// A 4-wide interior node: child boxes in SoA form and child links (see
@@ -366,55 +343,56 @@ impl WideBvh {
             leaf(self.root.a as usize, self.root.count as usize, &mut t_max);
             return;
         }
-        let mut stack = Stack::new((0u32, 0u32, 0f32));
-        let (mut a, mut count) = (0u32, 0u32);
-        loop {
-            if count > 0 {
-                leaf(a as usize, count as usize, &mut t_max);
-            } else {
-                let n = &self.nodes[a as usize];
-                let (mask, tn) = n.hit(ray, t_max);
-                if mask != 0 {
-                    let first = mask.trailing_zeros() as usize;
-                    if mask & (mask - 1) == 0 {
-                        (a, count) = (n.child[first], n.count[first]);
+        with_stack(&CLOSEST_STACK, |stack| {
+            let (mut a, mut count) = (0u32, 0u32);
+            loop {
+                if count > 0 {
+                    leaf(a as usize, count as usize, &mut t_max);
+                } else {
+                    let n = &self.nodes[a as usize];
+                    let (mask, tn) = n.hit(ray, t_max);
+                    if mask != 0 {
+                        let first = mask.trailing_zeros() as usize;
+                        if mask & (mask - 1) == 0 {
+                            (a, count) = (n.child[first], n.count[first]);
+                            continue;
+                        }
+                        // Two to four children: sort by entry distance
+                        // (insertion sort, ties in child order), push all but
+                        // the nearest, farthest first.
+                        let t = tn.to_array();
+                        let mut ids = [0usize; 4];
+                        let mut k = 0;
+                        let mut m = mask;
+                        while m != 0 {
+                            let i = m.trailing_zeros() as usize;
+                            m &= m - 1;
+                            let mut j = k;
+                            while j > 0 && t[ids[j - 1]] > t[i] {
+                                ids[j] = ids[j - 1];
+                                j -= 1;
+                            }
+                            ids[j] = i;
+                            k += 1;
+                        }
+                        for &i in ids[1..k].iter().rev() {
+                            stack.push((n.child[i], n.count[i], t[i]));
+                        }
+                        (a, count) = (n.child[ids[0]], n.count[ids[0]]);
                         continue;
                     }
-                    // Two to four children: sort by entry distance
-                    // (insertion sort, ties in child order), push all but
-                    // the nearest, farthest first.
-                    let t = tn.to_array();
-                    let mut ids = [0usize; 4];
-                    let mut k = 0;
-                    let mut m = mask;
-                    while m != 0 {
-                        let i = m.trailing_zeros() as usize;
-                        m &= m - 1;
-                        let mut j = k;
-                        while j > 0 && t[ids[j - 1]] > t[i] {
-                            ids[j] = ids[j - 1];
-                            j -= 1;
-                        }
-                        ids[j] = i;
-                        k += 1;
+                }
+                loop {
+                    let Some((na, nc, t)) = stack.pop() else {
+                        return;
+                    };
+                    if t <= t_max {
+                        (a, count) = (na, nc);
+                        break;
                     }
-                    for &i in ids[1..k].iter().rev() {
-                        stack.push((n.child[i], n.count[i], t[i]));
-                    }
-                    (a, count) = (n.child[ids[0]], n.count[ids[0]]);
-                    continue;
                 }
             }
-            loop {
-                let Some((na, nc, t)) = stack.pop() else {
-                    return;
-                };
-                if t <= t_max {
-                    (a, count) = (na, nc);
-                    break;
-                }
-            }
-        }
+        })
     }
 
     /// Any-hit traversal: stops as soon as `leaf(first, count)` returns
@@ -432,33 +410,34 @@ impl WideBvh {
         if self.root.is_leaf() {
             return leaf(self.root.a as usize, self.root.count as usize);
         }
-        let mut stack = Stack::new((0u32, 0u32));
-        let (mut a, mut count) = (0u32, 0u32);
-        loop {
-            if count > 0 {
-                if leaf(a as usize, count as usize) {
-                    return true;
-                }
-            } else {
-                let n = &self.nodes[a as usize];
-                let (mut mask, _) = n.hit(ray, t_max);
-                if mask != 0 {
-                    let i = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    while mask != 0 {
-                        let j = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        stack.push((n.child[j], n.count[j]));
+        with_stack(&ANY_STACK, |stack| {
+            let (mut a, mut count) = (0u32, 0u32);
+            loop {
+                if count > 0 {
+                    if leaf(a as usize, count as usize) {
+                        return true;
                     }
-                    (a, count) = (n.child[i], n.count[i]);
-                    continue;
+                } else {
+                    let n = &self.nodes[a as usize];
+                    let (mut mask, _) = n.hit(ray, t_max);
+                    if mask != 0 {
+                        let i = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        while mask != 0 {
+                            let j = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            stack.push((n.child[j], n.count[j]));
+                        }
+                        (a, count) = (n.child[i], n.count[i]);
+                        continue;
+                    }
                 }
+                let Some(next) = stack.pop() else {
+                    return false;
+                };
+                (a, count) = next;
             }
-            let Some(next) = stack.pop() else {
-                return false;
-            };
-            (a, count) = next;
-        }
+        })
     }
 }
 
@@ -621,20 +600,19 @@ mod tests {
         }
     }
 
-    /// A deep tree makes the traversal push more than [`STACK_INLINE`]
-    /// entries: nested boxes `[0, 1.2^i]³` (the SAH peels the largest off
+    /// A deep tree makes the traversal push many entries: nested boxes `[0, 1.2^i]³` (the SAH peels the largest off
     /// at every level, a chain down to the median levels), all entered by
     /// the ray, so each level pushes its siblings. Every primitive must
     /// still be visited once, by both traversals.
     #[test]
-    fn deep_trees_spill_the_stack_and_visit_everything() {
+    fn deep_trees_grow_the_stack_and_visit_everything() {
         let n = 400;
         let boxes: Vec<Aabb> = (0..n)
             .map(|i| Aabb::from_points(Vec3::ZERO, Vec3::splat(1.2f32.powi(i as i32 % 200))))
             .collect();
         let bin = Bvh::build(&boxes);
         let w = WideBvh::from_binary(&bin);
-        assert!(w.depth() > STACK_INLINE / 2, "depth {}", w.depth());
+        assert!(w.depth() > 16, "depth {}", w.depth());
         let ray = WideRay::new(Vec3::new(0.5, 0.5, -1.0), Vec3::Z);
         let mut seen = vec![0u32; n];
         w.traverse_closest(&ray, f32::INFINITY, |f, c, _| {
@@ -651,16 +629,19 @@ mod tests {
             false
         });
         assert!(seen.iter().all(|&k| k == 1));
-        // The stack itself, past its inline part and back.
-        let mut st = Stack::new(0usize);
-        for i in 0..3 * STACK_INLINE {
-            st.push(i);
-        }
-        assert!(!st.spill.is_empty());
-        for i in (0..3 * STACK_INLINE).rev() {
-            assert_eq!(st.pop(), Some(i));
-        }
-        assert_eq!(st.pop(), None);
+        // A traversal inside another's leaf callback (the thread's stack
+        // is taken) still visits everything, and so does the outer one.
+        let (mut outer, mut leaves, mut inner) = (0usize, 0usize, 0usize);
+        w.traverse_closest(&ray, f32::INFINITY, |_, c, _| {
+            outer += c;
+            leaves += 1;
+            w.traverse_any(&ray, f32::INFINITY, |_, c| {
+                inner += c;
+                false
+            });
+        });
+        assert_eq!(outer, n);
+        assert_eq!(inner, leaves * n);
     }
 
     #[test]

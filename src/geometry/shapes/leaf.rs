@@ -23,8 +23,12 @@ const _: () = assert!(LEAF_BLOCK == 4, "a block is one Vec4 lane per slot");
 #[derive(Clone, Copy, Debug)]
 pub(super) struct LeafBlock {
     /// World vertex `v` (0, 1, 2), axis `k` (x, y, z) of the triangles of
-    /// the four lanes: `p[3·v + k]`, lane `j` = slot `j`; NaN in lanes
-    /// that hold no triangle.
+    /// the four lanes: `p[3·v + k]`, lane `j` = slot `j` (finite: a
+    /// triangle with a non-finite vertex is dropped when its mesh is
+    /// added). A lane that holds no triangle has NaN in `p[0]`, and in
+    /// `p[1]` too when it is padding, +0 there when it holds another kind
+    /// of primitive: [`LeafBlock::lanes`] reads the kinds from these two
+    /// vectors.
     pub(super) p: [Vec4; 9],
     /// The primitive of each slot; [`PrimRef::PAD`] where the leaf has
     /// ended.
@@ -38,7 +42,9 @@ impl LeafBlock {
         let mut refs = [PrimRef::PAD; 4];
         for (j, &r) in slots.iter().enumerate() {
             refs[j] = r;
-            if r.is_triangle() {
+            if !r.is_triangle() {
+                p[1][j] = 0.0;
+            } else {
                 let (p0, p1, p2) = d.tri_vertices(r.index() as usize);
                 for (v, q) in [p0, p1, p2].into_iter().enumerate() {
                     for k in 0..3 {
@@ -54,12 +60,11 @@ impl LeafBlock {
     /// another kind of primitive (tested one by one).
     #[inline(always)]
     pub(super) fn lanes(&self) -> (u32, u32) {
-        let (mut tri, mut other) = (0, 0);
-        for (j, r) in self.refs.iter().enumerate() {
-            tri |= (r.is_triangle() as u32) << j;
-            other |= ((!r.is_triangle() && *r != PrimRef::PAD) as u32) << j;
-        }
-        (tri, other)
+        // Two compares of a vector with itself: false exactly in NaN lanes
+        // (see `p`), no per-slot loop over the references.
+        let tri = self.p[0].cmpeq(self.p[0]).bitmask();
+        let used = self.p[1].cmpeq(self.p[1]).bitmask();
+        (tri, used & !tri)
     }
 
     /// World vertices of the triangle in lane `j` (the floats stored).

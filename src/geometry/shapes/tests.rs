@@ -821,9 +821,19 @@ fn leaf_blocks_hold_each_primitive_once_with_its_vertices() {
                     let bits = |v: [Vec3; 3]| v.map(|p| p.to_array().map(f32::to_bits));
                     assert_eq!(bits(b.vertices(j)), bits([p0, p1, p2]), "case {case}");
                 } else {
-                    assert!(b.p.iter().all(|v| v[j].is_nan()), "case {case} block {bi}");
+                    // NaN but in `p[1]`, which marks a used lane (+0).
+                    assert_eq!(b.p[1][j].to_bits(), 0, "case {case} block {bi}");
+                    let mut nan = b.p.iter().enumerate().filter(|(i, _)| *i != 1);
+                    assert!(nan.all(|(_, v)| v[j].is_nan()), "case {case} block {bi}");
                 }
             }
+            // The lane masks read from the vertices are the references'.
+            let mask = |f: &dyn Fn(PrimRef) -> bool| {
+                (0..4).fold(0u32, |m, j| m | (f(b.refs[j]) as u32) << j)
+            };
+            let tri = mask(&|r| r.is_triangle());
+            let other = mask(&|r| !r.is_triangle() && r != PrimRef::PAD);
+            assert_eq!(b.lanes(), (tri, other), "case {case} block {bi}");
         }
         let st = s.stats();
         assert_eq!(
