@@ -357,10 +357,24 @@ impl WideBvh {
                             (a, count) = (n.child[first], n.count[first]);
                             continue;
                         }
-                        // Two to four children: sort by entry distance
+                        let t = tn.to_array();
+                        let rest = mask & (mask - 1);
+                        if rest & (rest - 1) == 0 {
+                            // Two children (the common case): go to the
+                            // nearer (the first on a tie), push the other.
+                            let second = rest.trailing_zeros() as usize;
+                            let (near, far) = if t[second] < t[first] {
+                                (second, first)
+                            } else {
+                                (first, second)
+                            };
+                            stack.push((n.child[far], n.count[far], t[far]));
+                            (a, count) = (n.child[near], n.count[near]);
+                            continue;
+                        }
+                        // Three or four children: sort by entry distance
                         // (insertion sort, ties in child order), push all but
                         // the nearest, farthest first.
-                        let t = tn.to_array();
                         let mut ids = [0usize; 4];
                         let mut k = 0;
                         let mut m = mask;

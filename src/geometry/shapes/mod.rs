@@ -456,17 +456,17 @@ impl PrimData {
     /// quads (triangles in parallel; `collect` keeps the order).
     fn prim_boxes(&self) -> Vec<BuildPrim> {
         let ok = |b: &Aabb| b.min.is_finite() && b.max.is_finite() && !b.is_empty();
-        // An indexed map collects in place in parallel (a filter would
+        // An indexed map extends in place in parallel (a filter would
         // gather per-thread pieces and copy them); the rare triangles
-        // without a finite box are dropped afterwards, order kept.
-        let mut v: Vec<BuildPrim> = (0..self.tris.len())
-            .into_par_iter()
-            .map(|i| {
-                let (p0, p1, p2) = self.tri_vertices(i);
-                let b = triangle::bounds([p0, p1, p2]);
-                BuildPrim::new(&b, PrimRef::new(PrimKind::Triangle, i).0)
-            })
-            .collect();
+        // without a finite box are dropped afterwards, order kept. The
+        // spheres and quads have their room already: a push past the
+        // capacity would reallocate the whole array (40 MB on the benchmark).
+        let mut v = Vec::with_capacity(self.tris.len() + self.spheres.len() + self.quads.len());
+        v.par_extend((0..self.tris.len()).into_par_iter().map(|i| {
+            let (p0, p1, p2) = self.tri_vertices(i);
+            let b = triangle::bounds([p0, p1, p2]);
+            BuildPrim::new(&b, PrimRef::new(PrimKind::Triangle, i).0)
+        }));
         if !v.par_iter().all(|p| ok(&p.aabb())) {
             v.retain(|p| ok(&p.aabb()));
         }
