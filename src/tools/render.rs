@@ -45,19 +45,28 @@ use crate::scene::Scene;
 use crate::scene::build::{FrameInfo, LoadedScene, Overrides};
 use std::fmt;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU32, Ordering};
 use std::time::Instant;
 
 /// Exit code of a render stopped by Ctrl-C (128 + SIGINT), whether it
 /// wrote the image so far (first Ctrl-C) or not (second).
 pub const EXIT_INTERRUPTED: u8 = 130;
 
+/// Where a render job is, for a second Ctrl-C ([`cancel_on_ctrl_c`]):
+/// rendering (0), writing its outputs (1) or done writing them (2).
+static OUTPUT_STATE: AtomicU8 = AtomicU8::new(0);
+const RENDERING: u8 = 0;
+const WRITING: u8 = 1;
+const WRITTEN: u8 = 2;
+
 /// Installs the Ctrl-C (SIGINT) handler of `dofray render` and returns the
 /// flag it raises: the first Ctrl-C sets it (the render stops after the
 /// samples in flight and writes what it has) and says so on standard
-/// error; a second exits at once with [`EXIT_INTERRUPTED`], writing
-/// nothing (an output being written is left as it was: its temporary
-/// file may remain).
+/// error. A second, while the render runs, exits at once with
+/// [`EXIT_INTERRUPTED`], writing nothing. Once the outputs are being
+/// written it lets them finish (each is written whole, and no temporary
+/// file is left behind), and once they are written it says so and exits
+/// at once: it never claims that nothing was written when an image was.
 pub fn cancel_on_ctrl_c() -> Result<&'static AtomicBool, Error> {
     static CANCEL: AtomicBool = AtomicBool::new(false);
     static PRESSES: AtomicU32 = AtomicU32::new(0);
@@ -67,9 +76,20 @@ pub fn cancel_on_ctrl_c() -> Result<&'static AtomicBool, Error> {
             eprintln!(
                 "\ninterrupted: finishing the samples in flight, then writing the image so far (Ctrl-C again to quit without writing)"
             );
-        } else {
-            eprintln!("\ninterrupted again: quitting without writing");
-            std::process::exit(i32::from(EXIT_INTERRUPTED));
+            return;
+        }
+        match OUTPUT_STATE.load(Ordering::SeqCst) {
+            RENDERING => {
+                eprintln!("\ninterrupted again: quitting without writing");
+                std::process::exit(i32::from(EXIT_INTERRUPTED));
+            }
+            WRITING => eprintln!(
+                "\ninterrupted again: the image is being written; quitting once it is complete"
+            ),
+            _ => {
+                eprintln!("\ninterrupted again: the image was already written; quitting");
+                std::process::exit(i32::from(EXIT_INTERRUPTED));
+            }
         }
     })
     .map_err(|e| Error::Signal(e.to_string()))?;
@@ -368,6 +388,7 @@ impl RenderJob {
         progress: Option<Progress>,
         cancel: Option<&AtomicBool>,
     ) -> Result<Run, Error> {
+        OUTPUT_STATE.store(RENDERING, Ordering::SeqCst);
         let mut p = match self.resume.take() {
             Some(state) => {
                 Progressive::resume(&self.scene, &self.settings, state).map_err(|e| match e {
@@ -429,6 +450,16 @@ impl RenderJob {
     /// first writes its resume file ([`resume_path`]); a complete one
     /// removes a resume file left by an earlier interruption.
     pub fn write(&self, run: Run) -> Result<Summary, Error> {
+        // A second Ctrl-C from here on lets the outputs finish (see
+        // `cancel_on_ctrl_c`).
+        OUTPUT_STATE.store(WRITING, Ordering::SeqCst);
+        let r = self.write_outputs(run);
+        let state = if r.is_ok() { WRITTEN } else { RENDERING };
+        OUTPUT_STATE.store(state, Ordering::SeqCst);
+        r
+    }
+
+    fn write_outputs(&self, run: Run) -> Result<Summary, Error> {
         let Run {
             rendered,
             interrupted,

@@ -363,31 +363,48 @@ fn stratified_resumes_to_its_planned_total_bit_for_bit() {
 
 #[test]
 fn second_ctrl_c_quits_at_once_without_writing() {
+    // The second Ctrl-C comes 20 ms after the first, which waits for the
+    // tile in flight. Two tiles of 256 pixels: by 3 s every pass takes each
+    // tile hundreds of samples per pixel, and passes double, so that tile
+    // lasts about a second; only when its end falls within those 20 ms is
+    // the image written first. Then the second Ctrl-C must say so and the
+    // image must be whole. The run is repeated (at most 4 times) until the
+    // quit without writing is seen; every run is checked either way.
     let d = util::temp_dir("finish-twice");
     let out = d.join("t.png");
-    let child = util::bin()
-        .args([
-            "render", "--demo", "--width", "32", "--height", "16", "--spp", "1048576", "-o",
-        ])
-        .arg(&out)
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Two tiles of 256 pixels: by now every pass takes each tile hundreds
-    // of samples per pixel (a tile's work, which the first Ctrl-C waits
-    // for, lasts far longer than the 20 ms to the second one). Passes
-    // double, so the wait makes the tile in flight long: at 1.5 s, with the
-    // faster render loop and other tests running beside it, the first
-    // Ctrl-C once finished and wrote within the 20 ms.
-    std::thread::sleep(Duration::from_millis(3000));
-    sigint(&child);
-    std::thread::sleep(Duration::from_millis(20));
-    sigint(&child);
-    let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), Some(130), "{}", util::stderr(&o));
-    assert!(util::stderr(&o).contains("without writing"));
-    assert!(!out.exists(), "nothing written");
-    assert!(!d.join("t.png.dofray-resume").exists());
+    for attempt in 0..4 {
+        let _ = std::fs::remove_file(&out);
+        let _ = std::fs::remove_file(d.join("t.png.dofray-resume"));
+        let child = util::bin()
+            .args([
+                "render", "--demo", "--width", "32", "--height", "16", "--spp", "1048576", "-o",
+            ])
+            .arg(&out)
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(3000));
+        sigint(&child);
+        std::thread::sleep(Duration::from_millis(20));
+        sigint(&child);
+        let o = child.wait_with_output().unwrap();
+        let err = util::stderr(&o);
+        assert_eq!(o.status.code(), Some(130), "{err}");
+        if err.contains("quitting without writing") {
+            assert!(!out.exists(), "nothing written");
+            assert!(!d.join("t.png.dofray-resume").exists());
+            return;
+        }
+        // The tile ended within the 20 ms: the image was written, whole.
+        assert!(
+            err.contains("the image was already written")
+                || err.contains("the image is being written"),
+            "attempt {attempt}: {err}"
+        );
+        let img = load_image(&out).unwrap();
+        assert_eq!((img.width, img.height), (32, 16));
+    }
+    panic!("the second Ctrl-C never came before the image was written");
 }
 
 #[test]
