@@ -50,11 +50,14 @@ use glam::{Vec3, Vec4};
 use std::cell::Cell;
 
 /// The traversal stack of a ray: a vector per thread and per traversal
-/// kind, reused by every ray, so a ray neither allocates nor clears
-/// stack memory (an inline array would be zeroed for every ray: 256–384
-/// bytes, about 4 % of a shadow ray's instructions). A traversal started
-/// inside another on the same thread (none is) would find an empty
-/// vector and grow its own: correct, only slower.
+/// kind, reused by every ray (it grows to the deepest traversal the
+/// thread has made, at most 3 entries per tree level), so a ray neither
+/// allocates nor clears stack memory. An array on the call stack would be
+/// zeroed for every ray: 256–384 bytes, 1.4 % of a shadow ray's
+/// instructions and 3.9 % of a camera ray's (callgrind,
+/// docs/benchmarks.md). A traversal started inside another on the same
+/// thread (none is) finds the vector taken and grows its own: correct,
+/// only slower.
 fn with_stack<T: 'static, R>(
     key: &'static std::thread::LocalKey<Cell<Vec<T>>>,
     f: impl FnOnce(&mut Vec<T>) -> R,
