@@ -78,6 +78,15 @@ thread_local! {
     static ANY_STACK: Cell<Vec<(u32, u32)>> = const { Cell::new(Vec::new()) };
 }
 
+/// The lowest set bit of a non-zero 4-lane mask, as a lane index: the
+/// `& 3` (no-op on such a mask) lets the compiler drop the bounds checks
+/// of the per-lane arrays it indexes.
+#[inline(always)]
+fn lane(mask: u32) -> usize {
+    debug_assert!(mask != 0 && mask < 16);
+    (mask.trailing_zeros() & 3) as usize
+}
+
 /// A 4-wide interior node: child boxes in SoA form and child links (see
 /// the module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -355,7 +364,7 @@ impl WideBvh {
                     let n = &self.nodes[a as usize];
                     let (mask, tn) = n.hit(ray, t_max);
                     if mask != 0 {
-                        let first = mask.trailing_zeros() as usize;
+                        let first = lane(mask);
                         if mask & (mask - 1) == 0 {
                             (a, count) = (n.child[first], n.count[first]);
                             continue;
@@ -365,7 +374,7 @@ impl WideBvh {
                         if rest & (rest - 1) == 0 {
                             // Two children (the common case): go to the
                             // nearer (the first on a tie), push the other.
-                            let second = rest.trailing_zeros() as usize;
+                            let second = lane(rest);
                             let (near, far) = if t[second] < t[first] {
                                 (second, first)
                             } else {
@@ -382,7 +391,7 @@ impl WideBvh {
                         let mut k = 0;
                         let mut m = mask;
                         while m != 0 {
-                            let i = m.trailing_zeros() as usize;
+                            let i = lane(m);
                             m &= m - 1;
                             let mut j = k;
                             while j > 0 && t[ids[j - 1]] > t[i] {
@@ -438,10 +447,10 @@ impl WideBvh {
                     let n = &self.nodes[a as usize];
                     let (mut mask, _) = n.hit(ray, t_max);
                     if mask != 0 {
-                        let i = mask.trailing_zeros() as usize;
+                        let i = lane(mask);
                         mask &= mask - 1;
                         while mask != 0 {
-                            let j = mask.trailing_zeros() as usize;
+                            let j = lane(mask);
                             mask &= mask - 1;
                             stack.push((n.child[j], n.count[j]));
                         }
