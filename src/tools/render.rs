@@ -86,6 +86,7 @@ pub fn cancel_on_ctrl_c() -> Result<&'static AtomicBool, Error> {
             WRITING => eprintln!(
                 "\ninterrupted again: the image is being written; quitting once it is complete"
             ),
+            // WRITTEN (the only other value stored).
             _ => {
                 eprintln!("\ninterrupted again: the image was already written; quitting");
                 std::process::exit(i32::from(EXIT_INTERRUPTED));

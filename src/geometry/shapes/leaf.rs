@@ -42,15 +42,16 @@ impl LeafBlock {
         let mut refs = [PrimRef::PAD; 4];
         for (j, &r) in slots.iter().enumerate() {
             refs[j] = r;
-            if !r.is_triangle() {
-                p[1][j] = 0.0;
-            } else {
+            if r.is_triangle() {
                 let (p0, p1, p2) = d.tri_vertices(r.index() as usize);
                 for (v, q) in [p0, p1, p2].into_iter().enumerate() {
                     for k in 0..3 {
                         p[3 * v + k][j] = q[k];
                     }
                 }
+            } else {
+                // A used lane of another kind (see `p`).
+                p[1][j] = 0.0;
             }
         }
         LeafBlock { p, refs }
