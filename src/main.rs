@@ -514,6 +514,10 @@ fn cmd_render_still(args: RenderArgs) -> Result<bool, Error> {
     } else if !args.quiet {
         println!("{summary}");
     }
+    // The process ends here and the OS takes its memory back at once:
+    // freeing the scene piece by piece first is wasted time (8 ms for
+    // the bench scene's 100 MB, docs/benchmarks.md).
+    std::mem::forget(job);
     Ok(interrupted)
 }
 

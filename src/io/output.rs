@@ -10,6 +10,7 @@ use super::image::{Format, OutputImage};
 use crate::camera::Camera;
 use crate::render::{Rendered, Settings};
 use crate::sampling::sampler::SamplerKind;
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// Checks, before a long render, that `path` has a supported extension,
@@ -73,29 +74,33 @@ pub fn sidecar_path(output: &Path) -> PathBuf {
 /// metadata: `dofray:exposure_ev`, `dofray:tonemap`. Linear files (EXR,
 /// PFM, the sidecar) keep the linear values untouched.
 pub fn output_files(output: &Path, image: OutputImage, view: View) -> Vec<(PathBuf, OutputImage)> {
-    let mut main = if image.layers.is_empty() || !needs_sidecar(output) {
-        image.clone()
-    } else {
-        OutputImage {
+    let sidecar = !image.layers.is_empty() && needs_sidecar(output);
+    let (mut main, image) = if sidecar {
+        let main = OutputImage {
             rgb: image.rgb.clone(),
             layers: Vec::new(),
             metadata: image.metadata.clone(),
-        }
+        };
+        (main, Some(image))
+    } else {
+        (image, None)
     };
     let linear = Format::from_path(output).is_none_or(Format::is_linear);
     if !linear {
-        for p in &mut main.rgb.pixels {
-            *p = view.display(*p);
-        }
+        // Per pixel, so the same whatever the threads.
+        main.rgb
+            .pixels
+            .par_iter_mut()
+            .for_each(|p| *p = view.display(*p));
         main.metadata
             .push(("dofray:exposure_ev".into(), view.exposure_ev.to_string()));
         main.metadata
             .push(("dofray:tonemap".into(), view.tonemap.name().into()));
     }
-    if image.layers.is_empty() || !needs_sidecar(output) {
-        return vec![(output.to_path_buf(), main)];
+    match image {
+        Some(image) => vec![(output.to_path_buf(), main), (sidecar_path(output), image)],
+        None => vec![(output.to_path_buf(), main)],
     }
-    vec![(output.to_path_buf(), main), (sidecar_path(output), image)]
 }
 
 /// Metadata of a render, in this order: the camera's

@@ -450,6 +450,22 @@ pub struct RenderState {
     pub rounds_done: u32,
 }
 
+impl RenderState {
+    /// True when no pass has added to it: every pixel as a fresh render
+    /// starts (rounds done 0, all sums zero).
+    fn is_fresh(&self) -> bool {
+        let fresh = PixelAcc::default();
+        self.rounds_done == 0 && self.beauty.iter().chain(&self.focus).all(|p| *p == fresh)
+    }
+
+    /// Back to the fresh state ([`RenderState::is_fresh`]), sizes kept.
+    fn clear(&mut self) {
+        self.beauty.fill(PixelAcc::default());
+        self.focus.fill(PixelAcc::default());
+        self.rounds_done = 0;
+    }
+}
+
 /// Why a [`RenderState`] cannot continue a render of these settings.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]
 pub enum StateError {
@@ -627,8 +643,11 @@ impl<'s> Progressive<'s> {
         let mut outcome = Advance::Done;
         for (round, round_target) in rounds {
             // A cancelled pass is dropped: the state it started from is
-            // kept aside (one more copy of the sums, its buffers reused).
-            if cancel.is_some() && restorable {
+            // kept aside (one more copy of the sums, its buffers reused),
+            // or, when it is a fresh one, restored by clearing (no copy:
+            // 15 MB of writes saved before a 640×360 render's first pass).
+            let restore_by_clearing = restorable && self.state.is_fresh();
+            if cancel.is_some() && restorable && !restore_by_clearing {
                 match &mut self.backup {
                     Some(b) => b.clone_from(&self.state),
                     None => self.backup = Some(self.state.clone()),
@@ -656,7 +675,9 @@ impl<'s> Progressive<'s> {
                 Some(beauty + focus)
             });
             let Some(rays) = rays else {
-                if restorable {
+                if restore_by_clearing {
+                    self.state.clear();
+                } else if restorable {
                     std::mem::swap(
                         &mut self.state,
                         self.backup

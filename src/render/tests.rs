@@ -132,6 +132,43 @@ fn a_cancelled_pass_leaves_the_last_whole_one() {
 }
 
 #[test]
+fn a_pass_cancelled_part_way_leaves_the_state_it_started_from() {
+    // Cancelled after its first tile (from the progress callback): the
+    // tiles done are undone, whether the pass started from a fresh state
+    // (restored by clearing, no copy) or from one with samples (restored
+    // from the copy).
+    let l = split_plain("sobol", 8);
+    let fresh = Progressive::new(&l.scene, &l.settings)
+        .unwrap()
+        .state()
+        .clone();
+    let cancel = AtomicBool::new(false);
+    let stop_after_a_tile = |done: u64, _: u64| {
+        if done > 0 {
+            cancel.store(true, Ordering::Relaxed);
+        }
+    };
+    let mut p = Progressive::new(&l.scene, &l.settings).unwrap();
+    let r = p.advance(2, Some(&cancel), Some(&stop_after_a_tile));
+    assert_eq!(r, Advance::Cancelled);
+    // (`assert!`: a failure would print every pixel.)
+    assert!(p.state() == &fresh, "a cancelled first pass left samples");
+    assert_eq!(p.spp(), 0);
+    // The render goes on from there as if nothing had happened.
+    cancel.store(false, Ordering::Relaxed);
+    assert_eq!(p.advance(2, Some(&cancel), None), Advance::Done);
+    let before = p.state().clone();
+    assert!(before.beauty.iter().all(|a| a.n == 2));
+    let r = p.advance(8, Some(&cancel), Some(&stop_after_a_tile));
+    assert_eq!(r, Advance::Cancelled);
+    assert!(p.state() == &before, "a cancelled second pass left samples");
+    cancel.store(false, Ordering::Relaxed);
+    assert_eq!(p.advance(8, Some(&cancel), None), Advance::Done);
+    let batch = render(&l.scene, &l.settings, None).unwrap();
+    assert_eq!(p.image().pixels, batch.pixels);
+}
+
+#[test]
 fn a_render_advanced_or_dropped_is_the_batch_render_or_gone() {
     let l = split_plain("sobol", 8);
     let go = AtomicBool::new(false);

@@ -8,6 +8,7 @@ use crate::io::ImageError;
 use crate::io::atomic::{PendingFile, write_atomic, write_pending};
 use crate::io::error::write_err;
 use glam::Vec3;
+use rayon::prelude::*;
 use std::fs::File;
 use std::io::{BufWriter, Cursor};
 use std::path::Path;
@@ -127,12 +128,13 @@ pub(super) fn decode(bytes: &[u8]) -> Result<RgbImage, String> {
 /// not Latin-1); layers are ignored.
 pub(super) fn write(path: &Path, image: &OutputImage) -> Result<PendingFile, ImageError> {
     let texts = png_text_chunks(&image.metadata).map_err(|m| write_err(path, m))?;
-    let data: Vec<u8> = image
-        .rgb
-        .pixels
-        .iter()
-        .flat_map(|p| [encode_srgb8(p.x), encode_srgb8(p.y), encode_srgb8(p.z)])
-        .collect();
+    // Per pixel, so the same whatever the threads.
+    let mut data = vec![0u8; 3 * image.rgb.pixels.len()];
+    data.par_chunks_mut(3)
+        .zip(image.rgb.pixels.par_iter())
+        .for_each(|(d, p)| {
+            d.copy_from_slice(&[encode_srgb8(p.x), encode_srgb8(p.y), encode_srgb8(p.z)])
+        });
     write_pending(path, |w| {
         write_png(w, image.rgb.width, image.rgb.height, &data, &texts)
     })
