@@ -120,7 +120,7 @@ pub fn trace(
     // Number of path segments up to the current vertex.
     let mut depth = 1i32;
     let mut rays = 0u32;
-    let sees_emitters = scene_has_emitters(scene);
+    let sees_emitters = scene.has_emitters;
     loop {
         rays += 1;
         let Some(hit) = scene.primitives.intersect(&ray, f32::INFINITY) else {
@@ -189,12 +189,14 @@ pub fn trace(
         }
 
         // A fixed number of dimensions per bounce keeps the sample
-        // dimensions aligned across paths (good for low-discrepancy sets).
+        // dimensions aligned across paths (good for low-discrepancy sets):
+        // light selection, light point, then (below) lobe, BSDF direction,
+        // Russian roulette. Nothing else draws in between, so those three
+        // are drawn only when the path goes on: a value is a function of
+        // the pixel, the sample index and its dimension alone, so the
+        // image is the same.
         let u_select = s.get_1d();
         let u_light = s.get_2d();
-        let u_lobe = s.get_1d();
-        let u_bsdf = s.get_2d();
-        let u_rr = s.get_1d();
 
         let frame = crate::geometry::Frame::from_normal(ns);
         let wo_local = frame.to_local(wo);
@@ -216,6 +218,9 @@ pub fn trace(
         if max_depth >= 0 && depth + 1 >= max_depth && !sees_emitters {
             break;
         }
+        let u_lobe = s.get_1d();
+        let u_bsdf = s.get_2d();
+        let u_rr = s.get_1d();
         let Some(bs) = bsdf.sample(wo_local, u_lobe, u_bsdf) else {
             break;
         };
@@ -769,17 +774,6 @@ fn sample_sphere_cone(
         shadow,
         shadow_t,
     })
-}
-
-/// True if a ray can pick up emission: an environment light or an
-/// emissive material (a handful of materials: cheap per sample).
-#[inline]
-fn scene_has_emitters(scene: &Scene) -> bool {
-    scene.environment.is_some()
-        || scene
-            .materials
-            .iter()
-            .any(|m| m.emission(|_| Vec3::ONE).is_some())
 }
 
 /// Picks a light by power and samples it from the point `p` with (oriented)

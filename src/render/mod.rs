@@ -433,6 +433,10 @@ pub struct Progressive<'s> {
     /// The state a cancellable pass started from, restored if it is
     /// cancelled; kept between passes so that its memory is reused.
     backup: Option<RenderState>,
+    /// True while the state is the all-zero one [`Progressive::new`] made
+    /// (no pass has finished; a cancelled one is undone): a cancelled
+    /// pass is then undone by clearing, with no copy kept.
+    fresh: bool,
     rays: u64,
     /// Wall-clock seconds spent in passes and AOV tracing.
     seconds: f64,
@@ -451,14 +455,8 @@ pub struct RenderState {
 }
 
 impl RenderState {
-    /// True when no pass has added to it: every pixel as a fresh render
-    /// starts (rounds done 0, all sums zero).
-    fn is_fresh(&self) -> bool {
-        let fresh = PixelAcc::default();
-        self.rounds_done == 0 && self.beauty.iter().chain(&self.focus).all(|p| *p == fresh)
-    }
-
-    /// Back to the fresh state ([`RenderState::is_fresh`]), sizes kept.
+    /// Back to the state of a render with no samples (every pixel
+    /// [`PixelAcc::default`], no round done), sizes kept.
     fn clear(&mut self) {
         self.beauty.fill(PixelAcc::default());
         self.focus.fill(PixelAcc::default());
@@ -495,7 +493,7 @@ impl<'s> Progressive<'s> {
             },
             rounds_done: 0,
         };
-        Self::resume(scene, settings, state).map_err(|e| match e {
+        Self::with_state(scene, settings, state, true).map_err(|e| match e {
             ResumeError::Render(e) => e,
             ResumeError::State(e) => unreachable!("a fresh state fits its settings: {e}"),
         })
@@ -507,6 +505,17 @@ impl<'s> Progressive<'s> {
         scene: &'s Scene,
         settings: &Settings,
         state: RenderState,
+    ) -> Result<Self, ResumeError> {
+        Self::with_state(scene, settings, state, false)
+    }
+
+    /// [`Progressive::resume`]; `fresh`: `state` is the all-zero one of
+    /// [`Progressive::new`].
+    fn with_state(
+        scene: &'s Scene,
+        settings: &Settings,
+        state: RenderState,
+        fresh: bool,
     ) -> Result<Self, ResumeError> {
         let region = settings.render_window();
         let (w, h) = (region.width(), region.height());
@@ -553,6 +562,7 @@ impl<'s> Progressive<'s> {
             geometric: None,
             lens_choices: None,
             backup: None,
+            fresh,
             rays: 0,
             seconds: 0.0,
         })
@@ -646,7 +656,7 @@ impl<'s> Progressive<'s> {
             // kept aside (one more copy of the sums, its buffers reused),
             // or, when it is a fresh one, restored by clearing (no copy:
             // 15 MB of writes saved before a 640×360 render's first pass).
-            let restore_by_clearing = restorable && self.state.is_fresh();
+            let restore_by_clearing = restorable && self.fresh;
             if cancel.is_some() && restorable && !restore_by_clearing {
                 match &mut self.backup {
                     Some(b) => b.clone_from(&self.state),
@@ -690,6 +700,7 @@ impl<'s> Progressive<'s> {
             };
             self.rays += rays;
             self.state.rounds_done = round as u32 + 1;
+            self.fresh = false;
         }
         self.seconds += start.elapsed().as_secs_f64();
         outcome

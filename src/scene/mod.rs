@@ -87,6 +87,10 @@ pub struct Scene {
     pub lens_select_auto: Option<Distribution1D>,
     /// Index of the environment light, if any.
     pub environment: Option<u32>,
+    /// True if a ray can pick up emission: an environment light or an
+    /// emissive material (without, the integrator traces no ray from a
+    /// path's last vertex). Read per sample, so computed once here.
+    pub has_emitters: bool,
     /// Centre and radius of the scene's bounding sphere, world units.
     pub world_center: Vec3,
     pub world_radius: f32,
@@ -155,6 +159,10 @@ impl Scene {
             .iter()
             .position(|l| matches!(l, Light::Environment(_)))
             .map(|i| i as u32);
+        let has_emitters = environment.is_some()
+            || materials
+                .iter()
+                .any(|m| m.emission(|_| Vec3::ONE).is_some());
         let mut scene = Self {
             camera,
             primitives,
@@ -169,6 +177,7 @@ impl Scene {
             lens_select: None,
             lens_select_auto: None,
             environment,
+            has_emitters,
             world_center,
             world_radius,
         };
