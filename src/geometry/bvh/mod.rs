@@ -123,6 +123,11 @@ const BIN_CHUNK: usize = 1 << 14;
 /// Depth from which only median splits are made (bounds the tree depth to
 /// `MEDIAN_DEPTH + 30` for at most 2³⁰ primitives).
 pub const MEDIAN_DEPTH: u32 = 32;
+/// Bound on the depth of the tree (binary levels below the root, hence
+/// wide ones too): the median splits below [`MEDIAN_DEPTH`] halve a node,
+/// and a scene holds fewer than 2³² primitives ([`crate::geometry::shapes`]:
+/// 2³⁰ of each kind).
+pub const MAX_TREE_DEPTH: u32 = MEDIAN_DEPTH + 32;
 /// Cost of visiting a binary interior node (two box tests; half of a
 /// 4-wide node's visit) relative to testing one leaf block of up to
 /// [`LEAF_BLOCK`] primitives, in the SAH: `C = C_TRAV·A(N) + A(L)·B(w_L)
@@ -979,7 +984,7 @@ mod tests {
         let boxes = vec![Aabb::from_points(Vec3::ZERO, Vec3::ONE); 5000];
         let bvh = Bvh::build(&boxes);
         assert_eq!(check(&bvh, &boxes, &bvh.root), 5000);
-        assert!(bvh.depth() < (MEDIAN_DEPTH + 30) as usize);
+        assert!(bvh.depth() <= MAX_TREE_DEPTH as usize);
     }
 
     #[test]

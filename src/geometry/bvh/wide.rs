@@ -47,36 +47,22 @@
 use super::{Bvh, BvhNode};
 use crate::geometry::Aabb;
 use glam::{Vec3, Vec4};
-use std::cell::Cell;
 
-/// The traversal stack of a ray: a vector per thread and per traversal
-/// kind, reused by every ray (it grows to the deepest traversal the
-/// thread has made, at most 3 entries per tree level), so a ray neither
-/// allocates nor clears stack memory. An array on the call stack would be
-/// zeroed for every ray: 256–384 bytes, 1.4 % of a shadow ray's
-/// instructions and 3.9 % of a camera ray's (callgrind,
-/// docs/benchmarks.md). A traversal started inside another on the same
-/// thread (none is) finds the vector taken and grows its own: correct,
-/// only slower.
-fn with_stack<T: 'static, R>(
-    key: &'static std::thread::LocalKey<Cell<Vec<T>>>,
-    f: impl FnOnce(&mut Vec<T>) -> R,
-) -> R {
-    key.with(|cell| {
-        let mut stack = cell.take();
-        stack.clear();
-        let r = f(&mut stack);
-        cell.set(stack);
-        r
-    })
-}
+/// The most entries a traversal stack holds: a wide node pushes at most
+/// three of its children, and the tree is at most
+/// [`super::MAX_TREE_DEPTH`] nodes deep (each wide level is at least
+/// one binary level).
+const STACK_CAPACITY: usize = 3 * super::MAX_TREE_DEPTH as usize + 1;
 
-thread_local! {
-    /// [`WideBvh::traverse_closest`]'s stack: (child, count, entry distance).
-    static CLOSEST_STACK: Cell<Vec<(u32, u32, f32)>> = const { Cell::new(Vec::new()) };
-    /// [`WideBvh::traverse_any`]'s stack: (child, count).
-    static ANY_STACK: Cell<Vec<(u32, u32)>> = const { Cell::new(Vec::new()) };
-}
+/// The traversal stack of a ray, on the call stack and never initialised
+/// (`ArrayVec`: a length and uninitialised slots), so a ray neither
+/// allocates, clears stack memory nor reaches thread-local storage. A
+/// zeroed array cost 1.4 % of a shadow ray's instructions and 3.9 % of a
+/// camera ray's; the reused vector per thread that replaced it cost 6 %
+/// and 9 % in its thread-local access and moves (callgrind,
+/// docs/benchmarks.md). [`STACK_CAPACITY`] bounds it, so a push cannot
+/// overflow.
+type Stack<T> = arrayvec::ArrayVec<T, STACK_CAPACITY>;
 
 /// The lowest set bit of a non-zero 4-lane mask, as a lane index: the
 /// `& 3` (no-op on such a mask) lets the compiler drop the bounds checks
@@ -355,7 +341,8 @@ impl WideBvh {
             leaf(self.root.a as usize, self.root.count as usize, &mut t_max);
             return;
         }
-        with_stack(&CLOSEST_STACK, |stack| {
+        {
+            let mut stack: Stack<(u32, u32, f32)> = Stack::new();
             let (mut a, mut count) = (0u32, 0u32);
             loop {
                 if count > 0 {
@@ -418,7 +405,7 @@ impl WideBvh {
                     }
                 }
             }
-        })
+        }
     }
 
     /// Any-hit traversal: stops as soon as `leaf(first, count)` returns
@@ -436,7 +423,8 @@ impl WideBvh {
         if self.root.is_leaf() {
             return leaf(self.root.a as usize, self.root.count as usize);
         }
-        with_stack(&ANY_STACK, |stack| {
+        {
+            let mut stack: Stack<(u32, u32)> = Stack::new();
             let (mut a, mut count) = (0u32, 0u32);
             loop {
                 if count > 0 {
@@ -463,7 +451,7 @@ impl WideBvh {
                 };
                 (a, count) = next;
             }
-        })
+        }
     }
 }
 
@@ -626,19 +614,26 @@ mod tests {
         }
     }
 
-    /// A deep tree makes the traversal push many entries: nested boxes `[0, 1.2^i]³` (the SAH peels the largest off
-    /// at every level, a chain down to the median levels), all entered by
-    /// the ray, so each level pushes its siblings. Every primitive must
-    /// still be visited once, by both traversals.
+    /// A deep tree makes the traversal push many entries: nested boxes
+    /// `[0, 1.2^i]³` (the SAH peels the largest off at every
+    /// level, a chain down to the median levels below
+    /// [`super::super::MEDIAN_DEPTH`]), all entered by the ray, so each
+    /// level pushes its siblings. The tree stays within
+    /// [`super::super::MAX_TREE_DEPTH`] (which sizes the stack), and every
+    /// primitive is visited once, by both traversals.
     #[test]
-    fn deep_trees_grow_the_stack_and_visit_everything() {
-        let n = 400;
+    fn deep_trees_fit_the_stack_and_visit_everything() {
+        let n = 450;
         let boxes: Vec<Aabb> = (0..n)
-            .map(|i| Aabb::from_points(Vec3::ZERO, Vec3::splat(1.2f32.powi(i as i32 % 200))))
+            .map(|i| Aabb::from_points(Vec3::ZERO, Vec3::splat(1.2f32.powi(i as i32))))
             .collect();
         let bin = Bvh::build(&boxes);
         let w = WideBvh::from_binary(&bin);
-        assert!(w.depth() > 16, "depth {}", w.depth());
+        // Past the SAH levels into the median ones.
+        let median = super::super::MEDIAN_DEPTH as usize;
+        assert!(bin.depth() > median, "depth {}", bin.depth());
+        assert!(w.depth() > 12, "depth {}", w.depth());
+        assert!(w.depth() <= super::super::MAX_TREE_DEPTH as usize);
         let ray = WideRay::new(Vec3::new(0.5, 0.5, -1.0), Vec3::Z);
         let mut seen = vec![0u32; n];
         w.traverse_closest(&ray, f32::INFINITY, |f, c, _| {
@@ -655,8 +650,8 @@ mod tests {
             false
         });
         assert!(seen.iter().all(|&k| k == 1));
-        // A traversal inside another's leaf callback (the thread's stack
-        // is taken) still visits everything, and so does the outer one.
+        // A traversal inside another's leaf callback (each has its own
+        // stack) still visits everything, and so does the outer one.
         let (mut outer, mut leaves, mut inner) = (0usize, 0usize, 0usize);
         w.traverse_closest(&ray, f32::INFINITY, |_, c, _| {
             outer += c;
