@@ -72,7 +72,7 @@ pub(super) struct PassCtx<'a> {
     /// Sample count each active pixel is brought to.
     pub(super) target: u32,
     pub(super) ticker: &'a Ticker<'a>,
-    /// Read between tiles ([`Progressive::advance`]).
+    /// Read between tiles ([`super::Progressive::advance`]).
     pub(super) cancel: Option<&'a AtomicBool>,
 }
 
