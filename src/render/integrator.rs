@@ -99,7 +99,7 @@ pub struct LensMis<'a> {
 /// ([`Material::bsdf`]), next-event estimation (`next_event`), then the
 /// BSDF-sampled continuation with Russian roulette.
 ///
-/// Over 100 lines on purpose: this is the hot loop, kept as one function
+/// Over 100 lines on purpose: the hot loop, kept as one function
 /// so the path state (`beta`, `radiance`, the MIS state) stays in
 /// registers across bounces; the steps it calls are `#[inline]`.
 pub fn trace(
@@ -190,11 +190,9 @@ pub fn trace(
 
         // A fixed number of dimensions per bounce keeps the sample
         // dimensions aligned across paths (good for low-discrepancy sets):
-        // light selection, light point, then (below) lobe, BSDF direction,
-        // Russian roulette. Nothing else draws in between, so those three
-        // are drawn only when the path goes on: a value is a function of
-        // the pixel, the sample index and its dimension alone, so the
-        // image is the same.
+        // light selection and point here; lobe, direction and roulette
+        // below, only if the path goes on (a value depends on its
+        // dimension alone).
         let u_select = s.get_1d();
         let u_light = s.get_2d();
 
