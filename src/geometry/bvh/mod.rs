@@ -135,6 +135,15 @@ pub const MAX_TREE_DEPTH: u32 = MEDIAN_DEPTH + 32;
 /// summed weights ([`PrimRef::with_weight`]).
 pub const C_TRAV: f32 = 1.0;
 
+/// The lowest set bit of a non-zero 4-lane mask, as a lane index: the
+/// `& 3` (no-op on such a mask) lets the compiler drop the bounds checks
+/// of the per-lane arrays it indexes (child slots, leaf block lanes).
+#[inline(always)]
+pub(crate) fn lane(mask: u32) -> usize {
+    debug_assert!(mask != 0 && mask < 16);
+    (mask.trailing_zeros() & 3) as usize
+}
+
 /// `⌈n / LEAF_BLOCK⌉`: the leaf blocks `n` lanes fill, the SAH's
 /// intersection cost of a leaf of weight `n` (its primitive count when
 /// all are tested in blocks; the reported SAH costs count every

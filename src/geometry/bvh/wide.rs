@@ -44,7 +44,7 @@
 //! popped beyond the closest hit so far). Any hit: no sorting, the first
 //! leaf that reports a hit ends the traversal.
 
-use super::{Bvh, BvhNode};
+use super::{Bvh, BvhNode, lane};
 use crate::geometry::Aabb;
 use glam::{Vec3, Vec4};
 
@@ -63,15 +63,6 @@ const STACK_CAPACITY: usize = 3 * super::MAX_TREE_DEPTH as usize + 1;
 /// docs/benchmarks.md). [`STACK_CAPACITY`] bounds it, so a push cannot
 /// overflow.
 type Stack<T> = arrayvec::ArrayVec<T, STACK_CAPACITY>;
-
-/// The lowest set bit of a non-zero 4-lane mask, as a lane index: the
-/// `& 3` (no-op on such a mask) lets the compiler drop the bounds checks
-/// of the per-lane arrays it indexes.
-#[inline(always)]
-fn lane(mask: u32) -> usize {
-    debug_assert!(mask != 0 && mask < 16);
-    (mask.trailing_zeros() & 3) as usize
-}
 
 /// A 4-wide interior node: child boxes in SoA form and child links (see
 /// the module docs).
@@ -341,68 +332,66 @@ impl WideBvh {
             leaf(self.root.a as usize, self.root.count as usize, &mut t_max);
             return;
         }
-        {
-            let mut stack: Stack<(u32, u32, f32)> = Stack::new();
-            let (mut a, mut count) = (0u32, 0u32);
-            loop {
-                if count > 0 {
-                    leaf(a as usize, count as usize, &mut t_max);
-                } else {
-                    let n = &self.nodes[a as usize];
-                    let (mask, tn) = n.hit(ray, t_max);
-                    if mask != 0 {
-                        let first = lane(mask);
-                        if mask & (mask - 1) == 0 {
-                            (a, count) = (n.child[first], n.count[first]);
-                            continue;
-                        }
-                        let t = tn.to_array();
-                        let rest = mask & (mask - 1);
-                        if rest & (rest - 1) == 0 {
-                            // Two children (the common case): go to the
-                            // nearer (the first on a tie), push the other.
-                            let second = lane(rest);
-                            let (near, far) = if t[second] < t[first] {
-                                (second, first)
-                            } else {
-                                (first, second)
-                            };
-                            stack.push((n.child[far], n.count[far], t[far]));
-                            (a, count) = (n.child[near], n.count[near]);
-                            continue;
-                        }
-                        // Three or four children: sort by entry distance
-                        // (insertion sort, ties in child order), push all but
-                        // the nearest, farthest first.
-                        let mut ids = [0usize; 4];
-                        let mut k = 0;
-                        let mut m = mask;
-                        while m != 0 {
-                            let i = lane(m);
-                            m &= m - 1;
-                            let mut j = k;
-                            while j > 0 && t[ids[j - 1]] > t[i] {
-                                ids[j] = ids[j - 1];
-                                j -= 1;
-                            }
-                            ids[j] = i;
-                            k += 1;
-                        }
-                        for &i in ids[1..k].iter().rev() {
-                            stack.push((n.child[i], n.count[i], t[i]));
-                        }
-                        (a, count) = (n.child[ids[0]], n.count[ids[0]]);
+        let mut stack: Stack<(u32, u32, f32)> = Stack::new();
+        let (mut a, mut count) = (0u32, 0u32);
+        loop {
+            if count > 0 {
+                leaf(a as usize, count as usize, &mut t_max);
+            } else {
+                let n = &self.nodes[a as usize];
+                let (mask, tn) = n.hit(ray, t_max);
+                if mask != 0 {
+                    let first = lane(mask);
+                    if mask & (mask - 1) == 0 {
+                        (a, count) = (n.child[first], n.count[first]);
                         continue;
                     }
-                }
-                loop {
-                    let Some((na, nc, t)) = stack.pop() else {
-                        return;
-                    };
-                    if t <= t_max {
-                        (a, count) = (na, nc);
-                        break;
+                    let t = tn.to_array();
+                    let rest = mask & (mask - 1);
+                    if rest & (rest - 1) == 0 {
+                        // Two children (the common case): go to the
+                        // nearer (the first on a tie), push the other.
+                        let second = lane(rest);
+                        let (near, far) = if t[second] < t[first] {
+                            (second, first)
+                        } else {
+                            (first, second)
+                        };
+                        stack.push((n.child[far], n.count[far], t[far]));
+                        (a, count) = (n.child[near], n.count[near]);
+                        continue;
                     }
+                    // Three or four children: sort by entry distance
+                    // (insertion sort, ties in child order), push all but
+                    // the nearest, farthest first.
+                    let mut ids = [0usize; 4];
+                    let mut k = 0;
+                    let mut m = mask;
+                    while m != 0 {
+                        let i = lane(m);
+                        m &= m - 1;
+                        let mut j = k;
+                        while j > 0 && t[ids[j - 1]] > t[i] {
+                            ids[j] = ids[j - 1];
+                            j -= 1;
+                        }
+                        ids[j] = i;
+                        k += 1;
+                    }
+                    for &i in ids[1..k].iter().rev() {
+                        stack.push((n.child[i], n.count[i], t[i]));
+                    }
+                    (a, count) = (n.child[ids[0]], n.count[ids[0]]);
+                    continue;
+                }
+            }
+            loop {
+                let Some((na, nc, t)) = stack.pop() else {
+                    return;
+                };
+                if t <= t_max {
+                    (a, count) = (na, nc);
+                    break;
                 }
             }
         }
@@ -423,34 +412,32 @@ impl WideBvh {
         if self.root.is_leaf() {
             return leaf(self.root.a as usize, self.root.count as usize);
         }
-        {
-            let mut stack: Stack<(u32, u32)> = Stack::new();
-            let (mut a, mut count) = (0u32, 0u32);
-            loop {
-                if count > 0 {
-                    if leaf(a as usize, count as usize) {
-                        return true;
-                    }
-                } else {
-                    let n = &self.nodes[a as usize];
-                    let (mut mask, _) = n.hit(ray, t_max);
-                    if mask != 0 {
-                        let i = lane(mask);
-                        mask &= mask - 1;
-                        while mask != 0 {
-                            let j = lane(mask);
-                            mask &= mask - 1;
-                            stack.push((n.child[j], n.count[j]));
-                        }
-                        (a, count) = (n.child[i], n.count[i]);
-                        continue;
-                    }
+        let mut stack: Stack<(u32, u32)> = Stack::new();
+        let (mut a, mut count) = (0u32, 0u32);
+        loop {
+            if count > 0 {
+                if leaf(a as usize, count as usize) {
+                    return true;
                 }
-                let Some(next) = stack.pop() else {
-                    return false;
-                };
-                (a, count) = next;
+            } else {
+                let n = &self.nodes[a as usize];
+                let (mut mask, _) = n.hit(ray, t_max);
+                if mask != 0 {
+                    let i = lane(mask);
+                    mask &= mask - 1;
+                    while mask != 0 {
+                        let j = lane(mask);
+                        mask &= mask - 1;
+                        stack.push((n.child[j], n.count[j]));
+                    }
+                    (a, count) = (n.child[i], n.count[i]);
+                    continue;
+                }
             }
+            let Some(next) = stack.pop() else {
+                return false;
+            };
+            (a, count) = next;
         }
     }
 }

@@ -637,7 +637,7 @@ impl Primitives {
             let h = triangle::intersect4(tr, &b.p, tri, *tm);
             let mut todo = h.mask | other;
             while todo != 0 {
-                let j = (todo.trailing_zeros() & 3) as usize;
+                let j = bvh::lane(todo);
                 todo &= todo - 1;
                 let hit = if h.mask >> j & 1 == 1 {
                     Some((h.t[j], h.b1[j], h.b2[j])).filter(|x| x.0 < *tm)
@@ -668,7 +668,7 @@ impl Primitives {
                 return true;
             }
             while other != 0 {
-                let j = (other.trailing_zeros() & 3) as usize;
+                let j = bvh::lane(other);
                 other &= other - 1;
                 if self.test_prim(b.refs[j], ray, tr, t_max).is_some() {
                     return true;
