@@ -44,7 +44,30 @@ for s in rack-focus aperture-ramp dolly-zoom; do
     echo "$name: dofray render scenes/animation/$s.toml --contact-sheet"
     "$bin" render "scenes/animation/$s.toml" --quiet --contact-sheet "$out/$name"
 done
+# The pictures of docs/realistic-lens.md: the demo through each built-in lens
+# and through the thin lens of the same focal length and f-number, 320x180,
+# 64 spp, and the bokeh close-up (not in docs/figures.txt: at a quarter of
+# the size and samples, the colour noise of dispersion comes too close to
+# the check's tolerance).
+for s in double-gauss-50mm wide-28mm fisheye-10mm telephoto-250mm achromat-100mm \
+    thin-double-gauss-50mm thin-wide-28mm thin-fisheye-10mm thin-telephoto-250mm thin-achromat-100mm \
+    bokeh-double-gauss-50mm; do
+    name=lens-$s.png
+    if [ $# -gt 0 ]; then
+        wanted=0
+        for n in "$@"; do [ "$n" = "$name" ] && wanted=1; done
+        [ $wanted = 1 ] || continue
+    fi
+    found=$((found + 1))
+    case $s in
+    bokeh-*) args="scenes/lenses/$s.toml --spp 256" ;;
+    *) args="scenes/lenses/demo-$s.toml --width 320 --height 180 --spp 64" ;;
+    esac
+    echo "$name: dofray render $args"
+    # shellcheck disable=SC2086 # the arguments are words by design
+    "$bin" render $args --quiet -o "$out/$name"
+done
 if [ $# -gt 0 ] && [ $found -ne $# ]; then
-    echo "error: not every NAME is in docs/figures.txt or the contact sheets ($found of $# found)" >&2
+    echo "error: not every NAME is in docs/figures.txt, the contact sheets or the lens pictures ($found of $# found)" >&2
     exit 2
 fi

@@ -31,6 +31,8 @@ enum Command {
     Check {
         /// The scene file (TOML).
         scene: PathBuf,
+        #[command(flatten)]
+        warnings: dofray::scene::overrides::WarningPolicy,
     },
     /// Print the camera in world units and mm: focal length, f-number,
     /// aperture, focus, hyperfocal distance, near/far limits, and each
@@ -135,7 +137,9 @@ struct InfoArgs {
 
 #[derive(Args)]
 struct RenderArgs {
-    /// The scene file (TOML).
+    /// The scene: a scene file (TOML), or a .glb, .gltf or .obj model
+    /// rendered on its own (its glTF camera and lights, or a camera that
+    /// frames it and a white environment; docs/import.md).
     #[arg(required_unless_present = "demo", conflicts_with = "demo")]
     scene: Option<PathBuf>,
     /// Render the built-in depth-of-field demo scene.
@@ -143,7 +147,8 @@ struct RenderArgs {
     demo: bool,
     /// Output file; the format follows the extension (.png, .exr, .pfm).
     /// Default: SCENE.png beside the scene file (dofray-demo.png in the
-    /// current folder for --demo).
+    /// current folder for --demo). A missing folder is created; Ctrl-C
+    /// leaves the image so far as NAME.partial.EXT beside it.
     #[arg(short, long)]
     output: Option<PathBuf>,
     /// Go on from the state an interrupted render (Ctrl-C) left next to
@@ -218,7 +223,7 @@ fn main() -> ExitCode {
             Ok(true) => return ExitCode::from(tools::render::EXIT_INTERRUPTED),
             r => r.map(|_| ()),
         },
-        Command::Check { scene } => tools::check::summary(&scene)
+        Command::Check { scene, warnings } => tools::check::summary(&scene, warnings)
             .map(|(s, warnings)| {
                 for w in &warnings {
                     eprintln!("warning: {w}");
@@ -267,7 +272,7 @@ fn region_of(args: &RenderArgs) -> Option<tools::tiles::Region> {
 }
 
 /// `dofray render`; `Ok(true)` when Ctrl-C interrupted it (the image so
-/// far was written).
+/// far was written as `NAME.partial.EXT`).
 fn cmd_render(args: RenderArgs) -> Result<bool, Error> {
     use tools::frames::{self, FrameSelection};
     let sel = match (args.frame, &args.frames) {
@@ -316,7 +321,7 @@ fn cmd_contact_sheet(args: RenderArgs, list: &[u32]) -> Result<bool, Error> {
         ))
         .into());
     }
-    tools::error::check_output(&sheet, tools::OutputRole::Image)?;
+    tools::render::check_render_output(&sheet, tools::OutputRole::Image)?;
     let picked = tools::frames::sheet_frames(list, args.sheet_frames as usize);
     let cancel = tools::render::cancel_on_ctrl_c()?;
     let mut images = Vec::with_capacity(picked.len());
@@ -330,14 +335,14 @@ fn cmd_contact_sheet(args: RenderArgs, list: &[u32]) -> Result<bool, Error> {
             Some(k),
             None,
         )?;
-        let bar = progress_bar(!args.quiet && std::io::stderr().is_terminal());
-        bar.set_message(format!("sheet frame {k} ({}/{})", i + 1, picked.len()));
-        let progress = |done: u64, total: u64| {
-            bar.set_length(total);
-            bar.set_position(done);
-        };
-        let run = job.render(Some(&progress), Some(cancel))?;
-        bar.finish_and_clear();
+        let label = format!("sheet frame {k} ({}/{})", i + 1, picked.len());
+        let run = render_with_bar(
+            &mut job,
+            show_bar(args.quiet),
+            &label,
+            &|_| String::new(),
+            cancel,
+        )?;
         match job.display_image(run) {
             Some(img) => images.push(img),
             None => {
@@ -355,6 +360,7 @@ fn cmd_contact_sheet(args: RenderArgs, list: &[u32]) -> Result<bool, Error> {
             format!("frames {}, {} a row", frames.join(", "), args.sheet_columns),
         )],
     };
+    dofray::io::output::create_output_folder(&sheet).map_err(Error::Write)?;
     image_io::write_output(&sheet, &image).map_err(Error::Write)?;
     if !args.quiet {
         println!(
@@ -380,11 +386,10 @@ fn cmd_render_frames(args: RenderArgs, list: &[u32]) -> Result<bool, Error> {
     let outputs =
         tools::frames::frame_outputs(args.output.as_deref().or(default.as_deref()), list)?;
     for o in &outputs {
-        tools::error::check_output(o, tools::OutputRole::Image)?;
+        tools::render::check_render_output(o, tools::OutputRole::Image)?;
     }
     let cancel = tools::render::cancel_on_ctrl_c()?;
-    let t0 = std::time::Instant::now();
-    let (mut rendered, mut skipped) = (0usize, 0usize);
+    let mut tally = FrameTally::new(list.len());
     let n = list.len();
     for (i, (&k, out)) in list.iter().zip(&outputs).enumerate() {
         let mut job = RenderJob::prepare_frame(
@@ -396,77 +401,184 @@ fn cmd_render_frames(args: RenderArgs, list: &[u32]) -> Result<bool, Error> {
             Some(k),
             region_of(&args).as_ref(),
         )?;
-        if args.resume {
-            if job.output_is_complete() {
-                skipped += 1;
-                if !args.quiet {
-                    eprintln!(
-                        "frame {k} ({}/{n}): {} is complete, skipped",
-                        i + 1,
-                        out.display()
-                    );
-                }
-                continue;
-            }
-            if dofray::io::resume::resume_path(out).exists() {
-                job.resume_from_file()?;
-            }
+        let label = format!("frame {k} ({}/{n})", i + 1);
+        let plan = if args.resume {
+            resume_plan(&mut job, &label, args.quiet)?
+        } else {
+            FramePlan::Render
+        };
+        if plan == FramePlan::Skip {
+            tally.skipped.push(k);
+            continue;
         }
         if !args.quiet && i == 0 {
-            for w in job.warnings() {
-                eprintln!("warning: {w}");
-            }
-            if let Some(a) = job.advice() {
-                eprintln!("warning: {a}");
-            }
+            print_warnings(&job);
         }
-        // Overall ETA: the mean time of the frames rendered so far times
-        // the frames left (this one included).
-        let eta =
-            (rendered > 0).then(|| t0.elapsed().as_secs_f64() / rendered as f64 * (n - i) as f64);
-        let bar = progress_bar(!args.quiet && std::io::stderr().is_terminal());
-        bar.set_message(format!(
-            "frame {k} ({}/{n}){}",
-            i + 1,
-            eta.map(|s| format!(", all frames ETA {s:.0} s"))
-                .unwrap_or_default()
-        ));
-        let progress = |done: u64, total: u64| {
-            bar.set_length(total);
-            bar.set_position(done);
-        };
-        let run = job.render(Some(&progress), Some(cancel));
-        bar.finish_and_clear();
+        let t_frame = std::time::Instant::now();
+        let tail = |p: &tools::render::RenderProgress| tally.overall(p, i);
+        let run = render_with_bar(&mut job, show_bar(args.quiet), &label, &tail, cancel);
         let summary = job.write(run?)?;
-        rendered += 1;
+        tally.finished(k, plan, t_frame.elapsed().as_secs_f64());
         if summary.interrupted.is_some() {
             eprintln!("{summary}");
             eprintln!(
-                "interrupted at frame {k}: run the same command with --resume to go on (complete frames are skipped)"
+                "interrupted at frame {k}: run the same command with --resume to go on (complete frames are skipped, frame {k} goes on from its resume state)"
             );
             return Ok(true);
         }
         if !args.quiet {
-            let left = n - i - 1;
-            let mean = t0.elapsed().as_secs_f64() / rendered as f64;
-            println!(
-                "frame {k} ({}/{n}): {summary}{}",
-                i + 1,
-                if left > 0 {
-                    format!("; ETA {:.1} s for {left} more", mean * left as f64)
-                } else {
-                    String::new()
-                }
-            );
+            println!("{label}: {summary}{}", tally.rest(i));
         }
     }
     if !args.quiet {
-        println!(
-            "{n} frames: {rendered} rendered, {skipped} complete already, in {:.2} s",
-            t0.elapsed().as_secs_f64()
-        );
+        println!("{}", tally.report(args.resume));
     }
     Ok(false)
+}
+
+/// What `--resume` does with a frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum FramePlan {
+    /// Its file is complete: skipped.
+    Skip,
+    /// It goes on from its resume state.
+    Complete,
+    /// It is rendered from the start.
+    Render,
+}
+
+/// With `--resume`, what to do with the frame `job` renders (it goes on
+/// from its resume state when it has one); says so on standard error,
+/// after `label`, unless `quiet`.
+fn resume_plan(job: &mut RenderJob, label: &str, quiet: bool) -> Result<FramePlan, Error> {
+    let out = job.output().to_path_buf();
+    let (plan, note) = if job.output_is_complete() {
+        (
+            FramePlan::Skip,
+            format!("{} is complete, skipped", out.display()),
+        )
+    } else if dofray::io::resume::resume_path(&out).exists() {
+        job.resume_from_file()?;
+        let reached = job.resumed_spp().unwrap_or(0);
+        let note = format!(
+            "completing {} from its resume state ({reached} of {} spp)",
+            out.display(),
+            job.planned_spp()
+        );
+        (FramePlan::Complete, note)
+    } else {
+        let note = format!(
+            "rendering {} (not complete, no resume state)",
+            out.display()
+        );
+        (FramePlan::Render, note)
+    };
+    if !quiet {
+        eprintln!("{label}: {note}");
+    }
+    Ok(plan)
+}
+
+/// The frames of a sequence so far: what was done with each, and the time
+/// the rendered ones took, for the overall ETA.
+struct FrameTally {
+    /// Frames in the sequence.
+    n: usize,
+    t0: std::time::Instant,
+    /// Seconds the rendered frames took, together.
+    render_s: f64,
+    skipped: Vec<u32>,
+    completed: Vec<u32>,
+    rendered: Vec<u32>,
+}
+
+impl FrameTally {
+    fn new(n: usize) -> Self {
+        FrameTally {
+            n,
+            t0: std::time::Instant::now(),
+            render_s: 0.0,
+            skipped: Vec::new(),
+            completed: Vec::new(),
+            rendered: Vec::new(),
+        }
+    }
+
+    /// Frame `k`, rendered as `plan` said in `seconds`.
+    fn finished(&mut self, k: u32, plan: FramePlan, seconds: f64) {
+        self.render_s += seconds;
+        match plan {
+            FramePlan::Complete => self.completed.push(k),
+            _ => self.rendered.push(k),
+        }
+    }
+
+    /// Mean seconds per rendered frame (`None` before the first).
+    fn mean_s(&self) -> Option<f64> {
+        let done = self.completed.len() + self.rendered.len();
+        (done > 0).then(|| self.render_s / done as f64)
+    }
+
+    /// The progress bar's text after `p` of the frame at index `i`: the
+    /// frames done and the ETA of all of them (this frame's, and the mean
+    /// frame's for each after it; this frame's projected time before a
+    /// frame is done).
+    fn overall(&self, p: &tools::render::RenderProgress, i: usize) -> String {
+        let after = (self.n - i - 1) as f64;
+        let eta = p.eta_s.map(|eta| {
+            let per_frame = self.mean_s().unwrap_or(p.elapsed_s + eta);
+            tools::render::format_duration(eta + per_frame * after)
+        });
+        format!(
+            "; {i}/{} frames done, all frames ETA {}",
+            self.n,
+            eta.as_deref().unwrap_or("-")
+        )
+    }
+
+    /// After the frame at index `i`: the ETA of the frames left.
+    fn rest(&self, i: usize) -> String {
+        let left = self.n - i - 1;
+        match self.mean_s() {
+            Some(mean) if left > 0 => format!(
+                "; ETA {} for {left} more",
+                tools::render::format_duration(mean * left as f64)
+            ),
+            _ => String::new(),
+        }
+    }
+
+    /// The closing lines: the counts, and with `--resume` which frames were
+    /// skipped, completed and rendered.
+    fn report(&self, resume: bool) -> String {
+        use tools::frames::frame_ranges;
+        let mut s = format!(
+            "{} frames: {} rendered, {} complete already, in {:.2} s",
+            self.n,
+            self.completed.len() + self.rendered.len(),
+            self.skipped.len(),
+            self.t0.elapsed().as_secs_f64()
+        );
+        if resume {
+            s += &format!(
+                "\n--resume: skipped (complete): {}; completed from their resume state: {}; rendered from the start: {}",
+                frame_ranges(&self.skipped),
+                frame_ranges(&self.completed),
+                frame_ranges(&self.rendered)
+            );
+        }
+        s
+    }
+}
+
+/// Prints the job's scene warnings and sampler advice on standard error.
+fn print_warnings(job: &RenderJob) {
+    for w in job.warnings() {
+        eprintln!("warning: {w}");
+    }
+    if let Some(a) = job.advice() {
+        eprintln!("warning: {a}");
+    }
 }
 
 /// `dofray render` of one image.
@@ -488,25 +600,25 @@ fn cmd_render_still(args: RenderArgs) -> Result<bool, Error> {
     }
     let cancel = tools::render::cancel_on_ctrl_c()?;
     if !args.quiet {
-        for w in job.warnings() {
-            eprintln!("warning: {w}");
-        }
-    }
-    if !args.quiet
-        && let Some(a) = job.advice()
-    {
-        eprintln!("warning: {a}");
+        print_warnings(&job);
     }
     if args.stats && !args.quiet {
         println!("{}", job.scene_stats());
     }
-    let bar = progress_bar(!args.quiet && std::io::stderr().is_terminal());
-    let progress = |done: u64, total: u64| {
-        bar.set_length(total);
-        bar.set_position(done);
-    };
-    let run = job.render(Some(&progress), Some(cancel));
-    bar.finish_and_clear();
+    if let (Some(reached), false) = (job.resumed_spp(), args.quiet) {
+        eprintln!(
+            "completing {} from its resume state ({reached} of {} spp)",
+            job.output().display(),
+            job.planned_spp()
+        );
+    }
+    let run = render_with_bar(
+        &mut job,
+        show_bar(args.quiet),
+        "",
+        &|_| String::new(),
+        cancel,
+    );
     let summary = job.write(run?)?;
     let interrupted = summary.interrupted.is_some();
     if interrupted {
@@ -560,20 +672,47 @@ fn cmd_farm(a: FarmArgs) -> Result<(), Error> {
     Ok(())
 }
 
-/// The tile progress bar on standard error, hidden unless `show`.
-fn progress_bar(show: bool) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(0);
-    if show {
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {msg} {wide_bar} {pos}/{len} tiles, ETA {eta}",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-    } else {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+/// Whether to show a progress bar: not with `--quiet`, and only on a
+/// terminal.
+fn show_bar(quiet: bool) -> bool {
+    !quiet && std::io::stderr().is_terminal()
+}
+
+/// Steps of the progress bar's length (its fill is the share of the work).
+const BAR_STEPS: u64 = 1000;
+
+/// Renders `job` with a progress bar on standard error when `show`:
+/// `label`, the bar, the samples per pixel done / total, the pass and the
+/// ETA ([`tools::render::RenderProgress`]), then `tail` of them (the
+/// frames of a sequence).
+fn render_with_bar(
+    job: &mut RenderJob,
+    show: bool,
+    label: &str,
+    tail: &(dyn Fn(&tools::render::RenderProgress) -> String + Sync),
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Result<tools::render::Run, Error> {
+    if !show {
+        return job.render(None, Some(cancel));
     }
-    bar
+    let bar = indicatif::ProgressBar::new(BAR_STEPS);
+    let template = if label.is_empty() {
+        "{spinner} [{elapsed_precise}] {wide_bar} {msg}"
+    } else {
+        "{spinner} [{elapsed_precise}] {prefix} {wide_bar} {msg}"
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_prefix(label.to_string());
+    let progress = |p: &tools::render::RenderProgress| {
+        bar.set_position((p.fraction * BAR_STEPS as f64) as u64);
+        bar.set_message(format!("{p}{}", tail(p)));
+    };
+    let run = job.render(Some(&progress), Some(cancel));
+    bar.finish_and_clear();
+    run
 }
 
 #[derive(Args)]

@@ -421,3 +421,109 @@ fn under_xvfb_a_click_focuses_p_saves_and_esc_quits() {
     quit_with_esc(&mut running);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `dofray view model.glb` of a glTF with a camera (it once showed a black
+/// window: the rebuild wrote camera keys that the glTF camera owns): an
+/// instantaneous click (press and release in one xdotool command, within
+/// one frame) focuses on the ball under it, and the scene `W` writes
+/// renders in batch the image `P` saved, pixel for pixel.
+#[cfg(feature = "viewer")]
+#[test]
+fn under_xvfb_a_gltf_camera_views_an_instant_click_focuses_and_w_renders_the_same() {
+    let Some(_session) = xvfb_session() else {
+        return;
+    };
+    let dir = util::temp_dir("view-gltf");
+    let glb = dir.join("still_life.glb");
+    std::fs::copy(util::repo_root().join("scenes/assets/still_life.glb"), &glb).unwrap();
+    // A lens focused on the red ball, nearer than the gold one.
+    let flags = [
+        "--width",
+        "120",
+        "--spp",
+        "4",
+        "--sampler",
+        "independent",
+        "--f-number",
+        "1.4",
+        "--focus-on",
+        "Red ball",
+    ];
+    let o = dofray::scene::build::Overrides {
+        width: Some(120),
+        ..Default::default()
+    };
+    let loaded = dofray::scene::build::load_scene_or_asset(&glb, &o).unwrap();
+    let ball = loaded
+        .scene
+        .shapes
+        .iter()
+        .find(|s| s.name.as_deref() == Some("Gold ball"))
+        .expect("the gold ball");
+    let p = loaded.scene.camera.world_to_film(ball.origin).unwrap();
+    let (x, y) = (p.x as u32, p.y as u32);
+
+    let mut args = vec!["view", glb.to_str().unwrap()];
+    args.extend(flags);
+    let mut running = Running(Some(
+        util::bin()
+            .args(&args)
+            .current_dir(&dir)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    ));
+    let child = running.child();
+    let window = find_window(child);
+    xdotool(&["mousemove", "--window", &window, "5", "5"]);
+    let before = save_new(&dir, &[], child);
+    let coc_before = coc_at(&before, x, y);
+    assert!(
+        coc_before.abs() > 1.0,
+        "in focus before the click: {coc_before}"
+    );
+    xdotool(&[
+        "mousemove",
+        "--window",
+        &window,
+        &x.to_string(),
+        &y.to_string(),
+    ]);
+    std::thread::sleep(Duration::from_millis(200));
+    xdotool(&["click", "1"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let after = save_new(&dir, std::slice::from_ref(&before), child);
+    let coc_after = coc_at(&after, x, y);
+    assert!(
+        coc_after.abs() < 0.5,
+        "CoC {coc_after} px at the clicked pixel {x},{y} after an instant click"
+    );
+
+    let written = dir.join("still_life.view.toml");
+    let end = Instant::now() + Duration::from_secs(30);
+    while !written.exists() {
+        assert!(Instant::now() < end, "W wrote no {}", written.display());
+        tap("w");
+        std::thread::sleep(Duration::from_millis(400));
+    }
+    quit_with_esc(&mut running);
+    let batch = dir.join("batch.png");
+    let r = util::run(&[
+        "render",
+        written.to_str().unwrap(),
+        "-o",
+        batch.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(r.status.success(), "{}", util::stderr(&r));
+    let a = dofray::io::image::load_image(&after).unwrap();
+    let b = dofray::io::image::load_image(&batch).unwrap();
+    assert_eq!((a.width, a.height), (b.width, b.height));
+    assert!(
+        a.pixels == b.pixels,
+        "the batch render of {} differs from the viewer's image",
+        written.display()
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

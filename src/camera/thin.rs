@@ -431,8 +431,11 @@ impl ThinLens {
             let k = lp.key("focus_at");
             focus = Some(FocusPlan::At(Self::focus_at_position(cx, &k, p, s)?, k));
         }
-        if let Some(name) = &l.focus_on {
-            focus = Some(FocusPlan::On(name.clone(), lp.key("focus_on")));
+        if let Some(f) = &l.focus_on {
+            let k = lp.key("focus_on");
+            let target =
+                crate::scene::focus::target_of(f).map_err(|m| cx.err(&k.key("point"), m))?;
+            focus = Some(FocusPlan::On(target, k));
         }
         Ok((focus_distance, focus))
     }

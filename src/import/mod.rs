@@ -72,6 +72,13 @@ pub struct ImportedPart {
     pub mesh: Arc<Mesh>,
     /// Index into [`Imported::materials`]; `None`: the default material.
     pub material: Option<usize>,
+    /// Other names `focus_on` finds it by, as the file spells them (glTF:
+    /// its node's and its mesh's names, shared by every primitive of the
+    /// mesh and not made unique).
+    pub aliases: Vec<String>,
+    /// Its origin, file world space: glTF, its node's origin (what
+    /// Blender's focus object focuses on); OBJ, the file's origin.
+    pub origin: Vec3,
 }
 
 /// An image texture: which image, which uv set, and the affine map of
@@ -290,15 +297,77 @@ impl Importer {
 
 /// Reads `path` with the importer of its extension.
 pub fn load(path: &Path) -> Result<Imported, ImportError> {
+    let fail = |message: String| ImportError {
+        file: path.to_path_buf(),
+        element: String::new(),
+        message,
+    };
     match Importer::from_path(path) {
         Some(Importer::Gltf) => gltf::load(path),
         Some(Importer::Obj) => obj::load(path),
-        None => Err(ImportError {
-            file: path.to_path_buf(),
-            element: String::new(),
-            message: "unsupported file type (expected .gltf, .glb or .obj)".into(),
-        }),
+        None => Err(fail(match not_read(path, &[]) {
+            Some(m) => format!("is {m}"),
+            None => "unsupported file type (expected .gltf, .glb or .obj)".into(),
+        })),
     }
+}
+
+/// The warning for a texture whose image cannot be read or decoded, the
+/// one policy of every importer: the material renders without it, with
+/// the slot's factor alone. `slot` names the texture (`map_Kd`,
+/// `materials[0].normalTexture`), `why` the image and what failed.
+pub(crate) fn texture_warning(file: &Path, material: &str, slot: &str, why: &str) -> String {
+    format!(
+        "'{}': material '{material}': {slot}: {why}; rendered without this texture (its factor alone)",
+        file.display()
+    )
+}
+
+/// Files of other tools that Blender imports but dofray does not read:
+/// extensions (lowercase) and what the file is.
+const FOREIGN_EXTENSIONS: &[(&[&str], &str)] = &[
+    (&["blend", "blend1"], "a Blender file"),
+    (&["fbx"], "an FBX file"),
+    (&["usd", "usda", "usdc", "usdz"], "a USD file"),
+    (&["abc"], "an Alembic file"),
+    (&["3ds"], "a 3D Studio file"),
+    (&["dae"], "a COLLADA file"),
+    (&["stl"], "an STL file"),
+];
+
+/// The first bytes of such files, whatever their name.
+const FOREIGN_MAGIC: &[(&[u8], &str)] = &[
+    (b"BLENDER", "a Blender file"),
+    (b"Kaydara FBX Binary", "an FBX file"),
+    (b"PXR-USDC", "a USD file"),
+    (b"Ogawa", "an Alembic file"),
+];
+
+/// How to export glTF from Blender with what dofray needs.
+const BLENDER_EXPORT_HINT: &str = "File > Export > glTF 2.0 (.glb/.gltf), with Include > Cameras and Punctual Lights checked (for glass: a thickness under the material's Volume, so that KHR_materials_volume is written; docs/import.md)";
+
+/// When `path` (whose first bytes are `head`, or `&[]`) is a file of
+/// another tool that dofray does not read (a `.blend`, `.fbx`, USD, …):
+/// what it is and how to export glTF, as the end of a sentence naming the
+/// file ("'x.blend' is …").
+pub fn not_read(path: &Path, head: &[u8]) -> Option<String> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let by_ext = FOREIGN_EXTENSIONS
+        .iter()
+        .find(|(exts, _)| ext.as_deref().is_some_and(|e| exts.contains(&e)));
+    let by_magic = FOREIGN_MAGIC.iter().find(|(m, _)| head.starts_with(m));
+    let kind = by_magic.map(|m| m.1).or(by_ext.map(|e| e.1))?;
+    let how = if kind == "a Blender file" {
+        "export glTF from Blender"
+    } else {
+        "import it into Blender (File > Import) and export glTF"
+    };
+    Some(format!(
+        "{kind}, which dofray does not read: {how} with {BLENDER_EXPORT_HINT}"
+    ))
 }
 
 /// The stored values of an image decoded as colour (the sRGB EOTF undone
@@ -354,6 +423,19 @@ mod tests {
         let uv = t.apply(Vec2::new(1.0, 0.0));
         assert!((uv - Vec2::new(0.5, -2.0)).length() < 1e-6, "{uv}");
         assert!(UvTransform::default().is_identity());
+    }
+
+    #[test]
+    fn files_of_other_tools_are_known_by_extension_or_magic() {
+        let m = not_read(Path::new("a.BLEND"), &[]).expect("a .blend");
+        assert!(m.starts_with("a Blender file") && m.contains("File > Export > glTF 2.0"));
+        assert!(not_read(Path::new("scene.toml"), b"BLENDER-v404").is_some());
+        let fbx = not_read(Path::new("chair"), b"Kaydara FBX Binary  \0").expect("FBX");
+        assert!(fbx.starts_with("an FBX file") && fbx.contains("File > Import"));
+        assert!(not_read(Path::new("x.usdz"), &[]).is_some());
+        for ok in ["scene.toml", "a.glb", "a.obj", "a.ply", "noext"] {
+            assert_eq!(not_read(Path::new(ok), b"[film]"), None, "{ok}");
+        }
     }
 
     #[test]

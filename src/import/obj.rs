@@ -20,8 +20,10 @@
 //! * `map_Bump`, `bump`, `norm` → a tangent-space normal map (what
 //!   exporters write there; height maps are not supported).
 //!
-//! A missing MTL file or texture is a warning naming the path; the faces
-//! then get the default material (a missing texture: the colour alone).
+//! A missing MTL file is a warning naming the path; its faces get the
+//! default material. A texture that cannot be read is a warning naming
+//! it and the material ([`super::texture_warning`]); the material renders
+//! with the factor alone (`Kd` for `map_Kd`).
 
 use super::{ImportError, Imported, ImportedMaterial, ImportedPart, TextureRef, UvTransform};
 use crate::geometry::mesh::Mesh;
@@ -71,7 +73,7 @@ pub fn load(path: &Path) -> Result<Imported, ImportError> {
         }
     };
     // Convert every material (textures loaded once per file).
-    let mut images: HashMap<PathBuf, Option<usize>> = HashMap::new();
+    let mut images: HashMap<PathBuf, Result<usize, String>> = HashMap::new();
     let mut mats = Vec::new();
     for m in &materials {
         mats.push(convert(path, &dir, m, &mut out, &mut images));
@@ -110,6 +112,8 @@ pub fn load(path: &Path) -> Result<Imported, ImportError> {
             }
         };
         out.parts.push(ImportedPart {
+            aliases: Vec::new(),
+            origin: Vec3::ZERO,
             name: Some(name),
             mesh: Arc::new(mesh),
             material: Some(material),
@@ -142,7 +146,7 @@ fn convert(
     dir: &Path,
     m: &tobj::Material,
     out: &mut Imported,
-    images: &mut HashMap<PathBuf, Option<usize>>,
+    images: &mut HashMap<PathBuf, Result<usize, String>>,
 ) -> ImportedMaterial {
     let el = format!("material '{}'", m.name);
     let warn = |out: &mut Imported, msg: String| {
@@ -151,27 +155,26 @@ fn convert(
     };
     let mut texture = |out: &mut Imported, key: &str, statement: Option<&String>| {
         let file = texture_file(dir, statement?)?;
-        let slot = *images
-            .entry(file.clone())
-            .or_insert_with(|| match load_image(&file) {
-                Ok(img) => {
+        let slot = images.entry(file.clone()).or_insert_with(|| {
+            load_image(&file)
+                .map(|img| {
                     out.images.push(Arc::new(img));
-                    Some(out.images.len() - 1)
-                }
-                Err(e) => {
-                    out.warnings.push(format!(
-                        "'{}': material '{}': {key}: {e}; the texture is ignored",
-                        path.display(),
-                        m.name
-                    ));
-                    None
-                }
-            });
-        slot.map(|image| TextureRef {
-            image,
-            uv_set: 0,
-            transform: UvTransform::default(),
-        })
+                    out.images.len() - 1
+                })
+                .map_err(|e| e.to_string())
+        });
+        match slot {
+            Ok(image) => Some(TextureRef {
+                image: *image,
+                uv_set: 0,
+                transform: UvTransform::default(),
+            }),
+            Err(why) => {
+                let w = super::texture_warning(path, &m.name, key, why);
+                out.warnings.push(w);
+                None
+            }
+        }
     };
     let c3 = |v: Option<[f32; 3]>| v.map(Vec3::from_array);
     let finite01 = |v: Vec3| {

@@ -16,6 +16,68 @@ use std::path::{Path, PathBuf};
 /// Checks, before a long render, that `path` has a supported extension,
 /// is not a folder, and that its folder exists.
 pub fn check_output_path(path: &Path) -> Result<(), ImageError> {
+    check_file_name(path)?;
+    let dir = folder_of(path);
+    if !dir.is_dir() {
+        return Err(write_err(
+            path,
+            format!("folder '{}' does not exist", dir.display()),
+        ));
+    }
+    Ok(())
+}
+
+/// [`check_output_path`] for an output whose missing folders
+/// [`create_output_folder`] makes: the folder may be missing, but the
+/// nearest of its ancestors that exists must be a folder.
+pub fn check_output_path_creatable(path: &Path) -> Result<(), ImageError> {
+    check_file_name(path)?;
+    let dir = folder_of(path);
+    let existing = dir
+        .ancestors()
+        .find(|a| a.as_os_str().is_empty() || a.exists())
+        .filter(|a| !a.as_os_str().is_empty());
+    match existing {
+        Some(a) if !a.is_dir() => Err(write_err(
+            path,
+            format!(
+                "cannot create folder '{}': '{}' is a file, not a folder",
+                dir.display(),
+                a.display()
+            ),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Creates the folder of `path` and its missing parents (nothing when it
+/// exists).
+pub fn create_output_folder(path: &Path) -> Result<(), ImageError> {
+    let dir = folder_of(path);
+    std::fs::create_dir_all(dir).map_err(|e| {
+        write_err(
+            path,
+            format!("cannot create folder '{}': {e}", dir.display()),
+        )
+    })
+}
+
+/// Where an interrupted render to `output` leaves its image:
+/// `NAME.partial.EXT` beside it (`shot.png` → `shot.partial.png`), never
+/// under the final name.
+pub fn partial_path(output: &Path) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    match output.extension() {
+        Some(ext) => output.with_file_name(format!("{stem}.partial.{}", ext.to_string_lossy())),
+        None => output.with_file_name(format!("{stem}.partial")),
+    }
+}
+
+/// The extension and file-name checks of [`check_output_path`].
+fn check_file_name(path: &Path) -> Result<(), ImageError> {
     if Format::from_path(path).is_none() {
         return Err(ImageError::UnsupportedFormat {
             path: path.to_path_buf(),
@@ -31,17 +93,15 @@ pub fn check_output_path(path: &Path) -> Result<(), ImageError> {
             "ends with a path separator (a folder name, not a file name)",
         ));
     }
-    let dir = match path.parent() {
+    Ok(())
+}
+
+/// The folder an output goes in (`.` for a bare file name).
+fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        return Err(ImageError::Write {
-            path: path.to_path_buf(),
-            message: format!("folder '{}' does not exist", dir.display()),
-        });
     }
-    Ok(())
 }
 
 /// The format of AOV sidecars: the one with layers.
@@ -107,6 +167,7 @@ pub fn output_files(output: &Path, image: OutputImage, view: View) -> Vec<(PathB
 /// ([`Camera::metadata`]), then
 ///
 /// - `dofray:spp`, `dofray:seed`, `dofray:sampler`, `dofray:filter`,
+///   `dofray:max_depth` (path segments, -1 unlimited),
 ///   `dofray:lens_light_sampling`;
 /// - `dofray:aovs`: the layers, comma-separated, in file order (only with
 ///   AOVs);
@@ -126,6 +187,7 @@ pub fn render_metadata(
     m.push(("dofray:seed".into(), settings.seed.to_string()));
     m.push(("dofray:sampler".into(), settings.sampler.name().into()));
     m.push(("dofray:filter".into(), settings.filter.name().into()));
+    m.push(("dofray:max_depth".into(), settings.max_depth.to_string()));
     m.push((
         "dofray:lens_light_sampling".into(),
         settings.lens_light_sampling.name().into(),
@@ -189,6 +251,40 @@ mod tests {
         assert!(!needs_sidecar(Path::new("x.EXR")));
         assert!(needs_sidecar(Path::new("x.png")));
         assert!(SIDECAR_FORMAT.has_layers());
+    }
+
+    #[test]
+    fn partial_images_keep_the_extension() {
+        assert_eq!(
+            partial_path(Path::new("frames/pull_0007.png")),
+            PathBuf::from("frames/pull_0007.partial.png")
+        );
+        assert_eq!(
+            partial_path(Path::new("shot.v2.exr")),
+            PathBuf::from("shot.v2.partial.exr")
+        );
+    }
+
+    #[test]
+    fn missing_folders_are_creatable_unless_a_file_is_in_the_way() {
+        let d = std::env::temp_dir().join(format!("dofray-out-folder-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let deep = d.join("a/b/x.png");
+        assert!(check_output_path(&deep).is_err());
+        check_output_path_creatable(&deep).unwrap();
+        create_output_folder(&deep).unwrap();
+        assert!(d.join("a/b").is_dir());
+        check_output_path(&deep).unwrap();
+        std::fs::write(d.join("file"), b"x").unwrap();
+        let blocked = d.join("file/sub/x.png");
+        let e = check_output_path_creatable(&blocked)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("is a file, not a folder"), "{e}");
+        assert!(create_output_folder(&blocked).is_err());
+        check_output_path_creatable(Path::new("bare.png")).unwrap();
+        std::fs::remove_dir_all(&d).unwrap();
     }
 
     #[test]

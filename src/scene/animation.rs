@@ -60,6 +60,7 @@
 //! `[animation]` uses its seed unchanged.
 
 use crate::scene::file::{AnimationDesc, AnimationKeyDesc, KeyPath};
+use crate::scene::focus::FocusTarget;
 
 /// Frames per second when `[animation] fps` is not given.
 pub const DEFAULT_FPS: f64 = 24.0;
@@ -215,8 +216,9 @@ pub enum ApertureKey {
 pub enum FocusSource {
     /// World units along the view axis.
     Distance(f64),
-    /// `focus_on`: the shape's nearest view-axis depth.
-    Shape(String),
+    /// `focus_on`: the named shapes' nearest view-axis depth, or their
+    /// origin's ([`crate::scene::focus`]).
+    Shape(FocusTarget),
 }
 
 /// One channel: its keys' frames, values and segment interpolations, and
@@ -318,12 +320,14 @@ impl Animation {
     /// frames integers in 0 … frames−1 strictly increasing (no duplicate),
     /// each key giving a value, one spelling per channel (`fov` or
     /// `focal_length_mm`, `f_number` or `aperture_radius`), not both
-    /// `focus_distance` and `focus_on` in one key, `focus_on` and the
-    /// dolly-zoom subject naming a shape of `shape_names`, and the dolly
-    /// zoom not with keys that set the field of view. Numbers are checked
+    /// `focus_distance` and `focus_on` in one key (its `point` known), a
+    /// dolly-zoom subject, and the dolly zoom not with keys that set the
+    /// field of view. Which shapes the names refer to is resolved with
+    /// the built shapes, as the lens's `focus_on` is
+    /// ([`crate::scene::focus`]). Numbers are checked
     /// by the scene build of each frame (the same checks as `[camera]`);
     /// here only what the interpolation needs: finite values.
-    pub fn from_desc(a: &AnimationDesc, shape_names: &[&str]) -> Result<Animation, Problem> {
+    pub fn from_desc(a: &AnimationDesc) -> Result<Animation, Problem> {
         let root = KeyPath::root().key("animation");
         let frames = match a.frames {
             None => return Err((root.clone(), "needs `frames`, the number of frames".into())),
@@ -368,23 +372,6 @@ impl Animation {
             };
         let default =
             method(root.key("interpolation"), &a.interpolation)?.unwrap_or(Interpolation::DEFAULT);
-        let known = |path: KeyPath, name: &str| -> Result<(), Problem> {
-            if shape_names.contains(&name) {
-                return Ok(());
-            }
-            Err((
-                path,
-                format!(
-                    "no shape is named '{name}'{} (named shapes: {})",
-                    crate::scene::error::did_you_mean(name, shape_names.iter().copied()),
-                    if shape_names.is_empty() {
-                        "none".to_string()
-                    } else {
-                        shape_names.join(", ")
-                    }
-                ),
-            ))
-        };
         let finite = |path: KeyPath, v: &[f64]| -> Result<(), Problem> {
             match v.iter().position(|x| !x.is_finite()) {
                 None => Ok(()),
@@ -550,12 +537,13 @@ impl Animation {
                         m,
                     );
                 }
-                (None, Some(name)) => {
-                    known(kp.key("focus_on"), name)?;
+                (None, Some(f)) => {
+                    let target = crate::scene::focus::target_of(f)
+                        .map_err(|m| (kp.key("focus_on").key("point"), m))?;
                     push(
                         &mut anim.focus,
                         t,
-                        FocusSource::Shape(name.clone()),
+                        FocusSource::Shape(target),
                         kp.key("focus_on"),
                         m,
                     );
@@ -571,7 +559,6 @@ impl Animation {
                     "needs `subject`, the name of the shape whose size stays constant".into(),
                 ));
             };
-            known(p.key("subject"), subject)?;
             if let Some((_, c)) = &anim.field {
                 return Err((
                     c.keys[0].2.clone(),
@@ -605,7 +592,7 @@ impl Animation {
     pub fn focus_at<E>(
         &self,
         frame: f64,
-        depth_of: impl Fn(&str, &KeyPath) -> Result<f64, E>,
+        depth_of: impl Fn(&FocusTarget, &KeyPath) -> Result<f64, E>,
     ) -> Result<Option<f64>, E> {
         if self.focus.is_empty() {
             return Ok(None);

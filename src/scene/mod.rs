@@ -5,6 +5,7 @@ pub mod animation;
 pub mod build;
 pub mod error;
 pub mod file;
+pub mod focus;
 pub mod overrides;
 
 use crate::camera::Camera;
@@ -25,6 +26,13 @@ pub struct ShapeInfo {
     /// The `[[shapes]]` name of the imported file this shape is a part of
     /// (`focus_on` that name focuses on all its parts).
     pub group: Option<String>,
+    /// Other names `focus_on` finds it by: an imported glTF part's node
+    /// and mesh names, as the file spells them.
+    pub aliases: Vec<String>,
+    /// Its origin, world units: an imported part's node origin, a mesh's
+    /// object origin, a sphere's centre, a quad's centre (`focus_on`'s
+    /// `point = "origin"`).
+    pub origin: Vec3,
     /// Index into [`Scene::materials`].
     pub material: u32,
 }

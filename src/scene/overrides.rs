@@ -9,7 +9,9 @@
 //! of scene building, `Ctx::origin`, through which every error names where
 //! the wrong value came from.
 
-use crate::scene::file::{AdaptiveDesc, FocusCoord, LensLightDesc, SceneDescription};
+use crate::scene::file::{
+    AdaptiveDesc, FocusCoord, FocusOnDesc, FocusTargetDesc, LensLightDesc, SceneDescription,
+};
 
 /// The scene tables a flag writes to: each with its key path and the
 /// function that reaches it in a description (creating `[camera]` when a
@@ -85,6 +87,17 @@ impl FlagKeys {
     }
 }
 
+/// What the scene's warnings do: `--strict` makes them errors (exit code
+/// 2). A flag of `render`, `check`, `info` and `view`, declared here once
+/// ([`Overrides`] holds it; `check` flattens it alone).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::Args)]
+pub struct WarningPolicy {
+    /// Treat the scene's warnings (a missing texture, a thin-walled glass,
+    /// no lights, …) as errors: exit code 2.
+    #[arg(long)]
+    pub strict: bool,
+}
+
 /// Declares [`Overrides`] (the clap arguments), [`FLAGS`] and
 /// [`Overrides::layer`] from one list of
 /// `doc + #[arg(..)] field: Option<T> => "--flag" sets table.key, clears k, …;`.
@@ -99,6 +112,9 @@ macro_rules! overrides {
         #[derive(Clone, Debug, Default, PartialEq, clap::Args)]
         pub struct Overrides {
             $( $(#[$attr])* pub $field: $ty, )*
+            /// `--strict`, which sets no key.
+            #[command(flatten)]
+            pub warnings: WarningPolicy,
         }
 
         /// Every override flag, in declaration order.
@@ -221,10 +237,11 @@ overrides! {
     /// image.
     #[arg(long, value_name = "X,Y", value_parser = parse_pixel, allow_negative_numbers = true)]
     focus_at: Option<[FocusCoord; 2]> => "--focus-at" sets lens.focus_at, clears focus_distance focus_on;
-    /// Autofocus on the nearest point of the shape named NAME (an
-    /// imported file's parts are named after its nodes or materials).
-    #[arg(long, value_name = "NAME")]
-    focus_on: Option<String> => "--focus-on" sets lens.focus_on, clears focus_distance focus_at;
+    /// Autofocus on the nearest point of the shapes named NAME (a shape,
+    /// an imported file, or a glTF node or mesh); NAME@origin focuses on
+    /// their origin, as Blender's focus object does.
+    #[arg(long, value_name = "NAME[@origin]", value_parser = parse_focus_on)]
+    focus_on: Option<FocusOnDesc> => "--focus-on" sets lens.focus_on, clears focus_distance focus_at;
     /// Exposure of PNG outputs, stops (+1 doubles the brightness; EXR and
     /// PFM stay linear).
     #[arg(long, value_name = "EV", allow_negative_numbers = true)]
@@ -236,6 +253,23 @@ overrides! {
     /// `render --aov LIST` parses its list and sets it.
     #[arg(skip)]
     aovs: Option<Vec<String>> => "--aov" sets film.aovs;
+}
+
+/// `NAME` or `NAME@POINT` for `--focus-on`: `@origin` / `@nearest` set the
+/// point (checked with the file's `point`); any other `@` is part of the
+/// name.
+fn parse_focus_on(s: &str) -> Result<FocusOnDesc, String> {
+    match s.rsplit_once('@') {
+        Some((name, point))
+            if !name.is_empty() && crate::scene::focus::FocusPoint::from_name(point).is_some() =>
+        {
+            Ok(FocusOnDesc::Target(FocusTargetDesc {
+                name: name.to_string(),
+                point: Some(point.to_string()),
+            }))
+        }
+        _ => Ok(FocusOnDesc::Name(s.to_string())),
+    }
 }
 
 /// `X,Y` for `--focus-at`: each a pixel coordinate (a number) or a
@@ -290,8 +324,10 @@ mod tests {
             .filter_map(|a| a.get_long().map(|l| format!("--{l}")))
             .collect();
         let table: Vec<&str> = FLAGS.iter().map(|f| f.flag).collect();
-        // `--aov` is parsed by `render` itself (a list with its own errors).
-        let expected: Vec<&str> = table.iter().copied().filter(|f| *f != "--aov").collect();
+        // `--aov` is parsed by `render` itself (a list with its own errors);
+        // `--strict` sets no key.
+        let mut expected: Vec<&str> = table.iter().copied().filter(|f| *f != "--aov").collect();
+        expected.push("--strict");
         assert_eq!(longs, expected);
     }
 
@@ -311,10 +347,7 @@ mod tests {
         let lens = &d.camera.as_ref().unwrap().lens;
         assert_eq!(lens.aperture_radius, None);
         assert_eq!(lens.f_number, Some(2.0));
-        assert_eq!(
-            (lens.focus_distance, lens.focus_on.as_deref()),
-            (None, None)
-        );
+        assert_eq!((lens.focus_distance, lens.focus_on.as_ref()), (None, None));
         assert_eq!(
             lens.focus_at,
             Some([FocusCoord::Pixel(1.0), FocusCoord::Pixel(2.0)])
@@ -359,5 +392,25 @@ mod tests {
         assert!(parse_adaptive("16,256").is_err());
         assert!(parse_adaptive("16.5,256,0.1").is_err());
         assert!(parse_adaptive("16,256,x").is_err());
+    }
+
+    #[test]
+    fn focus_on_takes_a_name_or_a_name_at_a_point() {
+        let name = |s: &str| FocusOnDesc::Name(s.into());
+        let at = |s: &str, p: &str| {
+            FocusOnDesc::Target(FocusTargetDesc {
+                name: s.into(),
+                point: Some(p.into()),
+            })
+        };
+        assert_eq!(parse_focus_on("Suzanne").unwrap(), name("Suzanne"));
+        assert_eq!(
+            parse_focus_on("Suzanne@origin").unwrap(),
+            at("Suzanne", "origin")
+        );
+        assert_eq!(parse_focus_on("a@b@nearest").unwrap(), at("a@b", "nearest"));
+        // Not a point name: all of it is the name.
+        assert_eq!(parse_focus_on("me@home").unwrap(), name("me@home"));
+        assert_eq!(parse_focus_on("@origin").unwrap(), name("@origin"));
     }
 }

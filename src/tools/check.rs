@@ -2,15 +2,20 @@
 //! and summarises it.
 
 use crate::scene::build::{self as scene_build, Overrides, SceneError};
+use crate::scene::overrides::WarningPolicy;
 use std::fmt::Write;
 use std::path::Path;
 
 /// Builds the scene file `path` and returns its summary: film and
 /// sampling, the camera's metadata, the counts of shapes, materials,
 /// textures and lights (lines ending in a newline), and the scene's
-/// warnings (one line each).
-pub fn summary(path: &Path) -> Result<(String, Vec<String>), SceneError> {
-    let l = scene_build::load_scene_or_asset(path, &Overrides::default())?;
+/// warnings (one line each; errors with `--strict`).
+pub fn summary(path: &Path, warnings: WarningPolicy) -> Result<(String, Vec<String>), SceneError> {
+    let overrides = Overrides {
+        warnings,
+        ..Overrides::default()
+    };
+    let l = scene_build::load_scene_or_asset(path, &overrides)?;
     let s = &l.settings;
     let st = l.scene.primitives.stats();
     let mut out = String::new();

@@ -209,6 +209,32 @@ pub fn frame_is_complete(path: &Path, width: u32, height: u32, identity: &str) -
     }
 }
 
+/// Frame numbers as runs: `0-2, 5, 7-9` (in the order given, consecutive
+/// numbers joined); `none` for no frame.
+pub fn frame_ranges(frames: &[u32]) -> String {
+    let mut runs: Vec<(u32, u32)> = Vec::new();
+    for &k in frames {
+        match runs.last_mut() {
+            Some((_, b)) if b.checked_add(1) == Some(k) => *b = k,
+            _ => runs.push((k, k)),
+        }
+    }
+    if runs.is_empty() {
+        return "none".into();
+    }
+    let text: Vec<String> = runs
+        .iter()
+        .map(|&(a, b)| {
+            if a == b {
+                a.to_string()
+            } else {
+                format!("{a}-{b}")
+            }
+        })
+        .collect();
+    text.join(", ")
+}
+
 /// The frames of a contact sheet: `n` frames of `list` evenly spaced,
 /// the first and the last included (all of them when `list` has at most
 /// `n`): indices `round(i·(len−1)/(n−1))`.
@@ -278,6 +304,18 @@ mod tests {
         // Gaps and the missing fourth tile are black.
         assert_eq!(at(g + 3, g), 0.0);
         assert_eq!(at(g + 3 + g, g + 2 + g), 0.0);
+    }
+
+    #[test]
+    fn frame_lists_join_consecutive_numbers() {
+        assert_eq!(frame_ranges(&[]), "none");
+        assert_eq!(frame_ranges(&[4]), "4");
+        assert_eq!(frame_ranges(&[0, 1, 2, 5, 7, 8, 9]), "0-2, 5, 7-9");
+        assert_eq!(frame_ranges(&[3, 2]), "3, 2");
+        assert_eq!(
+            frame_ranges(&[u32::MAX - 1, u32::MAX]),
+            format!("{}-{}", u32::MAX - 1, u32::MAX)
+        );
     }
 
     #[test]

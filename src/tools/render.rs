@@ -20,26 +20,32 @@
 //! passes are its rounds (`min_spp`, `2·min_spp`, …).
 //!
 //! An interrupted render writes the image at the samples reached (its
-//! `dofray:spp` says how many, `dofray:interrupted` that it stopped) and
-//! the exact running sums to [`resume_path`] (`OUT.dofray-resume`).
+//! `dofray:spp` says how many, `dofray:interrupted` that it stopped) to
+//! [`partial_path`] (`NAME.partial.EXT`), never under the output's own
+//! name, and the exact running sums to [`resume_path`]
+//! (`OUT.dofray-resume`).
 //! `--resume` goes on from them: for `independent` and `sobol`, whose
 //! sample patterns do not depend on the total, to any `spp` at least the
 //! one reached, and the result is bit-identical to an uninterrupted render
 //! of that `spp`; `stratified`, `uniform` and `zsobol` lay their patterns
 //! out for the planned total, so they resume only to the same total
 //! (also bit-identical). Adaptive renders resume at their round
-//! boundaries. The resume file is removed once a render completes.
+//! boundaries. The resume file and the partial image are removed once a
+//! render completes.
+//!
+//! The output's folder and its missing parents are created once the scene
+//! is loaded, before the render starts.
 
-use super::error::check_output;
 use super::frames::{FRAME_KEY, frame_is_complete};
 use super::{DEMO_SCENE, Error, OutputRole, UsageError, lists, tiles};
 use crate::io::image::Format;
 use crate::io::image::{self as image_io, OutputImage, RgbImage};
-use crate::io::output::{needs_sidecar, output_files, render_metadata, sidecar_path};
-use crate::io::resume::{ResumeHeader, read_resume, resume_path, write_resume};
-use crate::render::{
-    self, Advance, Progress, Progressive, RenderState, RenderStats, Rendered, Settings,
+use crate::io::output::{
+    check_output_path_creatable, create_output_folder, needs_sidecar, output_files, partial_path,
+    render_metadata, sidecar_path,
 };
+use crate::io::resume::{ResumeHeader, read_resume, resume_path, write_resume};
+use crate::render::{self, Advance, Progressive, RenderState, RenderStats, Rendered, Settings};
 use crate::sampling::sampler::SamplerKind;
 use crate::scene::Scene;
 use crate::scene::build::{FrameInfo, LoadedScene, Overrides};
@@ -168,6 +174,8 @@ pub struct RenderJob {
     identity: Option<String>,
     /// The state to go on from (`--resume`).
     resume: Option<RenderState>,
+    /// Samples per pixel the resumed state had reached.
+    resumed_spp: Option<u32>,
     /// What scene building warns of (a scene with no light, ...).
     warnings: Vec<String>,
     /// Seconds spent reading and building the scene.
@@ -220,7 +228,7 @@ impl RenderJob {
     ) -> Result<RenderJob, Error> {
         let default_output = output.is_none();
         let output = output.unwrap_or_else(|| default_output_path(scene));
-        check_output(&output, OutputRole::Image)?;
+        check_render_output(&output, OutputRole::Image)?;
         let t_load = Instant::now();
         if let Some(l) = aov {
             let items = lists::list_items(l).map_err(UsageError::AovList)?;
@@ -254,7 +262,7 @@ impl RenderJob {
         }
         let load_seconds = t_load.elapsed().as_secs_f64();
         if !settings.aovs.is_empty() && needs_sidecar(&output) {
-            check_output(&sidecar_path(&output), OutputRole::AovSidecar)?;
+            check_render_output(&sidecar_path(&output), OutputRole::AovSidecar)?;
         }
         let text = match scene {
             Some(p) => std::fs::read(p).unwrap_or_default(),
@@ -285,6 +293,7 @@ impl RenderJob {
             default_output,
             header,
             resume: None,
+            resumed_spp: None,
             warnings,
             load_seconds,
             tile_metadata,
@@ -294,6 +303,10 @@ impl RenderJob {
         if resume {
             job.resume_from_file()?;
         }
+        create_output_folder(&job.output).map_err(|source| Error::OutputPath {
+            source,
+            role: OutputRole::Image,
+        })?;
         Ok(job)
     }
 
@@ -301,8 +314,21 @@ impl RenderJob {
     /// must belong to this render (bad input otherwise, naming what
     /// differs).
     pub fn resume_from_file(&mut self) -> Result<(), Error> {
-        self.resume = Some(load_resume(&self.output, &self.header, &self.settings)?);
+        let (state, reached) = load_resume(&self.output, &self.header, &self.settings)?;
+        self.resume = Some(state);
+        self.resumed_spp = Some(reached);
         Ok(())
+    }
+
+    /// Samples per pixel of the state [`RenderJob::resume_from_file`]
+    /// read, if it read one.
+    pub fn resumed_spp(&self) -> Option<u32> {
+        self.resumed_spp
+    }
+
+    /// Samples per pixel asked for (adaptive: `max_spp`).
+    pub fn planned_spp(&self) -> u32 {
+        self.settings.max_spp()
     }
 
     /// The rendered image as an 8-bit output shows it: each pixel through
@@ -382,11 +408,11 @@ impl RenderJob {
 
     /// Renders in passes ([`pass_schedule`], or the adaptive rounds), from
     /// the resumed state if any; `progress` is called as tiles finish
-    /// (counting the whole render); `cancel` (e.g. [`cancel_on_ctrl_c`])
-    /// is read between tiles and stops the render at the last whole pass.
+    /// ([`RenderProgress`]); `cancel` (e.g. [`cancel_on_ctrl_c`]) is read
+    /// between tiles and stops the render at the last whole pass.
     pub fn render(
         &mut self,
-        progress: Option<Progress>,
+        progress: Option<ProgressFn>,
         cancel: Option<&AtomicBool>,
     ) -> Result<Run, Error> {
         OUTPUT_STATE.store(RENDERING, Ordering::SeqCst);
@@ -399,43 +425,15 @@ impl RenderJob {
             }
             None => Progressive::new(&self.scene, &self.settings)?,
         };
-        let outcome = if self.settings.adaptive.is_some() {
-            p.advance(self.settings.max_spp(), cancel, progress)
-        } else {
-            let start = p.spp();
-            let total = self.settings.spp;
-            let mut outcome = Advance::Done;
-            let mut prev = start;
-            // The first pass as scheduled; the later ones at least
-            // PASS_SECONDS of work each at its rate.
-            let mut schedule = pass_schedule(start, total, 1);
-            schedule.truncate(1);
-            let mut i = 0;
-            while let Some(&target) = schedule.get(i) {
-                i += 1;
-                let t0 = Instant::now();
-                // Progress over the whole render: tiles × samples.
-                let (before, step, all) = (prev - start, target - prev, total - start);
-                let pass_progress = |done: u64, tiles: u64| {
-                    if let Some(f) = progress {
-                        f(
-                            tiles * u64::from(before) + done * u64::from(step),
-                            tiles * u64::from(all),
-                        );
-                    }
-                };
-                outcome = p.advance(target, cancel, Some(&pass_progress));
-                if outcome == Advance::Cancelled {
-                    break;
-                }
-                if i == 1 {
-                    // After the first pass: the rest of the schedule.
-                    let step = min_pass_step(target - prev, t0.elapsed().as_secs_f64());
-                    schedule.extend(pass_schedule(target, total, step));
-                }
-                prev = target;
-            }
-            outcome
+        let meter = Meter {
+            progress,
+            t0: Instant::now(),
+            start: p.spp(),
+            total: self.settings.max_spp(),
+        };
+        let outcome = match self.settings.adaptive {
+            Some(a) => advance_adaptive(&mut p, a, &meter, cancel),
+            None => advance_in_passes(&mut p, &meter, cancel),
         };
         let spp = p.spp();
         let interrupted = (outcome == Advance::Cancelled).then(|| p.state().clone());
@@ -448,8 +446,9 @@ impl RenderJob {
 
     /// Writes the rendered image with its metadata to the output (AOV
     /// layers of a non-EXR output to the sidecar). An interrupted render
-    /// first writes its resume file ([`resume_path`]); a complete one
-    /// removes a resume file left by an earlier interruption.
+    /// first writes its resume file ([`resume_path`]), then its image to
+    /// [`partial_path`] instead of the output; a complete one removes what
+    /// an earlier interruption left (resume file, partial image).
     pub fn write(&self, run: Run) -> Result<Summary, Error> {
         // A second Ctrl-C from here on lets the outputs finish (see
         // `cancel_on_ctrl_c`).
@@ -466,33 +465,19 @@ impl RenderJob {
             interrupted,
             spp,
         } = run;
-        let mut settings = self.settings.clone();
-        if interrupted.is_some() && settings.adaptive.is_none() {
-            settings.spp = spp;
-        }
-        let mut metadata = render_metadata(&self.scene.camera, &settings, &rendered);
-        metadata.extend(self.tile_metadata.iter().cloned());
-        if let (Some(f), Some(id)) = (&self.frame, &self.identity) {
-            metadata.push(("dofray:frame_time_s".into(), format!("{}", f.time_s())));
-            if interrupted.is_none() {
-                metadata.push((FRAME_KEY.into(), id.clone()));
-            }
-        }
+        let metadata = self.metadata(&rendered, interrupted.is_some(), spp);
         let resume_file = resume_path(&self.output);
         if let Some(state) = &interrupted {
-            metadata.push((
-                "dofray:interrupted".into(),
-                format!(
-                    "stopped by Ctrl-C at {spp} of {} spp; dofray render --resume goes on",
-                    self.settings.spp
-                ),
-            ));
             let mut header = self.header.clone();
             header.keys.push((SPP_REACHED.into(), spp.to_string()));
             write_resume(&resume_file, &header, state).map_err(Error::Write)?;
         }
+        let written = match interrupted {
+            Some(_) => partial_path(&self.output),
+            None => self.output.clone(),
+        };
         let summary = Summary {
-            output: self.output.clone(),
+            output: written.clone(),
             sidecar: None,
             width: rendered.width,
             height: rendered.height,
@@ -503,7 +488,8 @@ impl RenderJob {
             },
             interrupted: interrupted.as_ref().map(|_| Interrupted {
                 planned_spp: self.settings.spp,
-                resume_file: resume_file.clone(),
+                resume_file,
+                output: self.output.clone(),
             }),
             stats: rendered.stats,
             load_seconds: self.load_seconds,
@@ -517,21 +503,240 @@ impl RenderJob {
             layers: rendered.layers,
             metadata,
         };
-        let files = output_files(&self.output, image, self.settings.view);
+        let files = output_files(&written, image, self.settings.view);
         image_io::write_outputs(&files).map_err(Error::Write)?;
-        if interrupted.is_none() && resume_file.exists() {
-            std::fs::remove_file(&resume_file).map_err(|e| {
-                Error::Write(crate::io::ImageError::Write {
-                    path: resume_file.clone(),
-                    message: format!("cannot remove the finished render's resume file: {e}"),
-                })
-            })?;
+        if summary.interrupted.is_none() {
+            self.remove_leftovers()?;
         }
         Ok(Summary {
             sidecar: files.get(1).map(|(p, _)| p.clone()),
             ..summary
         })
     }
+
+    /// The metadata of the image: the render's, the tile's, the frame's
+    /// (its identity only when complete) and, when `interrupted` at `spp`,
+    /// `dofray:interrupted`.
+    fn metadata(&self, rendered: &Rendered, interrupted: bool, spp: u32) -> Vec<(String, String)> {
+        let mut settings = self.settings.clone();
+        if interrupted && settings.adaptive.is_none() {
+            settings.spp = spp;
+        }
+        let mut metadata = render_metadata(&self.scene.camera, &settings, rendered);
+        metadata.extend(self.tile_metadata.iter().cloned());
+        if let (Some(f), Some(id)) = (&self.frame, &self.identity) {
+            metadata.push(("dofray:frame_time_s".into(), format!("{}", f.time_s())));
+            if !interrupted {
+                metadata.push((FRAME_KEY.into(), id.clone()));
+            }
+        }
+        if interrupted {
+            metadata.push((
+                "dofray:interrupted".into(),
+                format!(
+                    "stopped by Ctrl-C at {spp} of {} spp; dofray render --resume goes on",
+                    self.settings.spp
+                ),
+            ));
+        }
+        metadata
+    }
+
+    /// Removes what an earlier interruption left beside the output: the
+    /// resume file, the partial image and its AOV sidecar.
+    fn remove_leftovers(&self) -> Result<(), Error> {
+        let partial = partial_path(&self.output);
+        let leftovers = [resume_path(&self.output), sidecar_path(&partial), partial];
+        for p in leftovers.iter().filter(|p| p.is_file()) {
+            std::fs::remove_file(p).map_err(|e| {
+                Error::Write(crate::io::ImageError::Write {
+                    path: p.clone(),
+                    message: format!("cannot remove what an interrupted render left: {e}"),
+                })
+            })?;
+        }
+        Ok(())
+    }
+}
+
+/// Checks, before rendering, that `path` can be written as the output
+/// `role`, its folder created if missing
+/// ([`check_output_path_creatable`]).
+pub fn check_render_output(path: &Path, role: OutputRole) -> Result<(), Error> {
+    check_output_path_creatable(path).map_err(|source| Error::OutputPath { source, role })
+}
+
+/// Where a render stands, as [`RenderJob::render`] reports it; its
+/// [`Display`](fmt::Display) is the text of the progress bar
+/// (`12/4096 spp, pass 3/14, ETA 7 h 03 min`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderProgress {
+    /// Samples per pixel done: the passes finished and the share of the
+    /// pass in flight (adaptive: of the pixels still sampled).
+    pub spp_done: f64,
+    /// Samples per pixel asked for (adaptive: `max_spp`).
+    pub spp_total: u32,
+    /// The pass in flight, 1-based, counted in this run (adaptive: the
+    /// round, counted from the first round of the render).
+    pub pass: u32,
+    /// Passes in all, once known: after the first pass (whose speed sets
+    /// the size of the others), from the start for adaptive rounds.
+    pub passes: Option<u32>,
+    /// Whether the passes are adaptive rounds.
+    pub adaptive: bool,
+    /// Share of this run's work done, 0 to 1.
+    pub fraction: f64,
+    /// Seconds left: this run's seconds so far per unit of work done
+    /// (samples per pixel; tiles of the rounds for adaptive sampling)
+    /// times the work left; `None` until some work is done.
+    pub eta_s: Option<f64>,
+    /// Seconds this run has taken so far.
+    pub elapsed_s: f64,
+}
+
+impl fmt::Display for RenderProgress {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let done = if self.spp_done < 10.0 {
+            format!("{:.1}", self.spp_done)
+        } else {
+            format!("{:.0}", self.spp_done.floor())
+        };
+        let (up_to, pass) = if self.adaptive {
+            ("up to ", "round")
+        } else {
+            ("", "pass")
+        };
+        write!(
+            f,
+            "{up_to}{done}/{} spp, {pass} {}",
+            self.spp_total, self.pass
+        )?;
+        if let Some(n) = self.passes {
+            write!(f, "/{n}")?;
+        }
+        match self.eta_s {
+            Some(s) => write!(f, ", ETA {}", format_duration(s)),
+            None => write!(f, ", ETA -"),
+        }
+    }
+}
+
+/// `seconds` as a person reads it: `42 s`, `12 min 05 s`, `7 h 03 min`,
+/// `2 d 05 h`.
+pub fn format_duration(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    match s {
+        0..60 => format!("{s} s"),
+        60..3600 => format!("{} min {:02} s", s / 60, s % 60),
+        3600..86400 => format!("{} h {:02} min", s / 3600, s % 3600 / 60),
+        _ => format!("{} d {:02} h", s / 86400, s % 86400 / 3600),
+    }
+}
+
+/// The progress hook of [`RenderJob::render`].
+pub type ProgressFn<'a> = &'a (dyn Fn(&RenderProgress) + Sync);
+
+/// Turns the work of one [`RenderJob::render`] into [`RenderProgress`].
+struct Meter<'a> {
+    progress: Option<ProgressFn<'a>>,
+    /// When the run started.
+    t0: Instant,
+    /// Samples per pixel the run started from.
+    start: u32,
+    /// Samples per pixel asked for.
+    total: u32,
+}
+
+impl Meter<'_> {
+    /// Reports `spp_done` samples per pixel, `fraction` of the run's work,
+    /// in pass `pass` of `passes`.
+    fn report(&self, spp_done: f64, fraction: f64, pass: u32, passes: Option<u32>, adaptive: bool) {
+        let Some(f) = self.progress else { return };
+        let elapsed_s = self.t0.elapsed().as_secs_f64();
+        let fraction = fraction.clamp(0.0, 1.0);
+        f(&RenderProgress {
+            spp_done,
+            spp_total: self.total,
+            pass,
+            passes,
+            adaptive,
+            fraction,
+            eta_s: (fraction > 0.0).then(|| elapsed_s / fraction * (1.0 - fraction)),
+            elapsed_s,
+        });
+    }
+}
+
+/// Brings `p` to the meter's total in passes ([`pass_schedule`]): the
+/// first as scheduled, the later ones at least [`PASS_SECONDS`] of work
+/// each at its rate.
+fn advance_in_passes(p: &mut Progressive, meter: &Meter, cancel: Option<&AtomicBool>) -> Advance {
+    let (start, total) = (meter.start, meter.total);
+    let mut schedule = pass_schedule(start, total, 1);
+    schedule.truncate(1);
+    let (mut prev, mut i) = (start, 0);
+    while let Some(&target) = schedule.get(i) {
+        i += 1;
+        let t0 = Instant::now();
+        let passes = (i > 1).then_some(schedule.len() as u32);
+        let pass_progress = |done: u64, tiles: u64| {
+            let spp =
+                f64::from(prev) + f64::from(target - prev) * done as f64 / tiles.max(1) as f64;
+            let fraction = (spp - f64::from(start)) / f64::from(total - start);
+            meter.report(spp, fraction, i as u32, passes, false);
+        };
+        if p.advance(target, cancel, Some(&pass_progress)) == Advance::Cancelled {
+            return Advance::Cancelled;
+        }
+        if i == 1 {
+            let step = min_pass_step(target - prev, t0.elapsed().as_secs_f64());
+            schedule.extend(pass_schedule(target, total, step));
+        }
+        prev = target;
+    }
+    Advance::Done
+}
+
+/// Runs the adaptive rounds of `p` left to do, reporting the round in
+/// flight (each round counts every tile, so the tiles done tell it).
+fn advance_adaptive(
+    p: &mut Progressive,
+    a: crate::render::Adaptive,
+    meter: &Meter,
+    cancel: Option<&AtomicBool>,
+) -> Advance {
+    let targets = adaptive_targets(a.min_spp, a.max_spp);
+    let first = (p.state().rounds_done as usize).min(targets.len());
+    let left = (targets.len() - first).max(1) as f64;
+    let round_progress = |done: u64, all: u64| {
+        let fraction = done as f64 / all.max(1) as f64;
+        let r = ((fraction * left) as usize).min(targets.len() - first - 1);
+        let k = first + r;
+        let prev = if k == 0 { 0 } else { targets[k - 1] };
+        let within = fraction * left - r as f64;
+        let spp = f64::from(prev) + f64::from(targets[k] - prev) * within;
+        meter.report(
+            spp,
+            fraction,
+            k as u32 + 1,
+            Some(targets.len() as u32),
+            true,
+        );
+    };
+    if first == targets.len() {
+        return Advance::Done;
+    }
+    p.advance(meter.total, cancel, Some(&round_progress))
+}
+
+/// The sample counts at the end of each adaptive round: `min_spp`,
+/// doubling, up to `max_spp` (as the renderer's rounds).
+fn adaptive_targets(min_spp: u32, max_spp: u32) -> Vec<u32> {
+    let mut t = vec![min_spp.max(1)];
+    while let Some(&last) = t.last().filter(|&&l| l < max_spp) {
+        t.push(last.saturating_mul(2).min(max_spp));
+    }
+    t
 }
 
 /// The output of `dofray render` without `-o`: `SCENE.png` beside the
@@ -595,12 +800,13 @@ fn header_text(h: &ResumeHeader) -> String {
 }
 
 /// Reads the resume file of `output` and checks it against `header` and
-/// the requested sample count.
+/// the requested sample count; gives the state and the samples per pixel
+/// it reached.
 fn load_resume(
     output: &Path,
     header: &ResumeHeader,
     settings: &Settings,
-) -> Result<RenderState, Error> {
+) -> Result<(RenderState, u32), Error> {
     let path = resume_path(output);
     if !path.exists() {
         return Err(Error::Resume(format!(
@@ -643,7 +849,7 @@ fn load_resume(
             settings.spp
         )));
     }
-    Ok(state)
+    Ok((state, reached))
 }
 
 /// How an interrupted render stopped.
@@ -653,12 +859,17 @@ pub struct Interrupted {
     pub planned_spp: u32,
     /// Where its state went.
     pub resume_file: PathBuf,
+    /// The output, not written: the image so far is in
+    /// [`Summary::output`], its [`partial_path`].
+    pub output: PathBuf,
 }
 
 /// What a render wrote; its [`Display`](fmt::Display) is the lines
 /// `dofray render` prints.
 #[derive(Clone, Debug)]
 pub struct Summary {
+    /// The image written: the output, or its [`partial_path`] when
+    /// interrupted.
     pub output: PathBuf,
     /// The AOV sidecar, when one was written.
     pub sidecar: Option<PathBuf>,
@@ -694,10 +905,11 @@ impl fmt::Display for Summary {
         if let Some(i) = &self.interrupted {
             write!(
                 f,
-                "\ninterrupted: {} is the image at {} of {} spp; its state is in {}: run the same command with --resume to go on",
+                "\ninterrupted: {} is the image at {} of {} spp ({} is written only once complete); its state is in {}: run the same command with --resume to go on",
                 self.output.display(),
                 self.spp,
                 i.planned_spp,
+                i.output.display(),
                 i.resume_file.display()
             )?;
         }
@@ -755,6 +967,78 @@ mod tests {
                 assert!(s.windows(2).all(|w| w[0] < w[1]));
             }
         }
+    }
+
+    #[test]
+    fn progress_counts_samples_per_pixel_and_passes() {
+        let d = std::env::temp_dir().join(format!("dofray-progress-{}", std::process::id()));
+        let o = Overrides {
+            width: Some(16),
+            height: Some(8),
+            spp: Some(40),
+            threads: Some(1),
+            ..Overrides::default()
+        };
+        let out = d.join("sub/p.png");
+        let mut job = RenderJob::prepare(None, Some(out), o, None, false).unwrap();
+        assert!(d.join("sub").is_dir(), "the output's folder is created");
+        let seen = std::sync::Mutex::new(Vec::new());
+        let record = |p: &RenderProgress| seen.lock().unwrap().push(*p);
+        job.render(Some(&record), None).unwrap();
+        let seen = seen.into_inner().unwrap();
+        // One thread: reports in order, the samples never going back.
+        assert!(seen.windows(2).all(|w| w[0].spp_done <= w[1].spp_done));
+        assert!(seen.iter().all(|p| p.spp_total == 40 && !p.adaptive));
+        // The first pass (1 spp) before the others are planned.
+        assert!(seen.iter().any(|p| p.pass == 1 && p.passes.is_none()));
+        assert!(
+            seen.iter()
+                .filter(|p| p.pass == 1)
+                .all(|p| p.spp_done <= 1.0)
+        );
+        let last = seen.last().unwrap();
+        assert_eq!(
+            (last.spp_done, last.fraction, last.eta_s),
+            (40.0, 1.0, Some(0.0))
+        );
+        assert_eq!(Some(last.pass), last.passes);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn progress_reads_in_samples_and_time() {
+        let p = RenderProgress {
+            spp_done: 12.7,
+            spp_total: 4096,
+            pass: 3,
+            passes: Some(14),
+            adaptive: false,
+            fraction: 0.003,
+            eta_s: Some(7.0 * 3600.0 + 190.0),
+            elapsed_s: 80.0,
+        };
+        assert_eq!(p.to_string(), "12/4096 spp, pass 3/14, ETA 7 h 03 min");
+        let first = RenderProgress {
+            spp_done: 0.25,
+            passes: None,
+            pass: 1,
+            eta_s: None,
+            ..p
+        };
+        assert_eq!(first.to_string(), "0.2/4096 spp, pass 1, ETA -");
+        let rounds = RenderProgress {
+            spp_done: 64.0,
+            spp_total: 256,
+            adaptive: true,
+            eta_s: Some(42.4),
+            ..p
+        };
+        assert_eq!(rounds.to_string(), "up to 64/256 spp, round 3/14, ETA 42 s");
+        assert_eq!(format_duration(725.0), "12 min 05 s");
+        assert_eq!(format_duration(2.0 * 86400.0 + 5.0 * 3600.0), "2 d 05 h");
+        assert_eq!(format_duration(-1.0), "0 s");
+        assert_eq!(adaptive_targets(16, 256), vec![16, 32, 64, 128, 256]);
+        assert_eq!(adaptive_targets(16, 40), vec![16, 32, 40]);
     }
 
     #[test]

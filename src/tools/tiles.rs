@@ -27,10 +27,12 @@
 //! # Merging
 //!
 //! [`merge`] reads every tile, checks that they belong to one render (the
-//! keys of [`MUST_AGREE`], the layers) and cover the full image exactly
-//! once (no overlap, no gap), and writes the full image atomically: EXR
-//! pixel data and layers bit-identical to a single-machine render, or a
-//! PNG tone-mapped as a PNG render of the scene is.
+//! settings of [`MUST_AGREE`] and every other recorded key, the layers,
+//! then the scene hash; an error names each setting that differs) and
+//! cover the full image exactly once (no overlap, no gap), and writes the
+//! full image atomically: EXR pixel data and layers bit-identical to a
+//! single-machine render, or a PNG tone-mapped as a PNG render of the
+//! scene is.
 //!
 //! [`render_metadata`]: crate::io::output::render_metadata
 
@@ -58,15 +60,18 @@ pub const TILE_KEY: &str = "dofray:tile";
 pub const VIEW_EV_KEY: &str = "dofray:view_exposure_ev";
 pub const VIEW_TONEMAP_KEY: &str = "dofray:view_tonemap";
 
-/// The keys every tile of one image must agree on (besides the layers).
+/// The settings every tile of one image must agree on, in the order a
+/// merge compares them; then come every other key the tiles record (the
+/// camera's and lens's) but [`PER_TILE`], the layers, and last the
+/// [`SCENE_HASH_KEY`], which catches what no key records.
 pub const MUST_AGREE: &[&str] = &[
-    SCENE_HASH_KEY,
     FULL_SIZE_KEY,
     FRAME_KEY,
     "dofray:spp",
     "dofray:seed",
     "dofray:sampler",
     "dofray:filter",
+    "dofray:max_depth",
     "dofray:lens_light_sampling",
     "dofray:aovs",
     "dofray:adaptive_min_spp",
@@ -76,6 +81,10 @@ pub const MUST_AGREE: &[&str] = &[
     VIEW_EV_KEY,
     VIEW_TONEMAP_KEY,
 ];
+
+/// The keys that differ between the tiles of one render (their window,
+/// number and mean samples per pixel).
+pub const PER_TILE: &[&str] = &[CROP_KEY, TILE_KEY, "dofray:mean_spp"];
 
 /// A region flag of `dofray render`, as given.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -317,49 +326,98 @@ fn parse_size(s: &str) -> Option<(u32, u32)> {
     Some((a.parse().ok()?, b.parse().ok()?))
 }
 
-/// The tiles agree on every key of [`MUST_AGREE`] and on their layers;
-/// otherwise the error lists, for the first key that differs, each value
-/// and the tiles that have it.
+/// The tiles agree on every recorded setting and on their layers (see
+/// [`MUST_AGREE`]), else the error names each one that differs with its
+/// values and the tiles that have them; only when none does, on the
+/// [`SCENE_HASH_KEY`].
 fn check_agree(tiles: &[Tile]) -> Result<(), String> {
-    let layers_of = |t: &Tile| -> String {
-        t.image
-            .layers
-            .iter()
-            .map(|l| format!("{}({})", l.name, l.channels.join(",")))
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
-    const LAYERS: &str = "layers";
-    for &key in MUST_AGREE.iter().chain([&LAYERS]) {
-        let name = key.strip_prefix("dofray:").unwrap_or(key);
-        let value = |t: &Tile| match key {
-            LAYERS => layers_of(t),
-            k => t.get(k).unwrap_or("(none)").to_string(),
-        };
-        let mut groups: Vec<(String, Vec<&Path>)> = Vec::new();
-        for t in tiles {
-            let v = value(t);
-            match groups.iter_mut().find(|(g, _)| *g == v) {
-                Some((_, list)) => list.push(&t.path),
-                None => groups.push((v, vec![&t.path])),
-            }
-        }
-        if groups.len() > 1 {
-            let list: Vec<String> = groups
-                .iter()
-                .map(|(v, ps)| {
-                    let names: Vec<String> =
-                        ps.iter().map(|p| format!("'{}'", p.display())).collect();
-                    format!("{name} = {v}: {}", names.join(", "))
-                })
-                .collect();
-            return Err(format!(
-                "the tiles are not of one render (their {name} differs):\n  {}",
-                list.join("\n  ")
-            ));
+    let mut names = Vec::new();
+    let mut lines = Vec::new();
+    for key in agreement_keys(tiles) {
+        if let Some(groups) = differs(tiles, &key, |t| t.get(&key).map(str::to_string)) {
+            lines.extend(groups);
+            names.push(short(&key).to_string());
         }
     }
-    Ok(())
+    if let Some(groups) = differs(tiles, "layers", |t| Some(layers_of(t))) {
+        lines.extend(groups);
+        names.push("layers".into());
+    }
+    if names.is_empty() {
+        let Some(groups) = differs(tiles, SCENE_HASH_KEY, |t| {
+            t.get(SCENE_HASH_KEY).map(str::to_string)
+        }) else {
+            return Ok(());
+        };
+        return Err(format!(
+            "the tiles are not of one render: every setting they record agrees, but their scene_hash differs (shapes, materials, lights or another key the tiles do not record, or the dofray version):\n  {}",
+            groups.join("\n  ")
+        ));
+    }
+    let verb = if names.len() == 1 {
+        "differs"
+    } else {
+        "differ"
+    };
+    Err(format!(
+        "the tiles are not of one render (their {} {verb}):\n  {}",
+        names.join(", "),
+        lines.join("\n  ")
+    ))
+}
+
+/// [`MUST_AGREE`], then every other key any tile records in the first
+/// tile's order, without [`PER_TILE`] and [`SCENE_HASH_KEY`].
+fn agreement_keys(tiles: &[Tile]) -> Vec<String> {
+    let mut keys: Vec<String> = MUST_AGREE.iter().map(|k| k.to_string()).collect();
+    for t in tiles {
+        for (k, _) in &t.image.metadata {
+            let skip = PER_TILE.contains(&k.as_str()) || k == SCENE_HASH_KEY;
+            if !skip && !keys.contains(k) {
+                keys.push(k.clone());
+            }
+        }
+    }
+    keys
+}
+
+/// When the tiles do not all have the same `value` (`None`: the key is
+/// absent): a line `NAME = VALUE: 'TILE', …` per value.
+fn differs(
+    tiles: &[Tile],
+    key: &str,
+    value: impl Fn(&Tile) -> Option<String>,
+) -> Option<Vec<String>> {
+    let mut groups: Vec<(String, Vec<String>)> = Vec::new();
+    for t in tiles {
+        let v = value(t).unwrap_or_else(|| "(none)".into());
+        let name = format!("'{}'", t.path.display());
+        match groups.iter_mut().find(|(g, _)| *g == v) {
+            Some((_, list)) => list.push(name),
+            None => groups.push((v, vec![name])),
+        }
+    }
+    (groups.len() > 1).then(|| {
+        groups
+            .iter()
+            .map(|(v, ps)| format!("{} = {v}: {}", short(key), ps.join(", ")))
+            .collect()
+    })
+}
+
+/// A metadata key without its `dofray:` prefix.
+fn short(key: &str) -> &str {
+    key.strip_prefix("dofray:").unwrap_or(key)
+}
+
+/// A tile's layers as `NAME(CH,…) …`.
+fn layers_of(t: &Tile) -> String {
+    t.image
+        .layers
+        .iter()
+        .map(|l| format!("{}({})", l.name, l.channels.join(",")))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The tiles cover the `width × height` image exactly once: no two share a

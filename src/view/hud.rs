@@ -7,7 +7,7 @@
 //! layout window libraries such as minifb take), row-major, top row first.
 
 use super::state::ViewMode;
-use crate::io::image::srgb::encode_srgb8;
+use crate::io::image::tonemap::{View, to_srgb8};
 use crate::render::Rendered;
 use ab_glyph::{Font, FontRef, PxScale, ScaleFont};
 use glam::Vec3;
@@ -18,11 +18,12 @@ static FONT_DATA: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 /// Text size of the HUD, pixels.
 pub const TEXT_PX: f32 = 14.0;
 
-/// Linear RGB → 8-bit display code values: the sRGB encoding of
-/// [`encode_srgb8`] (clamped, no tone mapping). The one place where the
-/// viewer maps radiance to the screen.
-pub fn display_rgb8(c: Vec3) -> [u8; 3] {
-    [encode_srgb8(c.x), encode_srgb8(c.y), encode_srgb8(c.z)]
+/// Linear RGB → 8-bit display code values: the scene's view (`[film]`
+/// exposure and tone curve, [`View::display`]) then the sRGB encoding of
+/// `encode_srgb8`: [`to_srgb8`], the encoding of `dofray render`'s PNG. The one place where
+/// the viewer maps radiance to the screen.
+pub fn display_rgb8(c: Vec3, view: View) -> [u8; 3] {
+    to_srgb8(c, view.exposure_ev, view.tonemap)
 }
 
 /// Packs 8-bit RGB as `0x00RRGGBB`.
@@ -88,14 +89,15 @@ fn layer<'a>(image: &'a Rendered, name: &str) -> Option<&'a [f32]> {
 }
 
 /// The image of `mode`, scaled by nearest neighbour to `width × height`
-/// (a preview's block covers `width / image.width` pixels): beauty in
-/// display sRGB; depth false colour (log depth between the nearest and the
+/// (a preview's block covers `width / image.width` pixels): beauty through
+/// `view` in display sRGB ([`display_rgb8`]); depth false colour (log depth between the nearest and the
 /// farthest finite depth of the image, misses black); signed CoC; focus
 /// peaking (beauty, with pixels whose |CoC| < `in_focus_px` in
 /// [`PEAKING_RGB`]). Modes whose layer is missing show the beauty image.
 pub fn compose_image(
     image: &Rendered,
     mode: ViewMode,
+    view: View,
     in_focus_px: f32,
     width: u32,
     height: u32,
@@ -125,11 +127,15 @@ pub fn compose_image(
                 if c.abs() < in_focus_px {
                     PEAKING_RGB
                 } else {
-                    display_rgb8(p)
+                    display_rgb8(p, view)
                 }
             })
             .collect(),
-        _ => image.pixels.iter().map(|&p| display_rgb8(p)).collect(),
+        _ => image
+            .pixels
+            .iter()
+            .map(|&p| display_rgb8(p, view))
+            .collect(),
     };
     let mut out = vec![0u32; width as usize * height as usize];
     for y in 0..height as usize {
@@ -215,6 +221,33 @@ mod tests {
         assert_eq!(coc_colour(1e9), [220, 50, 40]);
         assert_eq!(depth_colour(0.0), [255, 230, 90]);
         assert_eq!(depth_colour(1.0), [30, 60, 170]);
-        assert_eq!(display_rgb8(Vec3::new(0.0, 1.0, 2.0)), [0, 255, 255]);
+        assert_eq!(
+            display_rgb8(Vec3::new(0.0, 1.0, 2.0), View::CLIP),
+            [0, 255, 255]
+        );
+    }
+
+    /// The window shows the beauty as the batch PNG encodes it: through
+    /// the scene's exposure and tone curve (AgX by default, not clipped).
+    #[test]
+    fn the_beauty_is_shown_through_the_scene_view_as_the_png_writes_it() {
+        let view = View {
+            exposure_ev: 1.0,
+            tonemap: crate::io::image::tonemap::Tonemap::DEFAULT,
+        };
+        let pixels = vec![Vec3::new(0.02, 0.3, 4.0), Vec3::splat(0.18)];
+        let image = Rendered {
+            width: 2,
+            height: 1,
+            pixels: pixels.clone(),
+            spp: vec![1; 2],
+            layers: Vec::new(),
+            stats: Default::default(),
+        };
+        let buf = compose_image(&image, ViewMode::Beauty, view, 1.0, 2, 1);
+        let png = crate::io::image::tonemap::to_srgb8_slice(&pixels, 1.0, view.tonemap);
+        assert_eq!(unpack(buf[0]), [png[0], png[1], png[2]]);
+        assert_eq!(unpack(buf[1]), [png[3], png[4], png[5]]);
+        assert_ne!(unpack(buf[0]), display_rgb8(pixels[0], View::CLIP));
     }
 }

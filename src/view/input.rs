@@ -44,6 +44,10 @@ pub enum Key {
     Help,
     /// `Tab`.
     Hud,
+    /// `N`: the next frame of an animated scene.
+    NextFrame,
+    /// `Shift+N`: the previous frame.
+    PreviousFrame,
 }
 
 /// One input event, in film pixels.
@@ -84,6 +88,74 @@ pub enum Effect {
     Quit,
     /// The event could not be applied (shown in the HUD).
     Refused(String),
+    /// Show the frame this many frames on (wrapping around) of an animated
+    /// scene: the caller's ([`super::Viewer::event`] builds it).
+    StepFrame(i32),
+}
+
+/// Mouse travel (pixels) below which a press and release is a click, not a
+/// drag.
+pub const CLICK_SLOP_PX: f32 = 3.0;
+
+/// Mouse buttons and motion → [`Event`]s: a press and its release with
+/// less than [`CLICK_SLOP_PX`] of travel is a click at the press (however
+/// short: the two may arrive together), a press with more travel drags
+/// (orbit, or pan with the right button or shift). Window-independent: the
+/// window feeds it the button transitions in order and the pointer
+/// position each frame.
+#[derive(Clone, Debug, Default)]
+pub struct Mouse {
+    /// Where the held button went down, and whether it pans.
+    press: Option<((f32, f32), bool)>,
+    /// The last position a drag reported.
+    last: Option<(f32, f32)>,
+    dragged: bool,
+}
+
+impl Mouse {
+    /// Whether a button is held.
+    pub fn held(&self) -> bool {
+        self.press.is_some()
+    }
+
+    /// A press (`down`) or release of the left (`pan` false) or right /
+    /// shift-held (`pan` true) button at `at`.
+    pub fn button(&mut self, down: bool, pan: bool, at: (f32, f32), out: &mut Vec<Event>) {
+        if down {
+            if self.press.is_none() {
+                self.press = Some((at, pan));
+                self.last = Some(at);
+                self.dragged = false;
+            }
+            return;
+        }
+        if let Some((start, pan)) = self.press.take() {
+            self.moved(at, out);
+            if !self.dragged && !pan {
+                out.push(Event::Click {
+                    x: start.0 as f64,
+                    y: start.1 as f64,
+                });
+            }
+        }
+    }
+
+    /// The pointer is at `at`: a held button past the slop drags.
+    pub fn moved(&mut self, at: (f32, f32), out: &mut Vec<Event>) {
+        let (Some((start, pan)), Some(l)) = (self.press, self.last) else {
+            return;
+        };
+        let moved = (at.0 - start.0).hypot(at.1 - start.1) > CLICK_SLOP_PX;
+        if (moved || self.dragged) && at != l {
+            self.dragged = true;
+            out.push(Event::Drag {
+                dx: (at.0 - l.0) as f64,
+                dy: (at.1 - l.1) as f64,
+                pan,
+            });
+            self.last = Some(at);
+        }
+    }
 }
 
 /// Orbit speed, radians per pixel of drag.
@@ -198,6 +270,8 @@ pub fn handle(
                 state.hud = !state.hud;
                 Effect::Redraw
             }
+            Key::NextFrame => Effect::StepFrame(1),
+            Key::PreviousFrame => Effect::StepFrame(-1),
         },
         Event::Click { x, y } => {
             if x < 0.0 || y < 0.0 {

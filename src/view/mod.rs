@@ -20,6 +20,8 @@
 pub mod hud;
 pub mod input;
 pub mod pick;
+#[cfg(feature = "viewer")]
+pub mod pointer;
 pub mod save;
 pub mod schedule;
 pub mod source;
@@ -202,9 +204,48 @@ impl Viewer {
                     Err(e) => format!("not written: {e}"),
                 })
             }
+            Effect::StepFrame(delta) => {
+                let delta = *delta;
+                self.step_frame(delta)
+            }
             Effect::Nothing | Effect::Redraw | Effect::Quit => {}
         }
         effect
+    }
+
+    /// Shows the frame `delta` frames on (wrapping around) of an animated
+    /// scene: the camera and lens become that frame's (the animation's
+    /// values), the view mode, sampler, aperture choice, HUD and key map
+    /// stay. A still scene says so in the HUD.
+    fn step_frame(&mut self, delta: i32) {
+        let Some(frames) = self.source.frames else {
+            self.message = Some("not an animated scene: no frames to step through".into());
+            return;
+        };
+        let k =
+            (i64::from(self.state.frame) + i64::from(delta)).rem_euclid(i64::from(frames)) as u32;
+        let loaded = match self.source.load_frame(k) {
+            Ok(l) => l,
+            Err(e) => {
+                self.message = Some(format!("frame {k} refused: {e}"));
+                return;
+            }
+        };
+        let s = &self.state;
+        let mut state = ViewState::of_scene(&loaded.scene, &loaded.description, s.sampler);
+        state.frame = k;
+        let frame_state = state.clone();
+        state.view_mode = s.view_mode;
+        state.aperture = s.aperture;
+        state.hud = s.hud;
+        state.help = s.help;
+        self.initial = frame_state;
+        self.last_good = state.clone();
+        self.state = state;
+        self.sensor = *loaded.scene.camera.sensor();
+        self.scene = Arc::new(loaded);
+        self.message = Some(format!("frame {k} of 0-{}", frames - 1));
+        self.restart();
     }
 
     /// Takes the frames the worker has sent; `true` if one of the current
@@ -319,7 +360,11 @@ impl Viewer {
 
     /// [`Viewer::write_scene`] to `path`.
     pub fn write_scene_to(&self, path: &Path) -> Result<(), String> {
-        save::write_scene(path, &self.source.text, &self.scene.description)
+        let text = self
+            .source
+            .text_of(&self.state)
+            .map_err(|e| e.to_string())?;
+        save::write_scene(path, &text)
     }
 
     /// What the window shows: the latest frame in the view mode, scaled to
@@ -327,7 +372,14 @@ impl Viewer {
     pub fn compose(&self) -> Vec<u32> {
         let (w, h) = self.size();
         let mut buf = match &self.frame {
-            Some(f) => hud::compose_image(&f.image, self.state.view_mode, pick::IN_FOCUS_PX, w, h),
+            Some(f) => hud::compose_image(
+                &f.image,
+                self.state.view_mode,
+                f.settings.view,
+                pick::IN_FOCUS_PX,
+                w,
+                h,
+            ),
             None => vec![0; w as usize * h as usize],
         };
         if self.state.hud {
@@ -429,6 +481,7 @@ pub fn help_lines() -> Vec<String> {
         "V: view (beauty, depth, signed CoC, focus peaking)",
         "drag: orbit, shift/right-drag: pan, ctrl-wheel: dolly",
         "R: reset camera, P: save image, W: write NAME.view.toml",
+        "N / shift-N: next / previous frame of an animation",
         "Tab: HUD, ? / H: this help, Esc / Q: quit",
     ]
     .iter()

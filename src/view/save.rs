@@ -13,8 +13,8 @@ use crate::io::atomic::write_atomic;
 use crate::io::image::{self as image_io, OutputImage, RgbImage};
 use crate::io::output::{output_files, render_metadata};
 use crate::scene::file::{
-    self as scene_file, AdaptiveDesc, ApertureDesc, FocusCoord, LensDesc, LensLightDesc,
-    SceneDescription,
+    self as scene_file, AdaptiveDesc, ApertureDesc, FocusCoord, FocusOnDesc, LensDesc,
+    LensLightDesc, SceneDescription,
 };
 use std::path::{Path, PathBuf};
 use toml_edit::{Array, DocumentMut, InlineTable, Item, TableLike, Value};
@@ -74,8 +74,9 @@ pub fn view_scene_path(scene: Option<&Path>, name: &str) -> PathBuf {
 /// The text of `original` with the values of `shown` (the description the
 /// viewer rendered: the file's, the command line's overrides and the
 /// viewer's state) wherever they differ from the file's: film size,
-/// samples, seed, sampler, lens light sampling, AOVs, camera placement and
-/// every `[camera.lens]` key (removed where the shown lens has none).
+/// samples, seed, sampler, lens light sampling, AOVs, camera placement
+/// (`from_gltf` and `fov` too: a moved glTF camera is written out as
+/// explicit keys) and every `[camera.lens]` key (removed where the shown lens has none).
 /// Comments, order and layout of the rest are kept, and a replaced value
 /// keeps the comment after it.
 pub fn edited_scene_text(original: &str, shown: &SceneDescription) -> Result<String, String> {
@@ -160,6 +161,8 @@ pub fn edited_scene_text(original: &str, shown: &SceneDescription) -> Result<Str
     set(camera, "position", &ca.position, &cb.position, arr3);
     set(camera, "look_at", &ca.look_at, &cb.look_at, arr3);
     set(camera, "up", &ca.up, &cb.up, arr3);
+    set(camera, "fov", &ca.fov, &cb.fov, f64v);
+    set(camera, "from_gltf", &ca.from_gltf, &cb.from_gltf, strv);
     let lens = table(camera, "lens");
     let LensDesc {
         model,
@@ -250,7 +253,7 @@ pub fn edited_scene_text(original: &str, shown: &SceneDescription) -> Result<Str
             )
         },
     );
-    set(lens, "focus_on", &a.focus_on, focus_on, strv);
+    set(lens, "focus_on", &a.focus_on, focus_on, focus_on_value);
     set(lens, "tilt_deg", &a.tilt_deg, tilt_deg, arr2);
     set(lens, "shift_mm", &a.shift_mm, shift_mm, arr2);
     set(
@@ -281,14 +284,28 @@ pub fn edited_scene_text(original: &str, shown: &SceneDescription) -> Result<Str
     Ok(doc.to_string())
 }
 
-/// Writes [`edited_scene_text`] to `path`, atomically.
-pub fn write_scene(path: &Path, original: &str, shown: &SceneDescription) -> Result<(), String> {
-    let text = edited_scene_text(original, shown)?;
+/// Writes a scene's `text` ([`super::source::Source::text_of`]) to
+/// `path`, atomically.
+pub fn write_scene(path: &Path, text: &str) -> Result<(), String> {
     write_atomic(path, |w| {
         use std::io::Write;
         w.write_all(text.as_bytes())
     })
     .map_err(|e| e.to_string())
+}
+
+fn focus_on_value(f: &FocusOnDesc) -> Value {
+    match f {
+        FocusOnDesc::Name(n) => Value::from(n.as_str()),
+        FocusOnDesc::Target(t) => {
+            let mut table = InlineTable::new();
+            table.insert("name", Value::from(t.name.as_str()));
+            if let Some(p) = &t.point {
+                table.insert("point", Value::from(p.as_str()));
+            }
+            Value::InlineTable(table)
+        }
+    }
 }
 
 fn aperture_value(a: &ApertureDesc) -> Value {

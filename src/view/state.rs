@@ -179,10 +179,16 @@ pub struct ViewState {
     pub aperture: Option<ApertureChoice>,
     pub view_mode: ViewMode,
     pub placement: Placement,
+    /// The placement the scene itself gives (its camera keys, or the glTF
+    /// camera of `from_gltf`): the scene's camera keys are written only
+    /// once the placement differs from it.
+    pub scene_placement: Placement,
     /// Whether the HUD is drawn.
     pub hud: bool,
     /// Whether the key map is drawn.
     pub help: bool,
+    /// The animation frame shown (0 for a still scene).
+    pub frame: u32,
 }
 
 impl ViewState {
@@ -230,6 +236,11 @@ impl ViewState {
             .and_then(|c| c.look_at)
             .map(DVec3::from)
             .unwrap_or(position + forward * focus_distance);
+        let placement = Placement {
+            position,
+            look_at,
+            up: v(d.and_then(|c| c.up), [0.0, 1.0, 0.0]),
+        };
         ViewState {
             model,
             aperture_radius,
@@ -240,13 +251,11 @@ impl ViewState {
             sampler,
             aperture: None,
             view_mode: ViewMode::Beauty,
-            placement: Placement {
-                position,
-                look_at,
-                up: v(d.and_then(|c| c.up), [0.0, 1.0, 0.0]),
-            },
+            placement,
+            scene_placement: placement,
             hud: true,
             help: false,
+            frame: 0,
         }
     }
 
@@ -277,17 +286,25 @@ impl ViewState {
         std::f64::consts::SQRT_2 * self.aperture_radius * (f - d) / (s * f)
     }
 
-    /// Writes the state into the scene description: camera placement, lens
-    /// model and that model's keys (the keys the model does not accept
-    /// removed, so the builder's "only applies to" checks pass), sampler.
-    /// `fov_y` (radians) and `height` (pixels) are the film's, for the
-    /// image-plane model's grid side.
+    /// Writes the state into the scene description: camera placement (once
+    /// moved from the scene's), lens model and that model's keys (the keys
+    /// the model does not accept removed, so the builder's "only applies
+    /// to" checks pass), sampler. `fov_y` (radians) and `height` (pixels)
+    /// are the film's: the image-plane model's grid side, and the field of
+    /// view a moved `from_gltf` camera keeps.
     pub fn apply(&self, desc: &mut SceneDescription, fov_y: f64, height: u32) {
         desc.render.sampler = Some(self.effective_sampler().name().to_string());
         let cam = desc.camera.get_or_insert_with(Default::default);
-        cam.position = Some(self.placement.position.to_array());
-        cam.look_at = Some(self.placement.look_at.to_array());
-        cam.up = Some(self.placement.up.to_array());
+        if self.placement != self.scene_placement {
+            // A glTF camera gives the placement and the field of view: a
+            // moved one becomes explicit keys, its field of view kept.
+            if cam.from_gltf.take().is_some() && cam.lens.focal_length_mm.is_none() {
+                cam.fov = Some(fov_y.to_degrees());
+            }
+            cam.position = Some(self.placement.position.to_array());
+            cam.look_at = Some(self.placement.look_at.to_array());
+            cam.up = Some(self.placement.up.to_array());
+        }
         let lens = &mut cam.lens;
         lens.model = Some(self.model.name().to_string());
         retain_model_keys(lens, self.model);

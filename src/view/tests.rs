@@ -414,7 +414,8 @@ fn w_writes_a_scene_that_renders_what_the_viewer_shows_and_keeps_comments() {
     let again = crate::scene::build::load_scene_file(&path, &Overrides::default()).unwrap();
     let r = render::render(&again.scene, &again.settings, None).unwrap();
     let f = v.full_frame().unwrap();
-    assert_eq!((r.width, r.height), (36, 30));
+    // --width 36 alone keeps the scene's 4:3, as `dofray render` does.
+    assert_eq!((r.width, r.height), (36, 27));
     assert!(
         r.pixels == f.image.pixels,
         "the written scene renders another image:\n{written}"
@@ -586,5 +587,231 @@ fn a_paused_render_stops_between_tiles_and_resumes_to_the_batch_image() {
     assert!(
         batch.pixels == last.image.pixels,
         "the paused render differs from the batch render at {target} spp"
+    );
+}
+
+/// A copy of the shipped still life (`scenes/import_still_life.toml` and
+/// its `.glb`) in a fresh folder, so that `W` can write beside it.
+fn still_life_copy(tag: &str) -> std::path::PathBuf {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let dir = std::env::temp_dir().join(format!("dofray-view-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("assets")).unwrap();
+    for f in ["import_still_life.toml", "assets/still_life.glb"] {
+        std::fs::copy(root.join(f), dir.join(f)).unwrap();
+    }
+    dir
+}
+
+/// Small, quick renders of the still life.
+fn small() -> Overrides {
+    Overrides {
+        spp: Some(2),
+        width: Some(48),
+        max_depth: Some(3),
+        sampler: Some("independent".into()),
+        ..Default::default()
+    }
+}
+
+/// Opens `scene` in the viewer, applies `events` (each a change), waits
+/// for convergence, writes `W` to `out` and checks that the batch render
+/// of `out` is the viewer's image, bit for bit; returns the written text.
+fn view_write_and_batch(
+    scene: &std::path::Path,
+    events: &[Event],
+    out: &std::path::Path,
+) -> String {
+    let mut v =
+        Viewer::open(Some(scene), small()).unwrap_or_else(|e| panic!("{}: {e}", scene.display()));
+    assert!(v.wait_frame(Duration::from_secs(120)), "no frame");
+    assert_eq!(v.message, None, "{}", scene.display());
+    for &e in events {
+        let e = match e {
+            // A click on the first surface along the middle row.
+            Event::Click { .. } => {
+                let (w, h) = v.size();
+                let x = (0..w)
+                    .find(|&x| v.pick(x, h / 2).is_some_and(|p| p.sample.depth.is_finite()))
+                    .expect("a surface on the middle row");
+                Event::Click {
+                    x: x as f64,
+                    y: (h / 2) as f64,
+                }
+            }
+            e => e,
+        };
+        assert_eq!(v.event(e), Effect::Restart, "{e:?}");
+    }
+    assert!(v.wait_converged(Duration::from_secs(120)));
+    assert_eq!(v.message, None, "{}", scene.display());
+    v.write_scene_to(out).unwrap();
+    let written = std::fs::read_to_string(out).unwrap();
+    let again = crate::scene::build::load_scene_file(out, &Overrides::default())
+        .unwrap_or_else(|e| panic!("{e}\n{written}"));
+    let r = render::render(&again.scene, &again.settings, None).unwrap();
+    let f = v.full_frame().unwrap();
+    assert!(
+        r.pixels == f.image.pixels,
+        "{}: the written scene renders another image:\n{written}",
+        scene.display()
+    );
+    written
+}
+
+/// The viewer opens a glTF with a camera given on its own and a TOML whose
+/// camera is `from_gltf` (it once refused both: the rebuild wrote camera
+/// keys that the glTF camera owns); a click focuses, and `W` writes a
+/// scene that renders the viewer's image bit for bit in batch. Unmoved,
+/// the written scene keeps `from_gltf`; moved, the camera becomes explicit
+/// keys with the glTF camera's field of view.
+#[test]
+fn gltf_cameras_focus_move_and_write_scenes_that_render_the_same() {
+    let dir = still_life_copy("gltf");
+    let toml = dir.join("import_still_life.toml");
+    let glb = dir.join("assets/still_life.glb");
+    let click = Event::Click { x: 0.0, y: 0.0 };
+    let drag = Event::Drag {
+        dx: 5.0,
+        dy: 2.0,
+        pan: false,
+    };
+    let kept = view_write_and_batch(&toml, &[click], &dir.join("a.view.toml"));
+    assert!(kept.contains("from_gltf = \"Camera\""), "{kept}");
+    assert!(!kept.contains("position"), "{kept}");
+    let moved = view_write_and_batch(&toml, &[click, drag], &dir.join("b.view.toml"));
+    assert!(!moved.contains("from_gltf"), "{moved}");
+    for k in ["position", "look_at", "fov"] {
+        assert!(moved.contains(k), "{k}: {moved}");
+    }
+    let asset = view_write_and_batch(&glb, &[click], &dir.join("assets/c.view.toml"));
+    assert!(asset.contains("from_gltf"), "{asset}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// An animated scene opens at frame 0; `N` steps to frame 1 (its camera
+/// and lens the animation's), shift-`N` back wraps to the last frame, and
+/// `W` on a frame writes a scene whose batch render of that frame is the
+/// viewer's image.
+#[test]
+fn animations_open_at_frame_0_and_step_through_their_frames() {
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes/animation/aperture-ramp.toml");
+    let mut v = Viewer::open(Some(&scene), small()).unwrap();
+    assert!(v.wait_frame(Duration::from_secs(120)));
+    assert_eq!(v.state.frame, 0);
+    let f0 = v.state.f_number(&v.sensor);
+    assert!((f0 - 1.4).abs() < 1e-6, "{f0}");
+    v.event(Event::Key(Key::NextFrame));
+    assert_eq!(v.state.frame, 1);
+    assert!(
+        v.state.f_number(&v.sensor) > f0,
+        "the aperture ramp stops down"
+    );
+    v.event(Event::Key(Key::PreviousFrame));
+    v.event(Event::Key(Key::PreviousFrame));
+    assert_eq!(v.state.frame, 23, "wraps to the last frame");
+    assert!((v.state.f_number(&v.sensor) - 16.0).abs() < 1e-6);
+    assert!(v.wait_converged(Duration::from_secs(120)));
+    assert_eq!(v.message.as_deref(), Some("frame 23 of 0-23"));
+    let dir = std::env::temp_dir().join(format!("dofray-view-anim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("ramp.view.toml");
+    v.write_scene_to(&out).unwrap();
+    let again =
+        crate::scene::build::load_scene_file_frame(&out, &Overrides::default(), Some(23)).unwrap();
+    let r = render::render(&again.scene, &again.settings, None).unwrap();
+    assert!(r.pixels == v.full_frame().unwrap().image.pixels);
+    // A still scene has no frames to step through: said, nothing changes.
+    let mut still = Viewer::from_text(&scene_text(THIN), "t", Overrides::default()).unwrap();
+    assert_eq!(
+        still.event(Event::Key(Key::NextFrame)),
+        Effect::StepFrame(1)
+    );
+    assert_eq!(still.state.frame, 0);
+    assert!(
+        still
+            .message
+            .as_deref()
+            .unwrap()
+            .contains("not an animated scene")
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A press and release that arrive together (a click shorter than one
+/// frame, a touchpad tap) is a click at the press; travel past the slop
+/// is a drag and no click; the right button (or shift) pans and never
+/// clicks.
+#[test]
+fn a_click_of_any_length_is_a_click_and_a_drag_is_not() {
+    use super::input::{CLICK_SLOP_PX, Mouse};
+    let mut out = Vec::new();
+    let mut m = Mouse::default();
+    m.button(true, false, (10.0, 20.0), &mut out);
+    m.button(false, false, (10.0, 20.0), &mut out);
+    assert_eq!(out, vec![Event::Click { x: 10.0, y: 20.0 }]);
+    assert!(!m.held());
+    // Within the slop: still a click, at the press.
+    out.clear();
+    m.button(true, false, (10.0, 20.0), &mut out);
+    m.moved((11.0, 21.0), &mut out);
+    m.button(false, false, (11.0, 21.0), &mut out);
+    assert_eq!(out, vec![Event::Click { x: 10.0, y: 20.0 }]);
+    // Past it: drags from the press, no click.
+    out.clear();
+    let far = 10.0 + 2.0 * CLICK_SLOP_PX;
+    m.button(true, false, (10.0, 20.0), &mut out);
+    m.moved((far, 20.0), &mut out);
+    m.moved((far, 25.0), &mut out);
+    m.button(false, false, (far, 25.0), &mut out);
+    assert_eq!(
+        out,
+        vec![
+            Event::Drag {
+                dx: far as f64 - 10.0,
+                dy: 0.0,
+                pan: false
+            },
+            Event::Drag {
+                dx: 0.0,
+                dy: 5.0,
+                pan: false
+            },
+        ]
+    );
+    // The right button pans and does not focus.
+    out.clear();
+    m.button(true, true, (5.0, 5.0), &mut out);
+    m.button(false, false, (5.0, 5.0), &mut out);
+    assert!(out.is_empty(), "{out:?}");
+    // A release without a press (the press was outside the window) is
+    // nothing.
+    m.button(false, false, (5.0, 5.0), &mut out);
+    assert!(out.is_empty());
+}
+
+/// `--width` alone keeps the scene's aspect ratio in the viewer as in
+/// `dofray render` (the viewer once wrote the one side into the scene's
+/// text and kept the file's other side).
+#[test]
+fn a_lone_width_keeps_the_aspect_ratio_as_in_batch() {
+    let o = Overrides {
+        width: Some(24),
+        ..Default::default()
+    };
+    let text = scene_text(THIN);
+    let batch = crate::scene::build::load_scene_str(
+        &text,
+        std::path::Path::new("<inline>"),
+        std::path::Path::new("."),
+        &o,
+    )
+    .unwrap();
+    let v = Viewer::from_text(&text, "t", o).unwrap();
+    assert_eq!(v.size(), (batch.settings.width, batch.settings.height));
+    assert_eq!(v.scene().settings.height, batch.settings.height);
+    assert_ne!(
+        batch.settings.height, 30,
+        "the file's own height is not kept"
     );
 }

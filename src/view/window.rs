@@ -6,7 +6,8 @@
 //! the render worker blocks on its channel: no CPU is spent.
 
 use super::Viewer;
-use super::input::{Effect, Event, Key};
+use super::input::{Effect, Event, Key, Mouse};
+use super::pointer::Pointer;
 use super::visible::{self, Visibility};
 use crate::camera::LensModel;
 use minifb::{InputCallback, Key as MKey, MouseButton, MouseMode, Window, WindowOptions};
@@ -23,10 +24,6 @@ pub const IDLE_POLL: Duration = Duration::from_millis(30);
 /// Poll interval while the window is hidden (the visibility query's own
 /// interval, [`visible::POLL`]).
 pub const HIDDEN_POLL: Duration = visible::POLL;
-
-/// Mouse travel (pixels) below which a press and release is a click, not a
-/// drag.
-pub const CLICK_SLOP_PX: f32 = 3.0;
 
 /// Why the window could not be shown.
 #[derive(Debug, thiserror::Error)]
@@ -113,6 +110,8 @@ fn key_of(k: MKey, shift: bool) -> Option<Key> {
         MKey::H => Key::Help,
         MKey::Slash if shift => Key::Help,
         MKey::Tab => Key::Hud,
+        MKey::N if shift => Key::PreviousFrame,
+        MKey::N => Key::NextFrame,
         _ => return None,
     })
 }
@@ -123,10 +122,8 @@ pub fn run(mut viewer: Viewer) -> Result<(), WindowError> {
     let mut window = open_window(w, h)?;
     let presses = Rc::new(RefCell::new(Vec::new()));
     window.set_input_callback(Box::new(Presses(presses.clone())));
-    // Mouse: where the left/right button went down, and the last position.
-    let mut press: Option<((f32, f32), bool)> = None;
-    let mut last_pos: Option<(f32, f32)> = None;
-    let mut dragged = false;
+    let pointer = Pointer::of(&window, w, h);
+    let mut mouse = Mouse::default();
     let mut dirty = true;
     let frame_time = Duration::from_millis(1000 / RENDER_FPS);
     let mut visibility = Visibility::of(&window);
@@ -155,8 +152,6 @@ pub fn run(mut viewer: Viewer) -> Result<(), WindowError> {
             }
         }
         let pos = window.get_mouse_pos(MouseMode::Discard);
-        let left = window.get_mouse_down(MouseButton::Left);
-        let right = window.get_mouse_down(MouseButton::Right);
         if let Some(p) = pos {
             let c = (p.0.max(0.0) as u32, p.1.max(0.0) as u32);
             if viewer.cursor != Some(c) {
@@ -164,46 +159,44 @@ pub fn run(mut viewer: Viewer) -> Result<(), WindowError> {
                 dirty = true;
             }
         }
-        match (press, left || right) {
-            (None, true) => {
-                if let Some(p) = pos {
-                    press = Some((p, right || shift));
-                    last_pos = Some(p);
-                    dragged = false;
-                }
-            }
-            (Some((start, pan)), true) => {
-                if let (Some(p), Some(l)) = (pos, last_pos) {
-                    let moved = (p.0 - start.0).hypot(p.1 - start.1) > CLICK_SLOP_PX;
-                    if (moved || dragged) && p != l {
-                        dragged = true;
-                        events.push(Event::Drag {
-                            dx: (p.0 - l.0) as f64,
-                            dy: (p.1 - l.1) as f64,
-                            pan,
-                        });
-                        last_pos = Some(p);
+        match &pointer {
+            // Every press and release, in order (a click shorter than a
+            // frame included), then the drag to where the pointer is now.
+            Some(ptr) => {
+                for b in ptr.drain() {
+                    match b.button {
+                        1 | 3 => {
+                            mouse.button(b.down, b.button == 3 || b.shift, (b.x, b.y), &mut events)
+                        }
+                        4 | 5 if b.down => events.push(Event::Wheel {
+                            steps: if b.button == 4 { 1.0 } else { -1.0 },
+                            ctrl: b.ctrl,
+                        }),
+                        _ => {}
                     }
                 }
             }
-            (Some((start, pan)), false) => {
-                if !dragged && !pan {
-                    events.push(Event::Click {
-                        x: start.0 as f64,
-                        y: start.1 as f64,
+            // minifb's state at this update.
+            None => {
+                let left = window.get_mouse_down(MouseButton::Left);
+                let right = window.get_mouse_down(MouseButton::Right);
+                if let Some(p) = pos
+                    && (left || right) != mouse.held()
+                {
+                    mouse.button(left || right, right || shift, p, &mut events);
+                }
+                if let Some((_, dy)) = window.get_scroll_wheel()
+                    && dy != 0.0
+                {
+                    events.push(Event::Wheel {
+                        steps: dy.signum() as f64,
+                        ctrl,
                     });
                 }
-                press = None;
             }
-            (None, false) => {}
         }
-        if let Some((_, dy)) = window.get_scroll_wheel()
-            && dy != 0.0
-        {
-            events.push(Event::Wheel {
-                steps: dy.signum() as f64,
-                ctrl,
-            });
+        if let Some(p) = pos {
+            mouse.moved(p, &mut events);
         }
         for e in events {
             match viewer.event(e) {
@@ -213,6 +206,7 @@ pub fn run(mut viewer: Viewer) -> Result<(), WindowError> {
                 | Effect::Redraw
                 | Effect::Save
                 | Effect::WriteScene
+                | Effect::StepFrame(_)
                 | Effect::Refused(_) => dirty = true,
             }
         }

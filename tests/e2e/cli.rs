@@ -464,14 +464,18 @@ fn bad_output_paths_are_refused_before_rendering() {
         .unwrap();
     assert_eq!(r.status.code(), Some(2));
     assert!(util::stderr(&r).contains("x.jpg"));
+    // A missing folder is created (tests/e2e/outputs_cli.rs); one that
+    // cannot be, a file in the way, is refused.
+    std::fs::write(d.join("afile"), b"x").unwrap();
     let r = util::bin()
         .arg("render")
         .arg(&scene)
         .arg("-o")
-        .arg(d.join("no/such/dir/x.png"))
+        .arg(d.join("afile/dir/x.png"))
         .output()
         .unwrap();
     assert_eq!(r.status.code(), Some(2));
+    assert!(util::stderr(&r).contains("is a file, not a folder"));
     let r = util::bin()
         .arg("render")
         .arg(d.join("missing.toml"))

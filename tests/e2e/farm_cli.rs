@@ -332,6 +332,10 @@ fn bad_regions_and_bad_merges_are_errors_naming_the_flag_or_file() {
         e.contains("not of one render") && e.contains("t0.exr") && e.contains("other3.exr"),
         "{e}"
     );
+    assert!(
+        e.contains("their seed differs") && e.contains("seed = 2: '"),
+        "{e}"
+    );
     let e = merge(&[&t0, &t1, &t2, &t3, &c]);
     assert!(
         e.contains("overlapping") && e.contains("c.exr") && e.contains("t0.exr"),
@@ -369,6 +373,58 @@ fn bad_regions_and_bad_merges_are_errors_naming_the_flag_or_file() {
         .filter(|n| n.starts_with('.') || n.contains("tmp"))
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}
+
+#[test]
+fn merge_names_the_setting_that_differs_and_the_scene_hash_last() {
+    let dir = util::temp_dir("farm-differs");
+    let scene = small_scene(&dir, "");
+    let tile = |sc: &Path, spec: &str, name: &str, extra: &[&str]| {
+        let p = dir.join(name);
+        let mut a = vec!["render", s(sc), "-q", "--tile", spec, "-o", s(&p)];
+        a.extend_from_slice(extra);
+        ok(&a);
+        p
+    };
+    let t: Vec<PathBuf> = (0..3)
+        .map(|i| tile(&scene, &format!("{i}/4"), &format!("t{i}.exr"), &[]))
+        .collect();
+    let out = dir.join("full.exr");
+    let merge = |last: &Path| {
+        let mut a = vec!["merge", s(&t[0]), s(&t[1]), s(&t[2]), s(last)];
+        a.extend(["-o", s(&out)]);
+        bad(&a)
+    };
+    // A 32-spp tile among 4-spp ones: the message names spp and its values.
+    let spp = tile(&scene, "3/4", "spp32.exr", &["--spp", "32"]);
+    let e = merge(&spp);
+    assert!(e.contains("(their spp differs)"), "{e}");
+    assert!(
+        e.contains("spp = 4: '") && e.contains("t2.exr") && e.contains("spp = 32: '"),
+        "{e}"
+    );
+    assert!(
+        !e.contains("scene_hash"),
+        "the recorded setting, not the hash: {e}"
+    );
+    // Several settings: each is named (max_depth and the lens too).
+    let many = tile(
+        &scene,
+        "3/4",
+        "many.exr",
+        &["--max-depth", "3", "--f-number", "8"],
+    );
+    let e = merge(&many);
+    for needle in ["max_depth = 3", "f_number = 8", "differ)"] {
+        assert!(e.contains(needle), "'{needle}' not in: {e}");
+    }
+    // What no key records (one more light): the scene hash, last.
+    let lamp = "\n[[lights]]\ntype = \"point\"\nposition = [0, 50, 0]\nintensity = 0.01\n";
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let other = util::write_file(&dir, "other.toml", &format!("{text}{lamp}"));
+    let e = merge(&tile(&other, "3/4", "other.exr", &[]));
+    assert!(e.contains("their scene_hash differs"), "{e}");
+    assert!(!out.exists());
 }
 
 #[test]

@@ -21,12 +21,18 @@
 //! Not detected at this scale: blade roundness (0.009) and jittered against
 //! uniform grid sampling (0.004 to 0.008).
 //!
+//! The pictures' metadata (the PNG text chunks: lens, sampler, samples,
+//! tone curve) must also be what a render gives today, key for key
+//! ([`metadata_differences`]): a picture rendered before a default
+//! changed (the sampler, lens light sampling, the tone curve, the demo's
+//! lens) can look the same at this scale and still state old settings.
+//!
 //! Refresh the pictures after an intended change of the images with
 //! `docs/render-figures.sh docs/images` (and say why in the commit).
 
 use clap::Parser;
 use dofray::io::image::srgb::linear_to_srgb;
-use dofray::io::image::{RgbImage, load_image};
+use dofray::io::image::{RgbImage, load_image, read_text_metadata};
 use dofray::scene::build::Overrides;
 use dofray::tools::render::RenderJob;
 use std::path::{Path, PathBuf};
@@ -75,8 +81,15 @@ fn figures() -> Vec<(String, RenderArgs)> {
 
 /// Renders a figure at `1/SCALE` of the size and samples of the committed
 /// picture (`width`×`height` pixels) into `dir`, through the library's
-/// render command, and reads the PNG back (linear values).
-fn render_small(name: &str, args: &RenderArgs, width: u32, height: u32, dir: &Path) -> RgbImage {
+/// render command, and reads the PNG back (linear values) with its
+/// metadata.
+fn render_small(
+    name: &str,
+    args: &RenderArgs,
+    width: u32,
+    height: u32,
+    dir: &Path,
+) -> (RgbImage, Vec<(String, String)>) {
     let root = util::repo_root();
     let scene = args.scene.as_ref().map(|s| root.join(s));
     assert!(args.demo != scene.is_some(), "{name}: a scene or --demo");
@@ -101,7 +114,31 @@ fn render_small(name: &str, args: &RenderArgs, width: u32, height: u32, dir: &Pa
         .unwrap_or_else(|e| panic!("{name}: {e}"));
     let run = job.render(None, None).unwrap();
     job.write(run).unwrap();
-    load_image(&out).unwrap()
+    let metadata = read_text_metadata(&out).unwrap_or_default();
+    (load_image(&out).unwrap(), metadata)
+}
+
+/// The differences between the metadata of a committed picture and of its
+/// small render: `KEY: committed VALUE, today VALUE` for each key whose
+/// value differs or that only one of them has.
+fn metadata_differences(committed: &[(String, String)], today: &[(String, String)]) -> Vec<String> {
+    use std::collections::BTreeMap;
+    let a: BTreeMap<_, _> = committed.iter().cloned().collect();
+    let b: BTreeMap<_, _> = today.iter().cloned().collect();
+    let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    let show = |v: Option<&String>| v.map_or("(none)".to_string(), |v| format!("{v:?}"));
+    keys.into_iter()
+        .filter(|k| a.get(*k) != b.get(*k))
+        .map(|k| {
+            format!(
+                "{k}: committed {}, today {}",
+                show(a.get(k)),
+                show(b.get(k))
+            )
+        })
+        .collect()
 }
 
 /// Box-downscales `image` by `factor` in linear values (the last partial
@@ -184,9 +221,10 @@ fn committed_figures_match_todays_renders() {
     let mut failed = Vec::new();
     let list = figures();
     assert!(list.len() >= 10, "docs/figures.txt lists {}", list.len());
+    let mut stale = Vec::new();
     for (name, args) in &list {
         let picture = committed(name);
-        let small = render_small(name, args, picture.width, picture.height, &dir);
+        let (small, metadata) = render_small(name, args, picture.width, picture.height, &dir);
         let (d, used) = compare(&small, &picture);
         eprintln!(
             "{name}: mean |difference| {d:.4} over {:.0} % of the picture",
@@ -195,11 +233,22 @@ fn committed_figures_match_todays_renders() {
         if d > TOLERANCE || used < MIN_COMPARED {
             failed.push(format!("{name} ({d:.4})"));
         }
+        let recorded = read_text_metadata(&util::repo_root().join("docs/images").join(name))
+            .unwrap_or_default();
+        assert!(!metadata.is_empty(), "{name}: the render wrote no metadata");
+        for d in metadata_differences(&recorded, &metadata) {
+            stale.push(format!("{name}: {d}"));
+        }
     }
     assert!(
         failed.is_empty(),
         "pictures differ from today's renders by more than {TOLERANCE}: {failed:?}; \
          refresh them with docs/render-figures.sh docs/images"
+    );
+    assert!(
+        stale.is_empty(),
+        "pictures whose metadata is not today's:\n{}\nrefresh them with docs/render-figures.sh docs/images",
+        stale.join("\n")
     );
 }
 
@@ -220,7 +269,7 @@ fn a_wrong_picture_fails() {
     ] {
         let args = &list.iter().find(|(n, _)| n == rendered).unwrap().1;
         let picture = committed(wrong);
-        let small = render_small(rendered, args, picture.width, picture.height, &dir);
+        let (small, _) = render_small(rendered, args, picture.width, picture.height, &dir);
         let (d, _) = compare(&small, &picture);
         eprintln!("{rendered} against {wrong}: mean |difference| {d:.4}");
         if d <= TOLERANCE {

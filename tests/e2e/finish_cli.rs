@@ -1,11 +1,13 @@
 //! Finished images through the real binary: exposure and tone curves of
-//! PNG outputs, Ctrl-C that writes the image so far (exit 130), `--resume`
-//! bit-identical to an uninterrupted render, and the default output path.
+//! PNG outputs, Ctrl-C that writes the image so far as `NAME.partial.EXT`
+//! (exit 130), `--resume` bit-identical to an uninterrupted render, and
+//! the default output path.
 
 use crate::util;
 
 use dofray::io::image::load_image;
 use dofray::io::image::srgb::encode_srgb8;
+use std::io::BufRead;
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant, SystemTime};
@@ -168,6 +170,7 @@ fn ctrl_c_writes_the_image_so_far_and_resume_matches_an_uninterrupted_render() {
     let d = util::temp_dir("finish-interrupt");
     for sampler in ["sobol", "independent"] {
         let out = d.join(format!("{sampler}.png"));
+        let partial = d.join(format!("{sampler}.partial.png"));
         let resume_file = d.join(format!("{sampler}.png.dofray-resume"));
         let child = long_render(&out, &["--sampler", sampler]);
         let t = Instant::now();
@@ -183,9 +186,16 @@ fn ctrl_c_writes_the_image_so_far_and_resume_matches_an_uninterrupted_render() {
         assert!(e.contains("interrupted"), "{e}");
         assert!(e.contains("--resume"), "{e}");
         assert!(resume_file.is_file());
-        let spp: u32 = png_text(&out, "dofray:spp").unwrap().parse().unwrap();
+        // The image so far is beside the output, never under its name.
+        assert!(
+            !out.exists(),
+            "an interrupted render left {}",
+            out.display()
+        );
+        assert!(e.contains(&partial.display().to_string()), "{e}");
+        let spp: u32 = png_text(&partial, "dofray:spp").unwrap().parse().unwrap();
         assert!((1..4096).contains(&spp), "{spp}");
-        assert!(png_text(&out, "dofray:interrupted").is_some());
+        assert!(png_text(&partial, "dofray:interrupted").is_some());
         // The image at the spp reached: same pixels as a render of that spp.
         let at = d.join(format!("{sampler}-at.png"));
         let run = |spp: u32, out: &Path, extra: &[&str]| {
@@ -209,7 +219,11 @@ fn ctrl_c_writes_the_image_so_far_and_resume_matches_an_uninterrupted_render() {
             util::run(&a)
         };
         ok(&run(spp, &at, &[]));
-        assert_eq!(png_codes(&out), png_codes(&at), "{sampler} at {spp} spp");
+        assert_eq!(
+            png_codes(&partial),
+            png_codes(&at),
+            "{sampler} at {spp} spp"
+        );
 
         // Resume to a few more samples than reached: the bytes of an
         // uninterrupted render of that count.
@@ -217,6 +231,7 @@ fn ctrl_c_writes_the_image_so_far_and_resume_matches_an_uninterrupted_render() {
         let o = run(target, &out, &["--resume"]);
         ok(&o);
         assert!(!resume_file.exists(), "a completed render removes it");
+        assert!(!partial.exists(), "and the partial image");
         let full = d.join(format!("{sampler}-full.png"));
         ok(&run(target, &full, &[]));
         assert_eq!(
@@ -374,6 +389,7 @@ fn second_ctrl_c_quits_at_once_without_writing() {
     let out = d.join("t.png");
     for attempt in 0..4 {
         let _ = std::fs::remove_file(&out);
+        let _ = std::fs::remove_file(d.join("t.partial.png"));
         let _ = std::fs::remove_file(d.join("t.png.dofray-resume"));
         let child = util::bin()
             .args([
@@ -392,6 +408,7 @@ fn second_ctrl_c_quits_at_once_without_writing() {
         assert_eq!(o.status.code(), Some(130), "{err}");
         if err.contains("quitting without writing") {
             assert!(!out.exists(), "nothing written");
+            assert!(!d.join("t.partial.png").exists());
             assert!(!d.join("t.png.dofray-resume").exists());
             return;
         }
@@ -401,7 +418,11 @@ fn second_ctrl_c_quits_at_once_without_writing() {
                 || err.contains("the image is being written"),
             "attempt {attempt}: {err}"
         );
-        let img = load_image(&out).unwrap();
+        assert!(
+            !out.exists(),
+            "attempt {attempt}: written under the final name"
+        );
+        let img = load_image(&d.join("t.partial.png")).unwrap();
         assert_eq!((img.width, img.height), (32, 16));
     }
     panic!("the second Ctrl-C never came before the image was written");
@@ -481,8 +502,119 @@ fn adaptive_resumes_at_its_round_boundaries_bit_for_bit() {
     }
     assert_eq!(o.status.code(), Some(130), "{}", util::stderr(&o));
     assert!(d.join("a.png.dofray-resume").is_file());
+    assert!(!out.exists() && d.join("a.partial.png").is_file());
     ok(&render(&out, &["--resume"]).output().unwrap());
     let full = d.join("full.png");
     ok(&render(&full, &[]).output().unwrap());
     assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&full).unwrap());
+}
+
+/// The names in `dir`, sorted.
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn ctrl_c_in_a_sequence_leaves_no_frame_under_a_final_name_and_resume_completes_it() {
+    let d = util::temp_dir("finish-seq");
+    let scene = util::repo_root().join("scenes/animation/rack-focus.toml");
+    let pattern = d.join("f_%02d.png");
+    // About 3 s a frame on 2 threads (any machine's cores: the threads are
+    // fixed): the signal, sent 0.2 s after frame 0 is written, lands in
+    // frame 1.
+    let render = |extra: &[&str]| {
+        let mut c = util::bin();
+        c.arg("render")
+            .arg(&scene)
+            .args([
+                "--width",
+                "64",
+                "--height",
+                "48",
+                "--spp",
+                "2048",
+                "--threads",
+                "2",
+            ])
+            .args(extra);
+        c
+    };
+    let p = pattern.to_str().unwrap();
+    let mut child = render(&["--frames", "0-2", "-o", p])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
+    let first = lines.next().unwrap().unwrap();
+    assert!(first.starts_with("frame 0 (1/3): wrote"), "{first}");
+    std::thread::sleep(Duration::from_millis(200));
+    sigint(&child);
+    let rest: Vec<String> = lines.map(Result::unwrap).collect();
+    let o = child.wait_with_output().unwrap();
+    let e = util::stderr(&o);
+    assert_eq!(
+        o.status.code(),
+        Some(130),
+        "frame 1 must still be rendering when the signal comes: {rest:?}\n{e}"
+    );
+    // Frame 1's image so far is only under its .partial name, beside its
+    // resume state; frame 2 never started.
+    assert_eq!(
+        names_in(&d),
+        ["f_00.png", "f_01.partial.png", "f_01.png.dofray-resume"]
+    );
+    let partial = d.join("f_01.partial.png");
+    assert!(png_text(&partial, "dofray:interrupted").is_some());
+    assert!(png_text(&partial, "dofray:frame").is_none());
+    assert!(
+        e.contains(&partial.display().to_string()) && e.contains("--resume"),
+        "{e}"
+    );
+    let frame0 = std::fs::read(d.join("f_00.png")).unwrap();
+
+    let o = render(&["--frames", "0-2", "-o", p, "--resume"])
+        .output()
+        .unwrap();
+    ok(&o);
+    let (e, out) = (util::stderr(&o), util::stdout(&o));
+    let f = |k: u32| d.join(format!("f_{k:02}.png")).display().to_string();
+    for want in [
+        format!("frame 0 (1/3): {} is complete, skipped", f(0)),
+        format!("frame 1 (2/3): completing {} from its resume state (", f(1)),
+        format!(
+            "frame 2 (3/3): rendering {} (not complete, no resume state)",
+            f(2)
+        ),
+    ] {
+        assert!(e.contains(&want), "{e}\nwanted: {want}");
+    }
+    assert!(e.contains(" of 2048 spp)"), "{e}");
+    assert!(
+        out.contains("3 frames: 2 rendered, 1 complete already"),
+        "{out}"
+    );
+    assert!(
+        out.contains("--resume: skipped (complete): 0; completed from their resume state: 1; rendered from the start: 2"),
+        "{out}"
+    );
+    assert_eq!(names_in(&d), ["f_00.png", "f_01.png", "f_02.png"]);
+    assert!(
+        std::fs::read(d.join("f_00.png")).unwrap() == frame0,
+        "frame 0 skipped"
+    );
+    // The completed frame is the bytes of frame 1 rendered uninterrupted.
+    let alone = d.join("alone.png");
+    ok(&render(&["--frame", "1", "-o", alone.to_str().unwrap()])
+        .output()
+        .unwrap());
+    assert!(
+        std::fs::read(&alone).unwrap() == std::fs::read(d.join("f_01.png")).unwrap(),
+        "frame 1 completed from its resume state differs from frame 1 rendered at once"
+    );
 }

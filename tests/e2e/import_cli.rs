@@ -3,7 +3,10 @@
 //! no panic), and the checks that the import is right: the node hierarchy,
 //! a glTF camera against the same camera written in TOML (bit-identical
 //! images), a `KHR_lights_punctual` point light against the analytic
-//! radiance, and OBJ per-face materials. Every file is generated here.
+//! radiance, and OBJ per-face materials. The warnings: missing textures
+//! (one policy for glTF and OBJ, errors with `--strict`), thin-walled
+//! glass, what Blender's exporter drops; files of other tools (`.blend`)
+//! refused with how to export glTF. Every file is generated here.
 
 use crate::util;
 
@@ -234,18 +237,6 @@ fn bad_gltf_and_glb_files_are_clear_errors() {
     refused(
         &write(&d, "buffer.gltf", missing_buffer.json(false).as_bytes()),
         &["buffers[0].uri", "nowhere.bin"],
-    );
-
-    let missing_texture = Doc {
-        mesh_extra: r#", "material": 0"#.into(),
-        extra: r#", "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
-            "textures": [{"source": 0}], "images": [{"uri": "gone.png"}]"#
-            .into(),
-        ..Doc::default()
-    };
-    refused(
-        &write(&d, "texture.gltf", missing_texture.json(false).as_bytes()),
-        &["images[0].uri", "gone.png"],
     );
 
     let required = Doc {
@@ -734,4 +725,205 @@ fn a_spot_light_keeps_its_cone_and_axis() {
     );
     assert!((spot.cos_inner - 0.2f32.cos()).abs() < 1e-7);
     assert!((spot.cos_outer - 0.5f32.cos()).abs() < 1e-7);
+}
+
+/// `dofray ARGS`: its exit code and standard error (no panic).
+fn run_code(args: &[&std::ffi::OsStr]) -> (Option<i32>, String) {
+    let r = util::bin().args(args).output().unwrap();
+    let err = util::stderr(&r);
+    assert!(!err.contains("panicked"), "{err}");
+    (r.status.code(), err)
+}
+
+/// Renders `file` small to `out`: the exit code and standard error.
+fn render_small(file: &Path, out: &Path, extra: &[&str]) -> (Option<i32>, String) {
+    let mut args: Vec<&std::ffi::OsStr> = vec!["render".as_ref(), file.as_os_str()];
+    for a in ["--width", "24", "--height", "16", "--spp", "2"]
+        .iter()
+        .chain(extra)
+    {
+        args.push(a.as_ref());
+    }
+    args.extend(["-o".as_ref(), out.as_os_str()]);
+    run_code(&args)
+}
+
+/// A triangle whose material `Wood` has the base colour factor
+/// (0.2, 0.4, 0.6) and, with `texture`, a base-colour texture `gone.png`
+/// that does not exist.
+fn wood(texture: bool) -> Doc {
+    let tex = if texture {
+        r#", "baseColorTexture": {"index": 0}"#
+    } else {
+        ""
+    };
+    Doc {
+        mesh_extra: r#", "material": 0"#.into(),
+        extra: format!(
+            r#", "materials": [{{"name": "Wood", "pbrMetallicRoughness": {{"baseColorFactor": [0.2, 0.4, 0.6, 1]{tex}}}}}],
+            "textures": [{{"source": 0}}], "images": [{{"uri": "gone.png"}}]"#
+        ),
+        ..Doc::default()
+    }
+}
+
+#[test]
+fn missing_textures_are_warnings_in_every_importer_and_errors_with_strict() {
+    let d = util::temp_dir("import-missing-texture");
+    let gltf = write(&d, "wood.gltf", wood(true).json(false).as_bytes());
+    let plain = write(&d, "plain.gltf", wood(false).json(false).as_bytes());
+    util::write_file(&d, "t.mtl", "newmtl red\nKd 1 0 0\nmap_Kd missing.png\n");
+    util::write_file(&d, "plain.mtl", "newmtl red\nKd 1 0 0\n");
+    let faces = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl red\nf 1/1 2/2 3/3\n";
+    let obj = util::write_file(&d, "t.obj", &format!("mtllib t.mtl\n{faces}"));
+    let plain_obj = util::write_file(&d, "plain.obj", &format!("mtllib plain.mtl\n{faces}"));
+    // A scene with a camera and a light around the asset: its only
+    // warning is the texture's.
+    let scene = |asset: &Path| {
+        let ty = if asset.extension().unwrap() == "obj" {
+            "mesh"
+        } else {
+            "gltf"
+        };
+        let name = format!("{}.toml", asset.file_stem().unwrap().to_string_lossy());
+        util::write_file(
+            &d,
+            &name,
+            &format!(
+                "[camera]\nposition = [0.3, 0.3, 3]\nlook_at = [0.3, 0.3, 0]\nfov = 30\n\
+                 [[lights]]\ntype = \"environment\"\n\
+                 [[shapes]]\ntype = \"{ty}\"\nfile = \"{}\"\n",
+                asset.file_name().unwrap().to_string_lossy()
+            ),
+        )
+    };
+    for (asset, plain, texture, material, slot) in [
+        (&gltf, &plain, "gone.png", "Wood", "baseColorTexture"),
+        (&obj, &plain_obj, "missing.png", "red", "map_Kd"),
+    ] {
+        // One warning, naming the texture, the material and the slot; the
+        // image is that of the material without the texture.
+        let out = d.join("with.png");
+        let (code, err) = render_small(&scene(asset), &out, &[]);
+        assert_eq!(code, Some(0), "{err}");
+        let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning:")).collect();
+        assert_eq!(warnings.len(), 1, "{err}");
+        for needle in [texture, material, slot, "factor alone"] {
+            assert!(warnings[0].contains(needle), "'{needle}' not in: {err}");
+        }
+        let without = d.join("without.png");
+        let (code, err) = render_small(&scene(plain), &without, &[]);
+        assert_eq!(code, Some(0), "{err}");
+        assert!(!err.contains("warning"), "{err}");
+        assert_eq!(
+            std::fs::read(&out).unwrap(),
+            std::fs::read(&without).unwrap(),
+            "{}: rendered with the factor alone",
+            asset.display()
+        );
+        // --strict: that warning is an error, exit code 2, nothing written;
+        // for check too, and for the asset rendered on its own.
+        let strict = d.join("strict.png");
+        let (code, err) = render_small(&scene(asset), &strict, &["--strict"]);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(err.contains("--strict") && err.contains(texture), "{err}");
+        assert!(!strict.exists());
+        let check = |extra: &[&str], file: &Path| {
+            let mut args: Vec<&std::ffi::OsStr> = vec!["check".as_ref()];
+            args.extend(extra.iter().map(std::ffi::OsStr::new));
+            args.push(file.as_os_str());
+            run_code(&args)
+        };
+        let (code, err) = check(&["--strict"], &scene(asset));
+        assert_eq!(code, Some(2), "{err}");
+        assert!(err.contains(texture), "{err}");
+        let (code, err) = check(&[], asset);
+        assert_eq!(code, Some(0), "{err}");
+        assert!(
+            err.contains(texture) && err.contains("factor alone"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn thin_walled_glass_and_a_file_without_lights_say_what_blender_dropped() {
+    let d = util::temp_dir("import-blender-warnings");
+    let glass = |volume: &str| Doc {
+        mesh_extra: r#", "material": 0"#.into(),
+        extra: format!(
+            r#", "extensionsUsed": ["KHR_materials_transmission", "KHR_materials_volume"],
+            "materials": [{{"name": "Glass", "extensions": {{"KHR_materials_transmission": {{"transmissionFactor": 1}}{volume}}}}}]"#
+        ),
+        ..Doc::default()
+    };
+    let thin = write(&d, "thin.gltf", glass("").json(false).as_bytes());
+    let (code, err) = run_code(&["check".as_ref(), thin.as_os_str()]);
+    assert_eq!(code, Some(0), "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.contains("thin-walled"))
+        .unwrap_or_else(|| panic!("no thin-walled warning: {err}"));
+    for needle in ["'Glass'", "KHR_materials_volume", "thickness", "Blender"] {
+        assert!(line.contains(needle), "'{needle}' not in: {line}");
+    }
+    // The file has no lights: the note says what Blender's exporter drops.
+    let note = err
+        .lines()
+        .find(|l| l.contains("white environment"))
+        .unwrap_or_else(|| panic!("no environment note: {err}"));
+    assert!(
+        note.contains("drops area lights and the world") && note.contains("Punctual"),
+        "{note}"
+    );
+    // A thickness (KHR_materials_volume) refracts: no warning.
+    let solid = glass(r#", "KHR_materials_volume": {"thicknessFactor": 0.1}"#);
+    let solid = write(&d, "solid.gltf", solid.json(false).as_bytes());
+    let (code, err) = run_code(&["check".as_ref(), solid.as_os_str()]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains("thin-walled"), "{err}");
+}
+
+#[test]
+fn a_blend_file_is_refused_with_how_to_export_gltf() {
+    let d = util::temp_dir("import-blend");
+    let blend = write(
+        &d,
+        "still_life.blend",
+        b"BLENDER-v404RENDH\x00\x01\xff\xfe\x80",
+    );
+    // Blender's magic bytes under another name, and an FBX as a mesh.
+    let renamed = write(&d, "scene.toml", b"BLENDER-v404RENDH\x00\x01\xff\xfe\x80");
+    write(&d, "chair.fbx", b"Kaydara FBX Binary  \x00");
+    let uses_fbx = util::write_file(
+        &d,
+        "room.toml",
+        "[[shapes]]\ntype = \"mesh\"\nfile = \"chair.fbx\"\nmaterial = \"m\"\n[materials.m]\ntype = \"diffuse\"\n",
+    );
+    let out = d.join("out.png");
+    for cmd in ["render", "check", "info"] {
+        for file in [&blend, &renamed] {
+            let mut args = vec![cmd.as_ref(), file.as_os_str()];
+            if cmd == "render" {
+                args.extend(["-o".as_ref(), out.as_os_str()]);
+            }
+            let (code, err) = run_code(&args);
+            assert_eq!(code, Some(2), "{cmd}: {err}");
+            for needle in [
+                "Blender file",
+                "File > Export > glTF 2.0",
+                "Cameras and Punctual Lights",
+                "KHR_materials_volume",
+            ] {
+                assert!(err.contains(needle), "{cmd}: '{needle}' not in: {err}");
+            }
+            assert!(!err.contains("UTF-8"), "{err}");
+        }
+    }
+    let (code, err) = run_code(&["check".as_ref(), uses_fbx.as_os_str()]);
+    assert_eq!(code, Some(2), "{err}");
+    for needle in ["shapes[0].file", "chair.fbx", "FBX file", "File > Import"] {
+        assert!(err.contains(needle), "'{needle}' not in: {err}");
+    }
+    assert!(!out.exists());
 }

@@ -21,6 +21,7 @@ mod farm_cli;
 mod figures;
 mod finish_cli;
 mod flags_cli;
+mod focus_cli;
 mod import_cli;
 mod lens_auto_cli;
 mod materials_cli;

@@ -350,3 +350,121 @@ fn lens_light_sampling_from_file_and_flag() {
         "{err}"
     );
 }
+
+#[test]
+fn missing_output_folders_are_created_unless_a_file_is_in_the_way() {
+    let d = util::temp_dir("outputs-folders");
+    let rack = util::repo_root().join("scenes/animation/rack-focus.toml");
+    let small = ["--width", "16", "--height", "12", "--spp", "1"];
+    // A frame sequence into a folder that does not exist, two levels deep.
+    let pattern = d.join("shots/frames/pull_%04d.png");
+    let o = util::bin()
+        .arg("render")
+        .arg(&rack)
+        .args(small)
+        .args(["--frames", "0-1", "-q", "-o"])
+        .arg(&pattern)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", util::stderr(&o));
+    for k in 0..2 {
+        let f = d.join(format!("shots/frames/pull_{k:04}.png"));
+        let img = dofray::io::image::load_image(&f).unwrap();
+        assert_eq!((img.width, img.height), (16, 12), "{}", f.display());
+    }
+    // A still too.
+    let still = d.join("stills/a/b.exr");
+    let o = util::bin()
+        .args(["render", "--demo", "-q", "-o"])
+        .arg(&still)
+        .args(small)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", util::stderr(&o));
+    assert!(dofray::io::image::load_image(&still).is_ok());
+    // A file where a folder must go: refused before rendering, nothing
+    // created.
+    std::fs::write(d.join("plain"), b"x").unwrap();
+    let scene = rack.to_str().unwrap();
+    let (still, seq) = (d.join("plain/x.png"), d.join("plain/sub/f_%d.png"));
+    for args in [
+        vec!["--demo", "-o", still.to_str().unwrap()],
+        vec![scene, "--frames", "0-1", "-o", seq.to_str().unwrap()],
+    ] {
+        let o = util::bin()
+            .arg("render")
+            .args(&args)
+            .args(small)
+            .output()
+            .unwrap();
+        let e = util::stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(
+            e.contains("plain' is a file, not a folder"),
+            "{args:?}: {e}"
+        );
+        assert!(!e.contains("panicked"), "{e}");
+    }
+    assert_eq!(std::fs::read(d.join("plain")).unwrap(), b"x");
+}
+
+/// The `(name, type)` of each header attribute of a single-part EXR, read
+/// from the bytes as OpenEXR lays them out (magic, version, then
+/// `name\0 type\0 size:u32 value` up to an empty name).
+fn exr_attributes(bytes: &[u8]) -> Vec<(String, String)> {
+    let cstr = |at: usize| {
+        let end = at + bytes[at..].iter().position(|&b| b == 0).unwrap();
+        (
+            String::from_utf8_lossy(&bytes[at..end]).into_owned(),
+            end + 1,
+        )
+    };
+    let mut out = Vec::new();
+    let mut at = 8;
+    loop {
+        let (name, next) = cstr(at);
+        if name.is_empty() {
+            return out;
+        }
+        let (kind, next) = cstr(next);
+        let size = u32::from_le_bytes(bytes[next..next + 4].try_into().unwrap()) as usize;
+        out.push((name, kind));
+        at = next + 4 + size;
+    }
+}
+
+#[test]
+fn exr_attributes_are_named_as_docs_outputs_md_documents() {
+    let d = util::temp_dir("outputs-exr-names");
+    let scene = d.join("s.toml");
+    std::fs::write(&scene, SCENE).unwrap();
+    let out = d.join("a.exr");
+    run(&[], &scene, &out);
+    let attrs = exr_attributes(&std::fs::read(&out).unwrap());
+    let names: Vec<&str> = attrs.iter().map(|(n, _)| n.as_str()).collect();
+    for key in [
+        "dofray:focus_distance",
+        "dofray:aperture_radius",
+        "dofray:lens_model",
+        "dofray:spp",
+        "dofray:seed",
+        "dofray:max_depth",
+        "dofray:mean_spp",
+    ] {
+        assert!(
+            attrs.iter().any(|(n, t)| n == key && t == "string"),
+            "no string attribute '{key}' in {names:?}"
+        );
+    }
+    assert!(
+        !names.iter().any(|n| n.starts_with("dofray:dofray:")),
+        "doubled prefix: {names:?}"
+    );
+    // Every documented key of the image is an attribute of that name.
+    let doc = std::fs::read_to_string(util::repo_root().join("docs/outputs.md")).unwrap();
+    let img = image_io::read_exr_layers(&out).unwrap();
+    for (key, _) in &img.metadata {
+        assert!(names.contains(&key.as_str()), "'{key}' not in {names:?}");
+        assert!(doc.contains(&format!("`{key}`")), "'{key}' undocumented");
+    }
+}

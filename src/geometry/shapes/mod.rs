@@ -271,6 +271,16 @@ impl ShapeSource {
         }
     }
 
+    /// Its origin, world units: a sphere's centre, a quad's centre, a
+    /// mesh's object origin placed by `transform`.
+    pub(crate) fn origin(&self, transform: &Transform) -> Vec3 {
+        match self {
+            Self::Sphere(s) => s.center(),
+            Self::Quad(q) => q.center(),
+            Self::Mesh(_) => transform.m.transform_point3(Vec3::ZERO),
+        }
+    }
+
     /// The checks that need the loaded assets (a mesh file's vertices
     /// within the world limits); spheres and quads were checked when read.
     pub(crate) fn check_assets(

@@ -176,6 +176,11 @@ impl QuadShape {
 
     /// Nearest and farthest `depth` over the corners (exact: the quad is
     /// flat).
+    /// Its centre, world units: `corner + (u + v)/2`.
+    pub(crate) fn center(&self) -> Vec3 {
+        self.corner + 0.5 * (self.u + self.v)
+    }
+
     pub(crate) fn depth_range(&self, depth: &dyn Fn(Vec3) -> f32) -> (f32, f32) {
         depth_span(corners(self.corner, self.u, self.v).into_iter(), depth)
     }

@@ -189,6 +189,11 @@ impl SphereShape {
     }
 
     /// Nearest and farthest `depth` (exact).
+    /// Its centre, world units.
+    pub(crate) fn center(&self) -> Vec3 {
+        self.center
+    }
+
     pub(crate) fn depth_range(&self, depth: &dyn Fn(Vec3) -> f32) -> (f32, f32) {
         let z = depth(self.center);
         (z - self.radius, z + self.radius)

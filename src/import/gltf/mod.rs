@@ -37,7 +37,7 @@ use super::{
     LUMENS_PER_WATT, TextureRef, UvTransform, unique_name,
 };
 use crate::geometry::mesh::Mesh;
-use crate::io::image::{RgbImage, decode_image_bytes};
+use crate::io::image::decode_image_bytes;
 use ::gltf::mesh::Mode;
 use base64::Engine;
 use glam::{Mat3, Mat4, Vec2, Vec3};
@@ -224,18 +224,35 @@ fn read_uri(path: &Path, uri: &str, element: &str) -> Result<Vec<u8>, ImportErro
             .decode(payload.trim())
             .map_err(|e| fail(path, element, format!("bad base64 data: {e}")));
     }
-    if uri.contains("://") {
+    if !is_file_uri(uri) {
         return Err(fail(
             path,
             element,
             format!("'{uri}': only relative file paths and data: URIs are read"),
         ));
     }
-    let file = path
-        .parent()
+    read_limited(path, &uri_file(path, uri), element)
+}
+
+/// The file a relative URI of glTF `path` names.
+fn uri_file(path: &Path, uri: &str) -> PathBuf {
+    path.parent()
         .unwrap_or(Path::new("."))
-        .join(percent_decode(uri));
-    read_limited(path, &file, element)
+        .join(percent_decode(uri))
+}
+
+/// Whether a URI names a file relative to the glTF (not `data:` or
+/// `scheme://`).
+fn is_file_uri(uri: &str) -> bool {
+    !uri.starts_with("data:") && !uri.contains("://")
+}
+
+/// The warning of a transmitting material without `KHR_materials_volume`
+/// (glTF's thin walls: no refraction), with Blender's fix.
+fn thin_walled_warning(name: &str) -> String {
+    format!(
+        "material '{name}': transmission without KHR_materials_volume renders thin-walled (a soap bubble: no refraction); for solid glass give the material a thickness in Blender (Material > Volume / Thickness, docs/import.md) so that the exporter writes KHR_materials_volume"
+    )
 }
 
 /// `%20` → space, and so on (invalid escapes are kept as written).
@@ -269,8 +286,9 @@ struct Reader<'a> {
     /// glTF material index → index in `out.materials` (the default
     /// material, when used, is appended under `None`).
     materials: HashMap<Option<usize>, usize>,
-    /// glTF image index → index in `out.images`.
-    images: HashMap<usize, usize>,
+    /// glTF image index → index in `out.images`, or why its file cannot
+    /// be read or decoded.
+    images: HashMap<usize, Result<usize, String>>,
     names: HashSet<String>,
     camera_names: HashSet<String>,
 }
@@ -526,6 +544,12 @@ impl<'a> Reader<'a> {
             .map(str::to_string)
             .unwrap_or_else(|| format!("node{}", node.index()));
         let name = unique_name(&base, &mut self.names);
+        let aliases: Vec<String> = [node.name(), mesh.name()]
+            .into_iter()
+            .flatten()
+            .filter(|a| *a != name)
+            .map(str::to_string)
+            .collect();
         if node.skin().is_some() {
             self.warn(
                 &format!("nodes[{}]", node.index()),
@@ -580,6 +604,8 @@ impl<'a> Reader<'a> {
                 );
             }
             self.out.parts.push(ImportedPart {
+                aliases: aliases.clone(),
+                origin: world.transform_point3(Vec3::ZERO),
                 name: Some(name.clone()),
                 mesh: Arc::new(m),
                 material: Some(material),
@@ -747,6 +773,7 @@ impl<'a> Reader<'a> {
         m: &::gltf::Material<'a>,
     ) -> Result<ImportedMaterial, ImportError> {
         let el = format!("materials[{i}]");
+        let name = m.name().map(str::to_string).unwrap_or_else(|| el.clone());
         let pbr = m.pbr_metallic_roughness();
         let [r, g, b, a] = pbr.base_color_factor();
         let unit = |v: f32, key: &str| -> Result<f32, ImportError> {
@@ -792,6 +819,7 @@ impl<'a> Reader<'a> {
                     "extensions.KHR_materials_transmission.transmissionFactor",
                 )?,
                 self.texture_info(
+                    &name,
                     &format!("{el}.extensions.KHR_materials_transmission.transmissionTexture"),
                     t.transmission_texture(),
                 )?,
@@ -822,8 +850,8 @@ impl<'a> Reader<'a> {
             None => None,
             Some(n) => {
                 let nel = format!("{el}.normalTexture");
-                let t = self.texture(&nel, n.texture(), n.tex_coord(), None)?;
-                Some((t, n.scale()))
+                let t = self.texture(&name, &nel, n.texture(), n.tex_coord(), None)?;
+                t.map(|t| (t, n.scale()))
             }
         };
         if a < 1.0 || m.alpha_mode() != ::gltf::material::AlphaMode::Opaque {
@@ -836,35 +864,46 @@ impl<'a> Reader<'a> {
                 ),
             );
         }
+        if thin && (transmission > 0.0 || transmission_texture.is_some()) {
+            self.warn(&el, thin_walled_warning(&name));
+        }
         Ok(ImportedMaterial {
-            name: m.name().map(str::to_string).unwrap_or_else(|| el.clone()),
             base_color,
             alpha,
             base_color_texture: self.texture_info(
+                &name,
                 &format!("{el}.pbrMetallicRoughness.baseColorTexture"),
                 pbr.base_color_texture(),
             )?,
             metallic,
             roughness,
             metallic_roughness_texture: self.texture_info(
+                &name,
                 &format!("{el}.pbrMetallicRoughness.metallicRoughnessTexture"),
                 pbr.metallic_roughness_texture(),
             )?,
             normal_texture,
             emission: ef * strength,
-            emission_texture: self
-                .texture_info(&format!("{el}.emissiveTexture"), m.emissive_texture())?,
+            emission_texture: self.texture_info(
+                &name,
+                &format!("{el}.emissiveTexture"),
+                m.emissive_texture(),
+            )?,
             transmission,
             transmission_texture,
             thin,
             // KHR_materials_ior: 0 means "no refraction" (a thin surface):
             // kept as 1.
             ior: if ior == 0.0 { 1.0 } else { ior },
+            name,
         })
     }
 
+    /// The texture of a material's slot `el`; `None` without one, or when
+    /// its image cannot be read (a warning, [`super::texture_warning`]).
     fn texture_info(
         &mut self,
+        material: &str,
         el: &str,
         info: Option<::gltf::texture::Info<'a>>,
     ) -> Result<Option<TextureRef>, ImportError> {
@@ -890,17 +929,18 @@ impl<'a> Reader<'a> {
                 "offset, rotation and scale must be finite",
             ));
         }
-        self.texture(el, info.texture(), set, Some(transform))
-            .map(Some)
+        self.texture(material, el, info.texture(), set, Some(transform))
     }
 
+    /// See [`Self::texture_info`].
     fn texture(
         &mut self,
+        material: &str,
         el: &str,
         tex: ::gltf::Texture<'a>,
         set: u32,
         transform: Option<UvTransform>,
-    ) -> Result<TextureRef, ImportError> {
+    ) -> Result<Option<TextureRef>, ImportError> {
         let set = if set > 1 {
             self.warn(
                 el,
@@ -910,23 +950,52 @@ impl<'a> Reader<'a> {
         } else {
             set
         };
-        let img = tex.source();
-        let image = self.image(&img)?;
-        Ok(TextureRef {
+        let image = match self.image(&tex.source())? {
+            Ok(image) => image,
+            Err(why) => {
+                let w = super::texture_warning(self.path, material, el, &why);
+                self.out.warnings.push(w);
+                return Ok(None);
+            }
+        };
+        Ok(Some(TextureRef {
             image,
             uv_set: set,
             transform: transform.unwrap_or_default(),
-        })
+        }))
     }
 
-    /// Decodes glTF image `img` once (PNG or JPEG).
-    fn image(&mut self, img: &::gltf::Image<'a>) -> Result<usize, ImportError> {
+    /// Decodes glTF image `img` once (PNG or JPEG): its index in
+    /// `out.images`, or why its file cannot be read or it cannot be
+    /// decoded; a malformed reference (a bufferView past its buffer, a bad
+    /// data URI) is an error.
+    fn image(&mut self, img: &::gltf::Image<'a>) -> Result<Result<usize, String>, ImportError> {
         let ii = img.index();
-        if let Some(&k) = self.images.get(&ii) {
-            return Ok(k);
+        if let Some(k) = self.images.get(&ii) {
+            return Ok(k.clone());
         }
         let el = format!("images[{ii}]");
-        let bytes: Vec<u8> = match img.source() {
+        let slot = match self.image_bytes(img, &el)? {
+            Ok(bytes) => decode_image_bytes(&bytes)
+                .map(|decoded| {
+                    self.out.images.push(Arc::new(decoded));
+                    self.out.images.len() - 1
+                })
+                .map_err(|m| format!("{el}: {m}")),
+            Err(why) => Err(format!("{el}: {why}")),
+        };
+        self.images.insert(ii, slot.clone());
+        Ok(slot)
+    }
+
+    /// The bytes of glTF image `img` (element `el`), or why its file
+    /// cannot be read.
+    fn image_bytes(
+        &self,
+        img: &::gltf::Image<'a>,
+        el: &str,
+    ) -> Result<Result<Vec<u8>, String>, ImportError> {
+        Ok(Ok(match img.source() {
             ::gltf::image::Source::View { view, .. } => {
                 let data = &self.buffers[view.buffer().index()];
                 let (o, l) = (view.offset(), view.length());
@@ -943,15 +1012,16 @@ impl<'a> Reader<'a> {
                     })?
                     .to_vec()
             }
+            ::gltf::image::Source::Uri { uri, .. } if is_file_uri(uri) => {
+                match read_limited(self.path, &uri_file(self.path, uri), el) {
+                    Ok(bytes) => bytes,
+                    Err(e) => return Ok(Err(e.message)),
+                }
+            }
             ::gltf::image::Source::Uri { uri, .. } => {
                 read_uri(self.path, uri, &format!("{el}.uri"))?
             }
-        };
-        let decoded: RgbImage = decode_image_bytes(&bytes).map_err(|m| self.err(&el, m))?;
-        let k = self.out.images.len();
-        self.out.images.push(Arc::new(decoded));
-        self.images.insert(ii, k);
-        Ok(k)
+        }))
     }
 }
 

@@ -609,3 +609,33 @@ fn sparse_offsets_and_counts_never_reach_the_panic_guard() {
     // Some are valid (a count of 3 with small sparse counts and offsets).
     assert!(read > 0 && read < cases, "{read} of {cases} read");
 }
+
+#[test]
+fn an_unreadable_image_is_a_warning_per_material_and_no_texture() {
+    // One image that does not decode, used by two materials: each gets a
+    // warning naming it and the slot; neither keeps the texture.
+    let mut d = Doc::default();
+    let (p, n, i) = square(&mut d);
+    d.image(b"not a png");
+    let json = d.json(&format!(
+        r#""meshes": [{{"primitives": [{{"attributes": {{"POSITION": {p}, "NORMAL": {n}}}, "indices": {i}, "material": 0}}, {{"attributes": {{"POSITION": {p}}}, "indices": {i}, "material": 1}}]}}],
+"materials": [{{"name": "A", "pbrMetallicRoughness": {{"baseColorFactor": [0.5, 0.5, 0.5, 1], "baseColorTexture": {{"index": 0}}}}}}, {{"name": "B", "emissiveTexture": {{"index": 0}}, "emissiveFactor": [1, 1, 1]}}],
+"textures": [{{"source": 0}}], "nodes": [{{"mesh": 0}}], "scenes": [{{"nodes": [0]}}]"#
+    ));
+    let m = parse(Path::new("bad_image.gltf"), json.as_bytes()).unwrap();
+    let (a, b) = (&m.materials[0], &m.materials[1]);
+    assert!(a.base_color_texture.is_none() && b.emission_texture.is_none());
+    assert_eq!((a.base_color, b.emission), (Vec3::splat(0.5), Vec3::ONE));
+    assert!(m.images.is_empty());
+    assert_eq!(m.warnings.len(), 2, "{:?}", m.warnings);
+    for (w, name, slot) in [
+        (&m.warnings[0], "'A'", "baseColorTexture"),
+        (&m.warnings[1], "'B'", "emissiveTexture"),
+    ] {
+        assert!(
+            w.contains(name) && w.contains(slot) && w.contains("images[0]"),
+            "{w}"
+        );
+        assert!(w.contains("factor alone"), "{w}");
+    }
+}

@@ -169,8 +169,8 @@ pub(super) fn decode(bytes: &[u8]) -> Result<RgbImage, String> {
 /// `.`), any other unprefixed channel `NAME` a layer `NAME` with the single
 /// channel `""`. Without the private `dofray:layers` attribute, layers and
 /// channels come in EXR (alphabetical) order. Metadata are all string
-/// attributes (`dofray:` prefix removed from clashing keys), in written
-/// order, then any others sorted by name.
+/// attributes (the `dofray:` prefix removed from keys that clash with
+/// standard names), in written order, then any others sorted by name.
 pub fn read_exr_layers(path: &Path) -> Result<OutputImage, ImageError> {
     let bytes = std::fs::read(path).map_err(|e| read_err(path, e.to_string()))?;
     if !has_magic(&bytes) {
@@ -321,8 +321,7 @@ fn read_layers(part: &ExrPart, order: Vec<(String, Vec<String>)>, n: usize) -> V
 }
 
 /// Every string attribute of a header as metadata: in the recorded order
-/// (`dofray:metadata`), then the others sorted by name, the `dofray:`
-/// prefix of clashing keys removed.
+/// (`dofray:metadata`), then the others sorted by name ([`metadata_key`]).
 fn read_metadata(attrs: &LayerAttributes) -> Vec<(String, String)> {
     let mut strings: Vec<(String, String)> = Vec::new();
     for (name, field) in [
@@ -358,11 +357,7 @@ fn read_metadata(attrs: &LayerAttributes) -> Vec<(String, String)> {
         }
     }
     for (name, value) in strings {
-        let key = match name.strip_prefix("dofray:") {
-            Some(stripped) => stripped.to_string(),
-            None => name,
-        };
-        metadata.push((key, value));
+        metadata.push((metadata_key(name), value));
     }
     metadata
 }
@@ -396,15 +391,33 @@ fn exr_channel_name(layer: &str, ch: &str) -> String {
     }
 }
 
-/// EXR attribute name used for metadata key `key` (see the module docs).
+/// EXR attribute name used for metadata key `key` (see the module docs):
+/// the key itself (`dofray:spp` stays `dofray:spp`), or `dofray:KEY` for a
+/// key that is a standard EXR attribute name other than the string ones.
 fn exr_attribute_name(key: &str) -> String {
-    const TEXT_FIELDS: [&str; 4] = ["owner", "comments", "capDate", "software"];
-    let standard = exr::meta::header::standard_names::ALL.contains(&key.as_bytes());
-    if (standard && !TEXT_FIELDS.contains(&key)) || key.starts_with("dofray:") {
+    if is_reserved(key) {
         format!("dofray:{key}")
     } else {
         key.to_string()
     }
+}
+
+/// The metadata key of an attribute not in the recorded order (a file of
+/// another tool, or of an earlier dofray, which wrote key `dofray:KEY` as
+/// attribute `dofray:dofray:KEY`): the inverse of [`exr_attribute_name`],
+/// also for those.
+fn metadata_key(name: String) -> String {
+    match name.strip_prefix("dofray:") {
+        Some(rest) if is_reserved(rest) || rest.starts_with("dofray:") => rest.to_string(),
+        _ => name,
+    }
+}
+
+/// Whether `key` is a standard EXR attribute name that is not a plain
+/// string attribute (`owner`, `comments`, `capDate`, `software` are).
+fn is_reserved(key: &str) -> bool {
+    const TEXT_FIELDS: [&str; 4] = ["owner", "comments", "capDate", "software"];
+    exr::meta::header::standard_names::ALL.contains(&key.as_bytes()) && !TEXT_FIELDS.contains(&key)
 }
 
 // ---------------------------------------------------------------------------
@@ -711,6 +724,35 @@ mod tests {
             meta.headers[0].own_attributes.owner,
             Some(string_to_text("render farm"))
         );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn dofray_keys_are_attributes_of_the_same_name() {
+        let dir = test_dir("exr-key-names");
+        let path = dir.join("keys.exr");
+        let mut image = exr_test_image();
+        image.metadata = vec![
+            ("dofray:focus_distance".into(), "2.5".into()),
+            ("aperture".into(), "f/2.8".into()),
+        ];
+        write_output(&path, &image).unwrap();
+        let meta = exr::meta::MetaData::read_from_file(&path, false).unwrap();
+        let other = &meta.headers[0].own_attributes.other;
+        assert!(other.contains_key(&string_to_text("dofray:focus_distance")));
+        assert!(!other.contains_key(&string_to_text("dofray:dofray:focus_distance")));
+        assert!(other.contains_key(&string_to_text("dofray:aperture")));
+        assert_eq!(read_exr_layers(&path).unwrap().metadata, image.metadata);
+        // Unrecorded attributes: reserved names and the doubled prefix of
+        // earlier files come back as their keys, others as they are.
+        for (name, key) in [
+            ("dofray:aperture", "aperture"),
+            ("dofray:dofray:spp", "dofray:spp"),
+            ("dofray:spp", "dofray:spp"),
+            ("dofray:other", "dofray:other"),
+        ] {
+            assert_eq!(metadata_key(name.to_string()), key);
+        }
         let _ = std::fs::remove_dir_all(&dir);
     }
 

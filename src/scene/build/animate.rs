@@ -7,6 +7,11 @@
 use super::*;
 use crate::scene::animation::{Animation, ApertureKey, FieldKey};
 use crate::scene::file::CameraDesc;
+use crate::scene::focus;
+
+/// Every shape of a plan, each one's view-axis depth range (world units)
+/// and the camera that saw them ([`Ctx::shape_depths`]).
+type ShapeDepths = (Vec<ShapeInfo>, Vec<(f32, f32)>, Camera);
 
 /// A camera key a frame's value was written to.
 #[derive(Clone, Debug)]
@@ -235,8 +240,7 @@ impl Ctx {
                 }),
             };
         };
-        let names: Vec<&str> = d.shapes.iter().filter_map(|s| s.name.as_deref()).collect();
-        let anim = Animation::from_desc(desc, &names).map_err(|(p, m)| self.err(&p, m))?;
+        let anim = Animation::from_desc(desc).map_err(|(p, m)| self.err(&p, m))?;
         let k = frame.unwrap_or(0);
         if k >= anim.frames {
             return Err(SceneError {
@@ -264,45 +268,26 @@ impl Ctx {
         a: &'a Animation,
         k: u32,
         base: &SceneDescription,
-        plan: &Plan,
+        plan: Plan,
         assets: &Assets,
     ) -> R<FrameRequest<'a>> {
-        let depths = |plan: &Plan| -> Vec<(f32, f32)> {
-            let cam = Self::provisional_camera(&plan.camera);
-            plan.shapes
-                .iter()
-                .map(|s| shapes::shape_depth_range(&cam, s, assets))
-                .collect()
-        };
-        let index = |name: &str| {
-            base.shapes
-                .iter()
-                .position(|s| s.name.as_deref() == Some(name))
-                .expect("animation names were checked against the shapes")
-        };
-        let dk = depths(plan);
-        let focus = a.focus_at(f64::from(k), |name, path| {
-            let near = dk[index(name)].0;
-            if near.is_nan() || near <= 0.0 {
-                return Err(self.err(
-                    path,
-                    format!("at frame {k}, shape '{name}' reaches behind the lens (nearest depth {near}); cannot focus on it"),
-                ));
-            }
-            Ok(f64::from(near))
+        let realistic = matches!(plan.camera.lens, LensPlan::Realistic(_));
+        let (shapes_k, dk, cam_k) = self.shape_depths(plan, assets)?;
+        let focus = a.focus_at(f64::from(k), |target, path| {
+            // A name that names nothing is the key's error at every frame.
+            focus::shapes_named(&shapes_k, &target.name).map_err(|m| self.err(path, m))?;
+            focus::focus_depth(&shapes_k, &dk, &|p| cam_k.depth(p), target)
+                .map(f64::from)
+                .map_err(|m| self.err(path, format!("at frame {k}, {m}")))
         })?;
         let mut dolly = None;
         if let Some((subject, path)) = &a.dolly_subject {
-            if matches!(plan.camera.lens, LensPlan::Realistic(_)) {
+            if realistic {
                 return Err(self.err(
                     path,
                     "the dolly zoom changes the focal length; a realistic lens's focal length is its prescription's",
                 ));
             }
-            let mid = |d: &[(f32, f32)]| {
-                let (n, f) = d[index(subject)];
-                0.5 * (f64::from(n) + f64::from(f))
-            };
             let mut d0 = base.clone();
             let req0 = FrameRequest {
                 anim: a,
@@ -312,7 +297,13 @@ impl Ctx {
             };
             self.apply_frame(&mut d0, &req0);
             let plan0 = self.validate(&d0)?;
-            let (m0, mk) = (mid(&depths(&plan0)), mid(&dk));
+            let (shapes0, depths0, camera0) = self.shape_depths(plan0, assets)?;
+            let mid = |shapes: &[ShapeInfo], d: &[(f32, f32)]| {
+                focus::depth_range_of(shapes, d, subject)
+                    .map(|(n, f)| 0.5 * (f64::from(n) + f64::from(f)))
+                    .map_err(|m| self.err(path, m))
+            };
+            let (m0, mk) = (mid(&shapes0, &depths0)?, mid(&shapes_k, &dk)?);
             for (f, m) in [(0, m0), (k, mk)] {
                 if m.is_nan() || m <= 0.0 {
                     return Err(self.err(
@@ -325,7 +316,7 @@ impl Ctx {
             dolly = Some(match cam0.and_then(|c| c.lens.focal_length_mm) {
                 Some(f0) => (FieldKey::FocalLengthMm, f0 * mk / m0),
                 None => {
-                    let tan0 = f64::from(Self::provisional_camera(&plan0.camera).tan_half_fov_y());
+                    let tan0 = f64::from(camera0.tan_half_fov_y());
                     (FieldKey::Fov, 2.0 * (tan0 * m0 / mk).atan().to_degrees())
                 }
             });
@@ -336,5 +327,21 @@ impl Ctx {
             focus,
             dolly,
         })
+    }
+
+    /// Every shape of `plan` (imported files expanded into their parts),
+    /// each one's view-axis depth range as the plan's provisional camera
+    /// sees it, and that camera: what `focus_on` keys and the dolly zoom
+    /// resolve their names against.
+    fn shape_depths(&self, mut plan: Plan, assets: &Assets) -> R<ShapeDepths> {
+        self.expand_imports(&mut plan, &assets.imported)?;
+        let cam = Self::provisional_camera(&plan.camera);
+        let depths = plan
+            .shapes
+            .iter()
+            .map(|s| shapes::shape_depth_range(&cam, s, assets))
+            .collect();
+        let infos = plan.shapes.into_iter().map(|s| s.info).collect();
+        Ok((infos, depths, cam))
     }
 }

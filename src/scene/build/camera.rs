@@ -8,6 +8,7 @@ use super::*;
 use crate::camera::aperture::ApertureImageError;
 use crate::camera::realistic::RealisticPlan;
 use crate::camera::{Film, ImagePlaneLens, LensModel, LensPlan, ThinLens};
+use crate::scene::focus;
 
 impl Ctx {
     pub(super) fn camera(&self, d: &SceneDescription, s: &Settings) -> R<CameraPlan> {
@@ -720,47 +721,27 @@ impl Ctx {
                 })
                 .map_err(|e| self.err(&key, format!("pixel [{}, {}]: {e}", px.x, px.y)))?;
             }
-            FocusPlan::On(name, _) => {
-                let d = self.focus_on_depth(name, &key, shapes, depths)?;
+            FocusPlan::On(target, _) => {
+                let d = self.focus_on_depth(target, &key, camera, shapes, depths)?;
                 lens.refocus(d).map_err(|e| self.err(&key, e))?;
             }
         }
         Ok(())
     }
 
-    /// The nearest view depth of the shapes named `name` (`focus_on`).
+    /// The focus distance of `focus_on` ([`focus::focus_depth`]): the
+    /// named shapes' nearest view depth, or their origin's as `camera`
+    /// sees it.
     fn focus_on_depth(
         &self,
-        name: &str,
+        target: &focus::FocusTarget,
         key: &KeyPath,
+        camera: &Camera,
         shapes: &[ShapeInfo],
         depths: &[(f32, f32)],
     ) -> R<f32> {
-        let ids: Vec<usize> = shapes
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| s.name.as_deref() == Some(name) || s.group.as_deref() == Some(name))
-            .map(|(i, _)| i)
-            .collect();
-        if ids.is_empty() {
-            let names: Vec<String> = shapes.iter().filter_map(|s| s.name.clone()).collect();
-            return Err(self.err(
-                key,
-                format!(
-                    "no shape is named '{name}'{} (named shapes: {})",
-                    did_you_mean(name, names.iter().map(|n| n.as_str())),
-                    list(names.iter())
-                ),
-            ));
-        }
-        let near = ids
-            .iter()
-            .map(|&i| depths[i].0)
-            .fold(f32::INFINITY, f32::min);
-        if near.is_nan() || near <= 0.0 {
-            return Err(self.err(key, format!("shape '{name}' reaches behind the lens (nearest depth {near}); cannot focus on it")));
-        }
-        Ok(near)
+        focus::focus_depth(shapes, depths, &|p| camera.depth(p), target)
+            .map_err(|m| self.err(key, m))
     }
 
     /// Resolves `focus_at` / `focus_on` against the built primitives: the
@@ -783,7 +764,7 @@ impl Ctx {
                 crate::camera::thin::focus_through(tilt_g, &camera.frame, hit.p)
                     .map_err(|e| self.err(key, e.to_string()))
             }
-            FocusPlan::On(name, key) => self.focus_on_depth(name, key, shapes, depths),
+            FocusPlan::On(target, key) => self.focus_on_depth(target, key, camera, shapes, depths),
         }
     }
 }

@@ -116,6 +116,8 @@ impl Ctx {
                     info: ShapeInfo {
                         name,
                         group: ip.name.clone(),
+                        aliases: part.aliases.clone(),
+                        origin: ip.transform.m.transform_point3(part.origin),
                         material,
                     },
                     key: ip.key.clone(),
@@ -370,6 +372,10 @@ impl Ctx {
 /// distance: give `focus_distance` for those).
 pub const FROM_GLTF_LOOK_AT: f32 = 1.0;
 
+/// The end of the note on a glTF without lights: what Blender's exporter
+/// leaves out.
+const BLENDER_DROPS_LIGHTS: &str = " (Blender's glTF exporter drops area lights and the world: use point, spot or sun lights with Include > Punctual Lights checked, or add lights in a scene file that imports the .glb, docs/import.md)";
+
 /// Default vertical field of view of a camera that frames an asset,
 /// degrees.
 pub const FRAMING_FOV_DEG: f32 = 40.0;
@@ -464,8 +470,9 @@ pub fn asset_scene_text(path: &Path) -> Result<(String, Vec<String>), SceneError
         .any(|m| m.emission.max_element() > 0.0);
     if imported.lights.is_empty() && !emitters {
         text += "\n[[lights]]\ntype = \"environment\"\nradiance = 1\n";
+        let blender = if is_gltf { BLENDER_DROPS_LIGHTS } else { "" };
         notes.push(format!(
-            "'{}': no lights in the file: lit by a uniform white environment of radiance 1",
+            "'{}': no lights in the file: lit by a uniform white environment of radiance 1{blender}",
             path.display()
         ));
     }

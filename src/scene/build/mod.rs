@@ -127,7 +127,9 @@ pub fn load_scene_file(path: &Path, overrides: &Overrides) -> Result<LoadedScene
     load_scene_file_frame(path, overrides, None)
 }
 
-/// Reads the scene file's text, at most [`MAX_SCENE_FILE_BYTES`].
+/// Reads the scene file's text, at most [`MAX_SCENE_FILE_BYTES`]; the file
+/// of another tool (a `.blend`, …: [`crate::import::not_read`]) is an
+/// error saying how to export glTF. Every command reads scene files here.
 pub fn read_scene_text(path: &Path) -> Result<String, SceneError> {
     let fail = |message: String| SceneError {
         file: path.to_path_buf(),
@@ -144,6 +146,9 @@ pub fn read_scene_text(path: &Path) -> Result<String, SceneError> {
             f.take(MAX_SCENE_FILE_BYTES + 1).read_to_end(&mut bytes)
         })
         .map_err(|e| fail(format!("cannot read scene file: {e}")))?;
+    if let Some(m) = crate::import::not_read(path, &bytes) {
+        return Err(fail(format!("cannot read scene file: it is {m}")));
+    }
     if bytes.len() as u64 > MAX_SCENE_FILE_BYTES {
         return Err(fail(format!(
             "scene file is larger than {} MiB (put big meshes in OBJ/PLY files)",
@@ -195,12 +200,18 @@ pub fn load_scene_or_asset(path: &Path, overrides: &Overrides) -> Result<LoadedS
     }
     let (text, notes) = imports::asset_scene_text(path)?;
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let mut loaded = load_scene_str(&text, path, &base, overrides).map_err(|mut e| {
+    // `--strict` once the asset's own notes have joined the warnings.
+    let lenient = Overrides {
+        warnings: Default::default(),
+        ..overrides.clone()
+    };
+    let mut loaded = load_scene_str(&text, path, &base, &lenient).map_err(|mut e| {
         // The generated text's lines mean nothing to the user.
         e.position = None;
         e
     })?;
     loaded.warnings.splice(0..0, notes);
+    warnings::enforce(path, &loaded.warnings, overrides.warnings)?;
     Ok(loaded)
 }
 
@@ -283,7 +294,7 @@ pub fn load_scene_str_frame(
     if let Some((a, k)) = &anim
         && a.needs_depths()
     {
-        let req = cx.resolve_frame(a, *k, &base_desc, &plan, &assets)?;
+        let req = cx.resolve_frame(a, *k, &base_desc, plan, &assets)?;
         desc = base_desc.clone();
         cx.notes.lock().unwrap_or_else(|e| e.into_inner()).clear();
         cx.apply_frame(&mut desc, &req);
@@ -306,6 +317,7 @@ pub fn load_scene_str_frame(
         &shape_depths,
         &desc,
     ));
+    warnings::enforce(file, &warnings, overrides.warnings)?;
     Ok(LoadedScene {
         scene,
         settings,
@@ -344,8 +356,8 @@ pub(crate) enum FocusPlan {
     /// `focus_at`: the film position (continuous pixels of the rendered
     /// image: a pixel's centre, or a percentage of the image), and the key.
     At(Vec2, KeyPath),
-    /// `focus_on`: a shape name, and the key.
-    On(String, KeyPath),
+    /// `focus_on`: the shapes and their point, and the key.
+    On(crate::scene::focus::FocusTarget, KeyPath),
 }
 
 /// A custom aperture image to load.
@@ -514,6 +526,9 @@ impl Ctx {
         let meshes = mesh_files
             .par_iter()
             .map(|(f, k)| {
+                if let Some(m) = crate::import::not_read(f, &[]) {
+                    return Err(self.err(k, format!("'{}' is {m}", f.display())));
+                }
                 mesh::load_mesh(f)
                     .map(|m| (f.clone(), Arc::new(m)))
                     .map_err(|e| self.err(k, e.to_string()))

@@ -44,10 +44,10 @@ impl Ctx {
             let file = self.required(&path.key("file"), &s.file, "a glTF shape")?;
             if ty == ShapeType::Gltf && Importer::from_path(Path::new(file)) != Some(Importer::Gltf)
             {
-                return Err(self.err(
-                    &path.key("file"),
-                    format!("'{file}' is not a .gltf or .glb file"),
-                ));
+                // A Blender (or other tool's) file: how to export glTF.
+                let why = crate::import::not_read(Path::new(file), &[])
+                    .unwrap_or_else(|| format!("'{file}' is not a .gltf or .glb file"));
+                return Err(self.err(&path.key("file"), why));
             }
             let material = match s.material {
                 None => None,
@@ -65,14 +65,17 @@ impl Ctx {
         let place = self.placement(path, s)?;
         let allowed: Vec<&str> = COMMON.iter().chain(ty.keys()).copied().collect();
         self.only_keys(path, ty.name(), &allowed)?;
+        let kind = ShapeSource::from_desc(ty, self, path, s, &place)?;
         Ok(PlannedShape::Shape(ShapePlan {
-            kind: ShapeSource::from_desc(ty, self, path, s, &place)?,
-            transform: place.transform,
             info: ShapeInfo {
                 name: s.name.clone(),
                 group: None,
+                aliases: Vec::new(),
+                origin: kind.origin(&place.transform),
                 material,
             },
+            kind,
+            transform: place.transform,
             key: path.clone(),
         }))
     }

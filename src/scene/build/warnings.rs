@@ -4,6 +4,31 @@
 //! lights. Lights merely behind the camera are fine and not warned about.
 
 use super::*;
+use crate::scene::overrides::WarningPolicy;
+
+/// `--strict` ([`WarningPolicy`]): the scene's warnings (its notes, the
+/// importers' and [`scene_warnings`]) as one error naming the file, which
+/// the command line exits with code 2 for; without it, nothing.
+pub(super) fn enforce(
+    file: &Path,
+    warnings: &[String],
+    policy: WarningPolicy,
+) -> Result<(), SceneError> {
+    if !policy.strict || warnings.is_empty() {
+        return Ok(());
+    }
+    let n = warnings.len();
+    Err(SceneError {
+        file: file.to_path_buf(),
+        position: None,
+        key: None,
+        message: format!(
+            "{n} warning{} (errors with --strict):\n  {}",
+            if n == 1 { "" } else { "s" },
+            warnings.join("\n  ")
+        ),
+    })
+}
 
 /// What is wrong with a valid scene that makes its image black or empty,
 /// one sentence each (without a "warning:" prefix).

@@ -137,6 +137,45 @@ pub enum ScaleValue {
     PerAxis(#[serde(deserialize_with = "exact")] [f64; 3]),
 }
 
+/// `focus_on = "NAME"` (the nearest point of the shapes named NAME) or
+/// `focus_on = { name = "NAME", point = "nearest" | "origin" }`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(
+    untagged,
+    expecting = "expected a shape name or { name = \"NAME\", point = \"nearest\" | \"origin\" }"
+)]
+pub enum FocusOnDesc {
+    Name(String),
+    Target(FocusTargetDesc),
+}
+
+impl FocusOnDesc {
+    /// The name it focuses on.
+    pub fn name(&self) -> &str {
+        match self {
+            FocusOnDesc::Name(n) => n,
+            FocusOnDesc::Target(t) => &t.name,
+        }
+    }
+
+    /// The point's name, if given.
+    pub fn point(&self) -> Option<&str> {
+        match self {
+            FocusOnDesc::Name(_) => None,
+            FocusOnDesc::Target(t) => t.point.as_deref(),
+        }
+    }
+}
+
+/// `focus_on = { name, point }`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, expecting = "a table { name, point }")]
+pub struct FocusTargetDesc {
+    pub name: String,
+    /// `"nearest"` (default) or `"origin"`.
+    pub point: Option<String>,
+}
+
 /// `aperture = "circle" | "square" | { blades = N, rotation_deg = R,
 /// roundness = K } | { image = "file.png", keep_exposure = B }`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -249,8 +288,8 @@ pub struct AnimationKeyDesc {
     /// World units along the view axis.
     pub focus_distance: Option<f64>,
     /// Autofocus on a named shape at this key's frame (interpolated as a
-    /// distance).
-    pub focus_on: Option<String>,
+    /// distance): a name, or `{ name, point }` as in `[camera.lens]`.
+    pub focus_on: Option<FocusOnDesc>,
     pub f_number: Option<f64>,
     /// World units.
     pub aperture_radius: Option<f64>,
@@ -394,8 +433,9 @@ pub struct LensDesc {
     /// own resolution, or at `["50%", "40%"]` of the image.
     #[serde(default, deserialize_with = "exact_opt")]
     pub focus_at: Option<[FocusCoord; 2]>,
-    /// Autofocus on the nearest point (view-axis depth) of a named shape.
-    pub focus_on: Option<String>,
+    /// Autofocus on a named shape: its nearest point (view-axis depth), or
+    /// `{ name = "…", point = "origin" }` its origin.
+    pub focus_on: Option<FocusOnDesc>,
     /// Lens tilt `[about horizontal axis, about vertical axis]`, degrees.
     #[serde(default, deserialize_with = "exact_opt")]
     pub tilt_deg: Option<[f64; 2]>,
