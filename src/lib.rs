@@ -72,9 +72,12 @@
 //! relative to its folder). [`tools::render::RenderJob`] does all of the
 //! above as `dofray render` does (output checks, AOV sidecar, summary);
 //! `examples/focus_pull.rs` renders a focus pull frame by frame.
-#![forbid(unsafe_code)]
+// `unsafe` is denied everywhere but in `denoise::oidn`, the one module
+// that talks to a native library (Open Image Denoise, loaded at run time).
+#![deny(unsafe_code)]
 
 pub mod camera;
+pub mod denoise;
 pub mod geometry;
 pub mod import;
 pub mod io;

@@ -68,9 +68,11 @@ struct FarmArgs {
     /// filesystem on a cluster).
     #[arg(long)]
     out: PathBuf,
-    /// CPUs per task (--cpus-per-task; the renders' --threads).
-    #[arg(long, default_value_t = 4)]
-    cpus: u32,
+    /// CPUs per task (--cpus-per-task; the renders' --threads) [default:
+    /// 4, or fewer when no node of the partition has 4 (sinfo)]; more
+    /// than a node has is refused by --submit.
+    #[arg(long)]
+    cpus: Option<u32>,
     /// Memory per task, MiB [default: estimated from the scene, see
     /// docs/farm.md].
     #[arg(long, value_name = "MIB")]
@@ -81,7 +83,8 @@ struct FarmArgs {
     /// Slurm account (#SBATCH --account).
     #[arg(long)]
     account: Option<String>,
-    /// Time limit per task (#SBATCH --time), e.g. 02:00:00.
+    /// Time limit per task (#SBATCH --time), e.g. 02:00:00 or 1-00:00:00;
+    /// more than the partition's limit is refused by --submit.
     #[arg(long)]
     time: Option<String>,
     /// The dofray binary the tasks run [default: this executable].
@@ -90,6 +93,10 @@ struct FarmArgs {
     /// Merge the frames to PNG instead of EXR.
     #[arg(long)]
     png: bool,
+    /// Denoise each merged frame (`dofray merge --denoise`; the tiles
+    /// carry the guides, and no tile is denoised on its own).
+    #[arg(long)]
+    denoise: bool,
     /// Submit with sbatch (DIR/submit.sh) and print the job ids.
     #[arg(long, conflicts_with = "dry_run")]
     submit: bool,
@@ -115,12 +122,16 @@ struct ViewArgs {
 #[derive(Args)]
 struct InfoArgs {
     /// The scene file (TOML).
-    #[arg(required_unless_present = "lenses")]
+    #[arg(required_unless_present_any = ["lenses", "denoiser"])]
     scene: Option<PathBuf>,
     /// List the built-in lens prescriptions (for `model = "realistic"`)
     /// with their paraxial focal length, f-number and source.
     #[arg(long, conflicts_with = "scene")]
     lenses: bool,
+    /// Which Open Image Denoise library `--denoise` uses: the search path,
+    /// the library and version found, the device (docs/denoising.md).
+    #[arg(long, conflicts_with_all = ["scene", "lenses"])]
+    denoiser: bool,
     /// Acceptable circle of confusion, pixels.
     #[arg(long, default_value_t = 1.0)]
     coc_px: f64,
@@ -211,9 +222,26 @@ struct MergeArgs {
     /// The full image (.exr, or .png tone-mapped as the tiles' scene says).
     #[arg(short, long)]
     output: PathBuf,
+    /// Denoise the merged image (tiles are never denoised one by one): the
+    /// tiles must carry the albedo and normal layers (render them with
+    /// --denoise or --aov albedo,normal). `--denoise` is quality high, or
+    /// `--denoise=balanced|fast`.
+    #[arg(long, value_name = "QUALITY", num_args = 0..=1, require_equals = true,
+          default_missing_value = "high", value_parser = parse_quality)]
+    denoise: Option<dofray::denoise::Quality>,
     /// Print nothing but errors.
     #[arg(short, long)]
     quiet: bool,
+}
+
+/// A denoise quality name (`high`, `balanced`, `fast`).
+fn parse_quality(s: &str) -> Result<dofray::denoise::Quality, String> {
+    dofray::denoise::Quality::from_name(s).ok_or_else(|| {
+        format!(
+            "unknown quality '{s}' (expected one of: {})",
+            dofray::denoise::Quality::NAMES.join(", ")
+        )
+    })
 }
 
 fn main() -> ExitCode {
@@ -233,12 +261,13 @@ fn main() -> ExitCode {
             .map_err(Error::from),
         Command::Converge(args) => cmd_converge(*args),
         Command::Farm(a) => cmd_farm(*a),
-        Command::Merge(a) => tools::tiles::merge(&a.tiles, &a.output).map(|s| {
+        Command::Merge(a) => tools::tiles::merge(&a.tiles, &a.output, a.denoise).map(|s| {
             if !a.quiet {
                 println!("{s}")
             }
         }),
         Command::View(a) => tools::view::run(a.scene.as_deref(), a.overrides),
+        Command::Info(a) if a.denoiser => tools::info::denoiser().map(|s| print!("{s}")),
         Command::Info(a) => match &a.scene {
             Some(scene) if !a.lenses && a.frames => {
                 tools::info::frames_table(scene, &a.overrides).map(|s| print!("{s}"))
@@ -635,7 +664,7 @@ fn cmd_render_still(args: RenderArgs) -> Result<bool, Error> {
 
 /// `dofray farm`.
 fn cmd_farm(a: FarmArgs) -> Result<(), Error> {
-    let plan = tools::farm::plan(tools::farm::FarmArgs {
+    let mut plan = tools::farm::plan(tools::farm::FarmArgs {
         scene: a.scene,
         frames: a.frames,
         tiles: a.tiles,
@@ -647,7 +676,18 @@ fn cmd_farm(a: FarmArgs) -> Result<(), Error> {
         time: a.time,
         dofray: a.dofray,
         png: a.png,
+        // `farm --denoise` (issue 25) once `merge --denoise` exists.
+        denoise: a.denoise,
     })?;
+    let mode = match (a.submit, a.dry_run) {
+        (true, _) => tools::farm::Mode::Submit,
+        (_, true) => tools::farm::Mode::DryRun,
+        _ => tools::farm::Mode::Write,
+    };
+    let partition = tools::farm::partition::query();
+    for line in plan.fit_to_partition(mode, partition)? {
+        eprintln!("{line}");
+    }
     if a.dry_run {
         print!("{}", plan.dry_run());
         return Ok(());
@@ -660,7 +700,7 @@ fn cmd_farm(a: FarmArgs) -> Result<(), Error> {
         plan.tasks(),
         plan.frames(),
         plan.args.tiles,
-        plan.args.cpus,
+        plan.cpus,
         plan.mem_mib,
         plan.mem_note
     );

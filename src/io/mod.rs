@@ -3,6 +3,7 @@
 //! plots. [`ImageError`] is the error of the whole layer.
 
 pub mod atomic;
+pub mod denoised;
 mod error;
 pub mod image;
 pub mod output;

@@ -192,6 +192,12 @@ pub fn render_metadata(
         "dofray:lens_light_sampling".into(),
         settings.lens_light_sampling.name().into(),
     ));
+    if let Some(x) = settings.clamp_indirect {
+        m.push(("dofray:clamp_indirect".into(), x.to_string()));
+    }
+    if let Some(r) = settings.filter_glossy {
+        m.push(("dofray:filter_glossy".into(), r.to_string()));
+    }
     if !settings.aovs.is_empty() {
         let names: Vec<&str> = settings.aovs.iter().map(|a| a.name()).collect();
         m.push(("dofray:aovs".into(), names.join(",")));

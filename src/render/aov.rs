@@ -7,8 +7,8 @@
 //! | `distance` | `distance` | radial distance from the lens centre, world units |
 //! | `coc` | `coc` | signed circle-of-confusion diameter, pixels ([`Camera::coc_pixels_at`]: exact with tilt) |
 //! | `focus` | `focus.R`, `focus.G`, `focus.B` | all-in-focus (pinhole) render of the same view |
-//! | `normal` | `normal.X`, `normal.Y`, `normal.Z` | mean world-space shading normal of the camera samples' first hits |
-//! | `albedo` | `albedo.R`, `albedo.G`, `albedo.B` | mean reflectance of the camera samples' first hits |
+//! | `normal` | `normal.X`, `normal.Y`, `normal.Z` | denoiser guide: mean world-space shading normal of the camera samples' first non-specular hits |
+//! | `albedo` | `albedo.R`, `albedo.G`, `albedo.B` | denoiser guide: mean reflectance (in [0, 1]) of those hits times the specular chain's weight |
 //! | `spp` | `spp` | camera samples taken in the pixel |
 //!
 //! Definitions:
@@ -26,12 +26,26 @@
 //!   filter, sampler, seed, spp, adaptive sampling) with the lens replaced by
 //!   [`crate::camera::Lens::Pinhole`]; it is bit-identical to a separate render of the same
 //!   scene with `model = "pinhole"`.
-//! - **`normal`, `albedo`**: averages over *all* camera samples of the pixel
-//!   (the same rays as the beauty image, so they are blurred exactly like
-//!   it: what a denoiser wants). A sample whose ray hits nothing contributes
-//!   zero. Normals are averaged, not renormalized (a pixel straddling an
-//!   edge has a shorter normal). Albedo is the diffuse albedo, mirror
-//!   reflectance, 1 for glass, or the emitted radiance for emitters.
+//! - **`normal`, `albedo`**: Open Image Denoise's guides, averaged over
+//!   *all* camera samples of the pixel (the same rays as the beauty image,
+//!   so they are blurred exactly like it, defocus included: what a
+//!   denoiser wants). Per sample ([`super::integrator::Guide`], along the
+//!   beauty's own path): through perfectly specular surfaces
+//!   ([`crate::shading::material::Bsdf::is_specular`]: mirror, smooth glass
+//!   and conductors) the guide passes on to the next hit, the albedo
+//!   multiplied by the specular weights (mirror reflectance, Fresnel; for
+//!   glass the branch sampled, without refraction's 1/η², so the mean is
+//!   OIDN's "Fresnel blend of the reflected and transmitted albedos"); the
+//!   first non-specular surface gives its [`crate::shading::material::Bsdf::albedo`]
+//!   and its shading normal facing the ray; a ray that escapes gives the
+//!   environment's radiance scaled to a largest channel of at most 1
+//!   ([`super::integrator::emitter_albedo`]; 0 without environment) and
+//!   normal 0; an emitter its radiance scaled the same way (0 from its
+//!   back) and its normal. The chain follows at most
+//!   [`super::integrator::GUIDE_MAX_SPECULAR`] specular surfaces; where it
+//!   stops on one (that limit, `max_depth`, Russian roulette) the guide is
+//!   that surface's own. Normals are world space, averaged, not
+//!   renormalized (a pixel straddling an edge has a shorter normal).
 //! - **`spp`**: the number of camera samples of the pixel; constant without
 //!   adaptive sampling, the per-pixel count with it.
 
@@ -52,9 +66,11 @@ pub enum Aov {
     Coc,
     /// All-in-focus (pinhole) RGB.
     Focus,
-    /// Mean world-space shading normal.
+    /// Mean world-space shading normal of the first non-specular hits
+    /// (denoiser guide).
     Normal,
-    /// Mean first-hit reflectance, linear RGB.
+    /// Mean reflectance of the first non-specular hits times the specular
+    /// weights, linear RGB in [0, 1] (denoiser guide).
     Albedo,
     /// Camera samples per pixel.
     Spp,
@@ -439,6 +455,214 @@ irradiance = 3
             r > 0.55 && r < 0.75
         });
         assert!(mixed);
+    }
+
+    /// The mean of an RGB / XYZ layer over the pixels `x0..x1 × y0..y1`
+    /// of a `w`-wide image.
+    fn block_mean(data: &[f32], w: usize, (x0, x1, y0, y1): (usize, usize, usize, usize)) -> Vec3 {
+        let mut sum = Vec3::ZERO;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let i = (y * w + x) * 3;
+                sum += Vec3::from_slice(&data[i..i + 3]);
+            }
+        }
+        sum / ((x1 - x0) * (y1 - y0)) as f32
+    }
+
+    /// Camera at the origin looking down −z at a mirror (reflectance
+    /// [0.9, 0.8, 0.7]) filling the view at z = −5, facing it; behind the
+    /// camera a diffuse wall at z = 3 (albedo [0.5, 0.6, 0.7]) facing −z.
+    fn mirror_scene(max_depth: i32) -> String {
+        format!(
+            r#"
+[film]
+width = 16
+height = 12
+aovs = ["albedo", "normal"]
+[render]
+spp = 4
+max_depth = {max_depth}
+[camera]
+position = [0, 0, 0]
+look_at = [0, 0, -1]
+fov = 30
+[materials.m]
+type = "mirror"
+reflectance = [0.9, 0.8, 0.7]
+[materials.wall]
+type = "diffuse"
+albedo = [0.5, 0.6, 0.7]
+[[shapes]]
+type = "quad"
+corner = [-20, -20, -5]
+edge_u = [40, 0, 0]
+edge_v = [0, 40, 0]
+material = "m"
+[[shapes]]
+type = "quad"
+corner = [-20, -20, 3]
+edge_u = [0, 40, 0]
+edge_v = [40, 0, 0]
+material = "wall"
+[[lights]]
+type = "point"
+position = [0, 0, -1]
+intensity = 1
+"#
+        )
+    }
+
+    /// Through a perfect mirror the guides are those of the surface it
+    /// shows: albedo = mirror reflectance × wall albedo, the wall's normal
+    /// (facing the reflected ray, +z toward the wall is −z). Exact: every
+    /// sample follows the same chain.
+    #[test]
+    fn a_mirror_passes_the_guides_on_to_the_wall_it_shows() {
+        let (_, r) = render_text(&mirror_scene(8));
+        let (a, n) = (&layer_of(&r, "albedo").data, &layer_of(&r, "normal").data);
+        let want = Vec3::new(0.9 * 0.5, 0.8 * 0.6, 0.7 * 0.7);
+        for p in 0..16 * 12 {
+            let (ap, np) = (Vec3::from_slice(&a[3 * p..]), Vec3::from_slice(&n[3 * p..]));
+            assert!((ap - want).abs().max_element() < 1e-6, "albedo {ap} at {p}");
+            assert!((np - Vec3::NEG_Z).length() < 1e-5, "normal {np} at {p}");
+        }
+    }
+
+    /// Where the path ends on the mirror (`max_depth = 1`: no bounce), the
+    /// guide is the mirror's own: its reflectance and normal (+z).
+    #[test]
+    fn a_specular_chain_cut_short_keeps_the_last_specular_surface() {
+        let (_, r) = render_text(&mirror_scene(1));
+        let (a, n) = (&layer_of(&r, "albedo").data, &layer_of(&r, "normal").data);
+        let p = 6 * 16 + 8;
+        assert!((Vec3::from_slice(&a[3 * p..]) - Vec3::new(0.9, 0.8, 0.7)).length() < 1e-6);
+        assert!((Vec3::from_slice(&n[3 * p..]) - Vec3::Z).length() < 1e-5);
+    }
+
+    /// A slab of smooth glass (ior 1.5, 0.1 thick) over a diffuse floor
+    /// (albedo c = [0.8, 0.4, 0.2]), seen from straight above with a
+    /// narrow field (incidence under 3°). The guide follows the sampled
+    /// branch (reflection with probability F, refraction 1 − F, weights
+    /// without the 1/η² of radiance), so its mean is the Fresnel blend:
+    /// light reflected off the top escapes to a sky without environment
+    /// (albedo 0); the rest reaches the floor after any even number of
+    /// reflections inside, `E[albedo] = c·T²/(1 − F²)` with
+    /// F = ((η−1)/(η+1))² = 0.04, T = 1 − F (0.923 c); the normal's mean is
+    /// the floor's +y times the same probability. 256 camera samples per
+    /// pixel over 48 central pixels: the standard error of the block mean
+    /// is about 0.2 % of c; the tolerance is 1 %.
+    #[test]
+    fn glass_over_a_coloured_floor_gives_the_fresnel_blend_of_what_it_shows() {
+        let text = r#"
+[film]
+width = 8
+height = 6
+aovs = ["albedo", "normal"]
+[render]
+spp = 256
+max_depth = 12
+sampler = "independent"
+[camera]
+position = [0, 5, 0]
+look_at = [0, 0, 0]
+up = [0, 0, -1]
+fov = 6
+[materials.glass]
+type = "glass"
+ior = 1.5
+[materials.floor]
+type = "diffuse"
+albedo = [0.8, 0.4, 0.2]
+[[shapes]]
+type = "quad"
+corner = [-5, 0.5, -5]
+edge_u = [0, 0, 10]
+edge_v = [10, 0, 0]
+material = "glass"
+[[shapes]]
+type = "quad"
+corner = [-5, 0.4, -5]
+edge_u = [10, 0, 0]
+edge_v = [0, 0, 10]
+material = "glass"
+[[shapes]]
+type = "quad"
+corner = [-5, 0, -5]
+edge_u = [0, 0, 10]
+edge_v = [10, 0, 0]
+material = "floor"
+[[lights]]
+type = "point"
+position = [0, 3, 0]
+intensity = 1
+"#;
+        let (_, r) = render_text(text);
+        let (a, n) = (&layer_of(&r, "albedo").data, &layer_of(&r, "normal").data);
+        let f = 0.04f32;
+        let p_floor = (1.0 - f) * (1.0 - f) / (1.0 - f * f);
+        let c = Vec3::new(0.8, 0.4, 0.2);
+        let block = (0, 8, 0, 6);
+        let (am, nm) = (block_mean(a, 8, block), block_mean(n, 8, block));
+        eprintln!(
+            "glass over floor: albedo {am}, want {}; normal {nm}",
+            c * p_floor
+        );
+        assert!(((am - c * p_floor) / c).abs().max_element() < 0.01, "{am}");
+        assert!((nm - Vec3::Y * p_floor).length() < 0.01, "{nm}");
+    }
+
+    /// A ray that escapes sees the environment: albedo = its radiance
+    /// scaled to a largest channel of 1 ([2, 1, 0.5] → [1, 0.5, 0.25]),
+    /// or the radiance itself when it is at most 1; normal 0. A visible
+    /// emitter likewise (radiance 5 → 1).
+    #[test]
+    fn escaping_rays_and_emitters_give_their_colour_at_most_1() {
+        let scene = |env: &str| {
+            format!(
+                r#"
+[film]
+width = 8
+height = 6
+aovs = ["albedo", "normal"]
+[render]
+spp = 4
+[camera]
+position = [0, 0, 0]
+look_at = [0, 0, -1]
+fov = 30
+[materials.e]
+type = "emissive"
+radiance = 5
+[[shapes]]
+type = "quad"
+corner = [-20, -20, -5]
+edge_u = [20, 0, 0]
+edge_v = [0, 40, 0]
+material = "e"
+[[lights]]
+type = "environment"
+radiance = {env}
+"#
+            )
+        };
+        for (env, want) in [
+            ("[2, 1, 0.5]", Vec3::new(1.0, 0.5, 0.25)),
+            ("[0.5, 0.25, 0.1]", Vec3::new(0.5, 0.25, 0.1)),
+        ] {
+            let (_, r) = render_text(&scene(env));
+            let (a, n) = (&layer_of(&r, "albedo").data, &layer_of(&r, "normal").data);
+            // Right half: the sky; left half: the emitter (radiance 5).
+            let sky = 3 * (2 * 8 + 7);
+            assert!(
+                (Vec3::from_slice(&a[sky..]) - want).length() < 1e-6,
+                "{env}"
+            );
+            assert_eq!(Vec3::from_slice(&n[sky..]), Vec3::ZERO);
+            let lamp = 3 * (2 * 8);
+            assert!((Vec3::from_slice(&a[lamp..]) - Vec3::ONE).length() < 1e-6);
+            assert!((Vec3::from_slice(&n[lamp..]) - Vec3::Z).length() < 1e-5);
+        }
     }
 
     #[test]

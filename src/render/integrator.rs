@@ -15,20 +15,113 @@ use crate::shading::material::{Bsdf, Material};
 use crate::shading::texture::TexCoord;
 use glam::Vec3;
 
-/// Geometry and material of the first surface a camera ray meets, for
-/// AOVs (depth, normal, albedo).
+/// Geometry of the first surface a camera ray meets, for the AOVs that
+/// need the true first hit (the camera samples' own depth).
 #[derive(Clone, Copy, Debug)]
 pub struct FirstHit {
     /// World-space point.
     pub p: Vec3,
     /// Distance from the ray origin, world units.
     pub t: f32,
-    /// Unit shading normal, facing the camera.
-    pub normal: Vec3,
-    /// Reflectance (diffuse albedo, mirror reflectance, 1 for glass,
-    /// radiance for emitters).
-    pub albedo: Vec3,
     pub shape: u32,
+}
+
+/// The denoiser guides of one camera sample (the `albedo` and `normal`
+/// AOVs, [`crate::render::aov`]): the first hit's, or, through perfectly
+/// specular surfaces ([`Bsdf::is_specular`]), those of the next
+/// non-specular hit along the sampled path (Open Image Denoise's advice).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Guide {
+    /// Linear RGB, each channel in [0, 1]: the surface's
+    /// [`Bsdf::albedo`] times the specular chain's weight; an emitter's
+    /// or the environment's radiance scaled to a largest channel of at
+    /// most 1 ([`emitter_albedo`]); 0 for a ray that escapes a scene
+    /// without environment.
+    pub albedo: Vec3,
+    /// World-space unit shading normal facing the ray that found the
+    /// surface; 0 (no surface) for a ray that escapes.
+    pub normal: Vec3,
+}
+
+/// The guide follows at most this many perfectly specular surfaces; at
+/// the last one (or where the path ends before a non-specular hit) it is
+/// that surface's own guide.
+pub const GUIDE_MAX_SPECULAR: u32 = 6;
+
+/// The guide of a sample as its path is traced ([`Guide`]).
+struct GuideTrace {
+    guide: Guide,
+    /// Product of the specular weights so far, without the radiance
+    /// compression `1/η²` of refraction (so smooth glass is the Fresnel
+    /// blend of what its reflection and transmission see).
+    weight: Vec3,
+    /// Specular surfaces passed.
+    specular: u32,
+    /// The guide is final.
+    done: bool,
+}
+
+impl GuideTrace {
+    fn new() -> Self {
+        Self {
+            guide: Guide {
+                albedo: Vec3::ZERO,
+                normal: Vec3::ZERO,
+            },
+            weight: Vec3::ONE,
+            specular: 0,
+            done: false,
+        }
+    }
+
+    /// The path reached a surface of albedo `albedo` and oriented normal
+    /// `normal`; it is final unless the surface is `specular` and the
+    /// chain is short enough to go on.
+    #[inline]
+    fn surface(&mut self, albedo: Vec3, normal: Vec3, specular: bool) {
+        if self.done {
+            return;
+        }
+        self.guide = Guide {
+            albedo: self.weight * albedo,
+            normal,
+        };
+        self.done = !specular || self.specular + 1 >= GUIDE_MAX_SPECULAR;
+    }
+
+    /// The path leaves a specular surface with `weight` (a sample's
+    /// `f·|cos|/pdf`) through relative ior `eta`.
+    #[inline]
+    fn passes(&mut self, weight: Vec3, eta: f32) {
+        if !self.done {
+            self.weight *= weight * (eta * eta);
+            self.specular += 1;
+        }
+    }
+
+    /// The path escaped toward a sky of radiance `le` (none: `None`).
+    #[inline]
+    fn escapes(&mut self, le: Option<Vec3>) {
+        let a = le.map_or(Vec3::ZERO, emitter_albedo);
+        self.surface(a, Vec3::ZERO, false);
+    }
+}
+
+/// The albedo guide of an emitter or the environment seen with radiance
+/// `le`: its colour, `le / max(1, max channel)` (the radiance itself up to
+/// 1, then its hue at a largest channel of 1), so it stays in OIDN's
+/// [0, 1].
+#[inline]
+pub fn emitter_albedo(le: Vec3) -> Vec3 {
+    let le = le.max(Vec3::ZERO);
+    let m = le.max_element();
+    if m.is_finite() && m > 1.0 {
+        le / m
+    } else if m.is_finite() {
+        le
+    } else {
+        Vec3::ZERO
+    }
 }
 
 /// What one camera ray brings back.
@@ -37,8 +130,90 @@ pub struct PathSample {
     /// Radiance along the ray, W·m⁻²·sr⁻¹ (linear RGB).
     pub radiance: Vec3,
     pub first_hit: Option<FirstHit>,
+    /// The denoiser guides ([`Guide`]).
+    pub guide: Guide,
     /// Rays traced for this sample (camera, bounce and shadow rays).
     pub rays: u32,
+}
+
+/// How [`trace`] traces a path (from [`crate::render::Settings`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathOptions {
+    /// Maximum path segments (Mitsuba convention; negative = unlimited).
+    pub max_depth: i32,
+    /// The largest channel of a sample's indirect radiance, W·m⁻²·sr⁻¹
+    /// ([`crate::render::Settings::clamp_indirect`]); `None` = no clamp.
+    pub clamp_indirect: Option<f32>,
+    /// The least perceptual roughness after a non-delta bounce
+    /// ([`crate::render::Settings::filter_glossy`]); `None` = off.
+    pub filter_glossy: Option<f32>,
+}
+
+impl PathOptions {
+    /// The options of a render's settings.
+    pub fn of(settings: &crate::render::Settings) -> Self {
+        Self {
+            max_depth: settings.max_depth,
+            clamp_indirect: settings.clamp_indirect,
+            filter_glossy: settings.filter_glossy,
+        }
+    }
+
+    /// Unbiased tracing to `max_depth` segments.
+    pub fn depth(max_depth: i32) -> Self {
+        Self {
+            max_depth,
+            clamp_indirect: None,
+            filter_glossy: None,
+        }
+    }
+}
+
+/// A path's radiance, direct and indirect: with `clamp_indirect` on, the
+/// contributions of paths of [`INDIRECT_SEGMENTS`] or more segments are
+/// summed apart and clamped once at the end ([`Radiance::total`]); off,
+/// everything is summed in one, in path order (the unclamped image is bit
+/// for bit the one before the option existed).
+struct Radiance {
+    sum: Vec3,
+    indirect: Vec3,
+    clamp: Option<f32>,
+}
+
+/// Paths of at least this many segments are indirect light: camera → first
+/// surface → another surface (mirrors included) → … → emitter. Emission
+/// seen directly (1 segment) and the first surface's direct lighting (2:
+/// next-event estimation there and the emitter its BSDF sample finds) are
+/// direct.
+pub const INDIRECT_SEGMENTS: i32 = 3;
+
+impl Radiance {
+    #[inline]
+    fn add(&mut self, segments: i32, l: Vec3) {
+        if self.clamp.is_some() && segments >= INDIRECT_SEGMENTS {
+            self.indirect += l;
+        } else {
+            self.sum += l;
+        }
+    }
+
+    /// Direct plus indirect radiance, the indirect scaled down (hue kept)
+    /// to a largest channel of at most `clamp_indirect`.
+    #[inline]
+    fn total(&self) -> Vec3 {
+        let Some(x) = self.clamp else {
+            return self.sum;
+        };
+        self.sum + clamp_max_channel(self.indirect, x)
+    }
+}
+
+/// `v` scaled by `x / max channel` when that channel exceeds `x` (hue
+/// kept); as it is otherwise.
+#[inline]
+pub fn clamp_max_channel(v: Vec3, x: f32) -> Vec3 {
+    let m = v.max_element();
+    if m > x { v * (x / m) } else { v }
 }
 
 /// Depth (path segments) after which Russian roulette may end paths: it
@@ -96,8 +271,13 @@ pub struct LensMis<'a> {
 ///
 /// Each vertex is a sequence of named steps: emission found by the ray
 /// (`environment_emission`, `emission_weight`), the surface's BSDF
-/// ([`Material::bsdf`]), next-event estimation (`next_event`), then the
-/// BSDF-sampled continuation with Russian roulette.
+/// ([`Material::bsdf`], regularised after a non-delta bounce when
+/// `opts.filter_glossy` is on), next-event estimation (`next_event`), then
+/// the BSDF-sampled continuation with Russian roulette. With
+/// `opts.clamp_indirect`, the contributions of [`INDIRECT_SEGMENTS`] or
+/// more segments are summed apart and their sum's largest channel clamped
+/// (the radiance before the camera's weight). The sample's denoiser
+/// guides ([`Guide`]) follow the same path.
 ///
 /// Over 100 lines on purpose: the hot loop, kept as one function
 /// so the path state (`beta`, `radiance`, the MIS state) stays in
@@ -106,10 +286,15 @@ pub fn trace(
     scene: &Scene,
     ray: Ray,
     s: &mut SampleStream,
-    max_depth: i32,
+    opts: &PathOptions,
     lens: Option<&LensMis<'_>>,
 ) -> PathSample {
-    let mut radiance = Vec3::ZERO;
+    let max_depth = opts.max_depth;
+    let mut radiance = Radiance {
+        sum: Vec3::ZERO,
+        indirect: Vec3::ZERO,
+        clamp: opts.clamp_indirect,
+    };
     let mut beta = Vec3::ONE;
     let mut ray = ray;
     let mut specular = true;
@@ -117,6 +302,9 @@ pub fn trace(
     // Product of the relative IORs of the transmissions so far.
     let mut eta_scale = 1.0f32;
     let mut first_hit = None;
+    let mut guide = GuideTrace::new();
+    // A non-delta bounce happened (path regularisation applies after it).
+    let mut rough_seen = false;
     // Number of path segments up to the current vertex.
     let mut depth = 1i32;
     let mut rays = 0u32;
@@ -124,9 +312,11 @@ pub fn trace(
     loop {
         rays += 1;
         let Some(hit) = scene.primitives.intersect(&ray, f32::INFINITY) else {
-            if let Some((le, w)) = environment_emission(scene, ray.d, specular, prev_pdf) {
-                radiance += beta * le * w;
+            let env = environment_emission(scene, ray.d, specular, prev_pdf);
+            if let Some((le, w)) = env {
+                radiance.add(depth, beta * le * w);
             }
+            guide.escapes(env.map(|(le, _)| le));
             break;
         };
         let shape = &scene.shapes[hit.shape as usize];
@@ -139,21 +329,26 @@ pub fn trace(
             p_object: hit.p_object,
         };
         let front = hit.ng.dot(wo) > 0.0;
+        if first_hit.is_none() {
+            first_hit = Some(FirstHit {
+                p: hit.p,
+                t: hit.t,
+                shape: hit.shape,
+            });
+        }
         if let Material::Emissive { radiance: tex } = material {
+            // Its back does not emit: black there.
+            let le = if front {
+                scene.texture(*tex, &tc)
+            } else {
+                Vec3::ZERO
+            };
             if front {
-                let le = scene.texture(*tex, &tc);
                 let w = emission_weight(scene, &hit, &ray, depth, specular, prev_pdf, lens);
-                radiance += beta * le * w;
+                radiance.add(depth, beta * le * w);
             }
-            if first_hit.is_none() {
-                first_hit = Some(FirstHit {
-                    p: hit.p,
-                    t: hit.t,
-                    normal: if front { hit.ns } else { -hit.ns },
-                    albedo: scene.texture(*tex, &tc),
-                    shape: hit.shape,
-                });
-            }
+            let n = if front { hit.ns } else { -hit.ns };
+            guide.surface(emitter_albedo(le), n, false);
             break;
         }
         // A principled material's emission: an area light (constant or
@@ -164,10 +359,10 @@ pub fn trace(
         {
             let le = p.emission(&|t| scene.texture(t, &tc));
             let w = emission_weight(scene, &hit, &ray, depth, specular, prev_pdf, lens);
-            radiance += beta * le * w;
+            radiance.add(depth, beta * le * w);
         }
 
-        let (bsdf, ng, ns) = material.bsdf(
+        let (mut bsdf, ng, ns) = material.bsdf(
             |t| scene.texture(t, &tc),
             hit.ng,
             hit.ns,
@@ -175,15 +370,11 @@ pub fn trace(
             hit.dpdv,
             front,
         );
-        if first_hit.is_none() {
-            first_hit = Some(FirstHit {
-                p: hit.p,
-                t: hit.t,
-                normal: if ns.dot(wo) >= 0.0 { ns } else { -ns },
-                albedo: bsdf.albedo(),
-                shape: hit.shape,
-            });
+        if let (true, Some(r)) = (rough_seen, opts.filter_glossy) {
+            bsdf.regularize(r);
         }
+        let n_facing = if ns.dot(wo) >= 0.0 { ns } else { -ns };
+        guide.surface(bsdf.albedo(), n_facing, bsdf.is_specular());
         if max_depth >= 0 && depth >= max_depth {
             break;
         }
@@ -207,7 +398,7 @@ pub fn trace(
             bsdf: &bsdf,
         };
         if let Some(l) = next_event(scene, &vertex, beta, u_select, u_light, &mut rays) {
-            radiance += l;
+            radiance.add(depth + 1, l);
         }
 
         // Continue the path. When the next vertex would be the last one
@@ -229,7 +420,9 @@ pub fn trace(
         beta *= bs.weight;
         let eta = bsdf.transmission_eta(wo_local, bs.wi);
         eta_scale *= eta * eta;
+        guide.passes(bs.weight, eta);
         specular = bs.specular;
+        rough_seen |= !bs.specular;
         prev_pdf = bs.pdf;
         ray = Ray {
             o: offset_ray_origin(hit.p, hit.ng, wi),
@@ -249,8 +442,9 @@ pub fn trace(
         }
     }
     PathSample {
-        radiance,
+        radiance: radiance.total(),
         first_hit,
+        guide: guide.guide,
         rays,
     }
 }
@@ -890,7 +1084,9 @@ fn sample_light(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sampling::sampler::{Sampler, SamplerKind};
     use crate::scene::build::load_scene_text;
+    use crate::shading::light::luminance;
 
     /// The per-film-position cull of lens lights is conservative: wherever
     /// the line from a lens point through a film position's focal point
@@ -979,6 +1175,195 @@ radiance = 5
             300 * 5
         );
         assert!(seen > 50 && kept < 300 * 5 / 2, "{seen} {kept}");
+    }
+
+    /// A diffuse floor (albedo 0.5) seen from above, a reflecting wall
+    /// beside it (x = 3, facing −x) and a small bright sphere light
+    /// (radiance 2000, radius 0.15) between them, both outside the view:
+    /// the floor's light by way of the wall (floor → wall → light, 3
+    /// segments, found only by BSDF sampling when the wall is a mirror) is
+    /// the classic firefly. `wall` is the wall's material table.
+    fn caustic_scene(wall: &str, render: &str) -> String {
+        format!(
+            r#"
+[film]
+width = 48
+height = 32
+[render]
+max_depth = 6
+{render}
+[camera]
+position = [0, 2.5, 6]
+look_at = [0, 0, 0]
+fov = 25
+[materials.floor]
+type = "diffuse"
+albedo = 0.5
+[materials.wall]
+{wall}
+[materials.lamp]
+type = "emissive"
+radiance = 2000
+[[shapes]]
+type = "quad"
+corner = [-6, 0, -6]
+edge_u = [0, 0, 12]
+edge_v = [12, 0, 0]
+material = "floor"
+[[shapes]]
+type = "quad"
+corner = [3, 0, -3]
+edge_u = [0, 2.5, 0]
+edge_v = [0, 0, 6]
+material = "wall"
+[[shapes]]
+type = "sphere"
+center = [2.4, 1.2, 0]
+radius = 0.15
+material = "lamp"
+"#
+        )
+    }
+
+    const MIRROR_WALL: &str = "type = \"mirror\"\nreflectance = 0.9";
+
+    /// `clamp_indirect = X` bounds every camera sample's indirect part
+    /// (its paths of 3 or more segments) by X per channel and leaves its
+    /// direct part (the same sample traced to 2 segments) bit for bit;
+    /// a sample whose indirect light is at most X is unchanged. 48×32
+    /// pixels × 16 samples, independent sampler.
+    #[test]
+    fn clamp_indirect_bounds_each_samples_indirect_part() {
+        let l = load_scene_text(&caustic_scene(MIRROR_WALL, "")).unwrap();
+        let scene = &l.scene;
+        let sampler = Sampler::new(SamplerKind::Independent, 16, 3);
+        let x = 1.0f32;
+        let trace_with = |px: u32, py: u32, i: u32, opts: PathOptions| {
+            let mut s = sampler.start(px, py, i);
+            let film = glam::Vec2::new(px as f32, py as f32) + s.pixel_2d();
+            let (ray, _) = scene.camera.generate_ray_weighted(film, s.lens_2d());
+            trace(scene, ray, &mut s, &opts, None).radiance
+        };
+        let clamped_opts = PathOptions {
+            clamp_indirect: Some(x),
+            ..PathOptions::depth(6)
+        };
+        let (mut clamped, mut total) = (0, 0);
+        for py in 0..32 {
+            for px in 0..48 {
+                for i in 0..16 {
+                    let direct = trace_with(px, py, i, PathOptions::depth(2));
+                    let full = trace_with(px, py, i, PathOptions::depth(6));
+                    let c = trace_with(px, py, i, clamped_opts);
+                    let indirect = c - direct;
+                    assert!(
+                        indirect.max_element() <= x * (1.0 + 1e-5) + 1e-6,
+                        "({px},{py}) #{i}: indirect {indirect} above {x}"
+                    );
+                    assert!(indirect.min_element() >= -1e-4 * direct.max_element().max(1.0));
+                    assert!((c - full).max_element() <= 1e-4 * full.max_element().max(1.0));
+                    if (full - direct).max_element() <= x * 0.999 {
+                        assert!((c - full).abs().max_element() <= 1e-5 * full.max_element());
+                    } else {
+                        clamped += 1;
+                    }
+                    total += 1;
+                }
+            }
+        }
+        eprintln!("clamp_indirect = {x}: {clamped} of {total} samples clamped");
+        assert!(clamped > 10, "the test scene has indirect light above {x}");
+    }
+
+    /// The clamp's effect on the caustic scene (64 samples per pixel,
+    /// sobol): the indirect part of each pixel (the image minus the same
+    /// render to 2 segments, which has the same direct part) is at most X
+    /// (each sample's is), where the fireflies took it far above; the
+    /// image mean changes by the bias the clamp adds, never upward
+    /// (measured, printed: mean luminance change and brightest indirect
+    /// pixel for X = 1 and X = 10; bounded here to [−50 %, 0]). Measured:
+    /// X = 10 takes the mean from 1.737 to 1.339 (−22.9 %) and the
+    /// brightest indirect pixel from 28.1 to 0.48: in this scene nearly all
+    /// of the light by way of the mirror comes as fireflies.
+    #[test]
+    fn clamp_indirect_removes_fireflies_and_its_bias_is_measured() {
+        let render_depth = |extra: &str, depth: &str| {
+            let text = caustic_scene(MIRROR_WALL, &format!("spp = 64\n{extra}"))
+                .replace("max_depth = 6", depth);
+            let l = load_scene_text(&text).unwrap();
+            crate::render::render(&l.scene, &l.settings, None).unwrap()
+        };
+        let render_with = |extra: &str| render_depth(extra, "max_depth = 6");
+        let direct = render_depth("", "max_depth = 2").pixels;
+        let stats = |r: &crate::render::Rendered| {
+            let n = r.pixels.len() as f64;
+            let mean = r.pixels.iter().map(|c| luminance(*c) as f64).sum::<f64>() / n;
+            let indirect = (r.pixels.iter().zip(&direct))
+                .map(|(p, d)| (*p - *d).max_element())
+                .fold(0.0f32, f32::max);
+            (mean, indirect)
+        };
+        let (m0, max0) = stats(&render_with(""));
+        let mut last = 0.0;
+        for x in [10.0, 1.0] {
+            let (m1, max1) = stats(&render_with(&format!("clamp_indirect = {x}")));
+            let change = (m1 - m0) / m0;
+            eprintln!(
+                "clamp_indirect = {x}: mean luminance {m0:.4} -> {m1:.4} ({:+.2} %), brightest indirect pixel {max0:.2} -> {max1:.2}",
+                100.0 * change
+            );
+            assert!(max1 <= x * (1.0 + 1e-4), "indirect {max1} above {x}");
+            assert!(max0 > 3.0 * max1, "fireflies: {max0} -> {max1}");
+            assert!((-0.5..=0.0).contains(&change), "mean change {change}");
+            assert!(change <= last, "a lower clamp takes more");
+            last = change;
+        }
+    }
+
+    /// `filter_glossy` on the caustic scene with a glossy metal wall
+    /// (principled, metallic 1, roughness 0.05): the variance of a pixel's
+    /// estimate, measured as half the mean squared difference of two
+    /// renders with different seeds (16 samples per pixel, independent
+    /// sampler, 48×32 pixels), drops at least 4-fold with
+    /// `filter_glossy = 0.5` (measured: 22.8 → 1.84, 12×; 0.3: 2.4×; 0.7:
+    /// 53×; printed with the mean's change, the bias, which at 16 spp is
+    /// itself noisy). `filter_glossy = 0` changes nothing, bit for bit.
+    #[test]
+    fn filter_glossy_reduces_the_variance_of_caustics() {
+        let wall = "type = \"principled\"\nbase_color = 0.9\nmetallic = 1\nroughness = 0.05";
+        let render_with = |extra: &str, seed: u32| {
+            let r = format!("spp = 16\nsampler = \"independent\"\nseed = {seed}\n{extra}");
+            let l = load_scene_text(&caustic_scene(wall, &r)).unwrap();
+            crate::render::render(&l.scene, &l.settings, None).unwrap()
+        };
+        let variance = |extra: &str| {
+            let (a, b) = (render_with(extra, 1), render_with(extra, 2));
+            let msd: f64 = a
+                .pixels
+                .iter()
+                .zip(&b.pixels)
+                .map(|(p, q)| ((luminance(*p) - luminance(*q)) as f64).powi(2))
+                .sum::<f64>()
+                / a.pixels.len() as f64;
+            let mean =
+                a.pixels.iter().map(|c| luminance(*c) as f64).sum::<f64>() / a.pixels.len() as f64;
+            (msd / 2.0, mean)
+        };
+        let (v0, m0) = variance("");
+        for r in [0.3, 0.5, 0.7] {
+            let (v1, m1) = variance(&format!("filter_glossy = {r}"));
+            eprintln!(
+                "filter_glossy = {r}: pixel variance {v0:.4} -> {v1:.4} ({:.1}x lower), mean {m0:.4} -> {m1:.4} ({:+.2} %)",
+                v0 / v1,
+                100.0 * (m1 - m0) / m0
+            );
+            if r == 0.5 {
+                assert!(v1 * 4.0 < v0, "variance {v0} -> {v1}");
+            }
+        }
+        let plain = render_with("", 1);
+        let zero = render_with("filter_glossy = 0", 1);
+        assert!(plain.pixels == zero.pixels);
     }
 
     /// Irradiance at `x` (normal +y) from the scene's one light, two ways:

@@ -78,6 +78,23 @@ pub struct Settings {
     /// `--tile`); `None` = all of it. Its pixels are bit-identical to the
     /// same pixels of the full render ([`Progressive`]).
     pub crop: Option<Window>,
+    /// Firefly control (`[render] clamp_indirect`, `--clamp-indirect`),
+    /// W·m⁻²·sr⁻¹, finite and > 0; `None` (the default) = off. Each
+    /// camera sample's indirect radiance (its paths of 3 or more
+    /// segments: light that reached the first surface by way of another,
+    /// a mirror included) is scaled so that its largest channel is at
+    /// most this, keeping its hue ([`integrator::trace`]). Biased.
+    pub clamp_indirect: Option<f32>,
+    /// Path regularisation (`[render] filter_glossy`, `--filter-glossy`):
+    /// after a non-delta bounce, every later BSDF is widened to at least
+    /// this perceptual roughness, in [0, 1]
+    /// ([`crate::shading::material::Bsdf::regularize`]); `None` (the
+    /// default) = off. Biased.
+    pub filter_glossy: Option<f32>,
+    /// Denoise the finished image at this quality (`[render] denoise`,
+    /// `--denoise`); `None` = not (default). The render itself is the same
+    /// either way; the `albedo` and `normal` AOVs it needs are in `aovs`.
+    pub denoise: Option<crate::denoise::Quality>,
 }
 
 /// Which area lights lens light sampling ([`integrator::connect_lens`])
@@ -122,6 +139,9 @@ impl Default for Settings {
             lens_light_sampling: LensLightMode::Auto,
             view: View::default(),
             crop: None,
+            clamp_indirect: None,
+            filter_glossy: None,
+            denoise: None,
         }
     }
 }

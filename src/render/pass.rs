@@ -232,6 +232,7 @@ fn sample_pixel(
 ) -> u64 {
     let mut rays = 0u64;
     let centre = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+    let opts = integrator::PathOptions::of(settings);
     for i in p.n..target {
         let mut s = sampler.start(x, y, i);
         let offset = settings.filter.sample(s.pixel_2d());
@@ -251,7 +252,7 @@ fn sample_pixel(
                 choice,
             })
         });
-        let ps = integrator::trace(scene, ray, &mut s, settings.max_depth, connect.as_ref());
+        let ps = integrator::trace(scene, ray, &mut s, &opts, connect.as_ref());
         rays += ps.rays as u64;
         let mut radiance = ps.radiance * cam_weight;
         if let (Some(lm), Some(u)) = (connect, u_connect) {
@@ -272,9 +273,9 @@ fn sample_pixel(
         let d = y_lum - p.mean;
         p.mean += d / (i + 1) as f64;
         p.m2 += d * (y_lum - p.mean);
-        if want_hits && let Some(hit) = ps.first_hit {
-            p.normal += hit.normal;
-            p.albedo += hit.albedo;
+        if want_hits {
+            p.normal += ps.guide.normal;
+            p.albedo += ps.guide.albedo;
         }
     }
     p.n = p.n.max(target);

@@ -10,7 +10,8 @@
 //! the wrong value came from.
 
 use crate::scene::file::{
-    AdaptiveDesc, FocusCoord, FocusOnDesc, FocusTargetDesc, LensLightDesc, SceneDescription,
+    AdaptiveDesc, DenoiseDesc, FocusCoord, FocusOnDesc, FocusTargetDesc, LensLightDesc,
+    SceneDescription,
 };
 
 /// The scene tables a flag writes to: each with its key path and the
@@ -232,6 +233,17 @@ overrides! {
     /// alone (false).
     #[arg(long, value_name = "auto|true|false")]
     lens_light_sampling: Option<LensLightDesc> => "--lens-light-sampling" sets render.lens_light_sampling;
+    /// Firefly control, off by default: the largest radiance
+    /// (W·m⁻²·sr⁻¹, > 0) a sample's indirect light may bring, each sample
+    /// scaled down to it keeping its hue (Cycles' "Clamp Indirect";
+    /// biased).
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
+    clamp_indirect: Option<f64> => "--clamp-indirect" sets render.clamp_indirect;
+    /// Path regularisation, off by default: after a diffuse or rough
+    /// bounce, glossy and mirror lobes are widened to at least roughness R
+    /// in [0, 1] (Cycles' "Filter Glossy"; biased).
+    #[arg(long, value_name = "R", allow_negative_numbers = true)]
+    filter_glossy: Option<f64> => "--filter-glossy" sets render.filter_glossy;
     /// Autofocus on the surface seen through pixel X,Y of the scene's own
     /// `[film]` size (whatever --width and --height), or at X%,Y% of the
     /// image.
@@ -246,6 +258,14 @@ overrides! {
     /// PFM stay linear).
     #[arg(long, value_name = "EV", allow_negative_numbers = true)]
     exposure: Option<f64> => "--exposure" sets film.exposure_ev;
+    /// Denoise the image with Intel Open Image Denoise (docs/denoising.md):
+    /// `--denoise` (quality high) or `--denoise=balanced|fast`.
+    #[arg(long, value_name = "QUALITY", num_args = 0..=1, require_equals = true,
+          default_missing_value = "true")]
+    denoise: Option<DenoiseDesc> => "--denoise" sets render.denoise;
+    /// Do not denoise, whatever the scene file says.
+    #[arg(long, num_args = 0, default_missing_value = "false", conflicts_with = "denoise")]
+    no_denoise: Option<DenoiseDesc> => "--no-denoise" sets render.denoise;
     /// Tone curve of PNG outputs: clip, filmic, agx (default).
     #[arg(long)]
     tonemap: Option<String> => "--tonemap" sets film.tonemap;

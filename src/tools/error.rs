@@ -124,6 +124,18 @@ pub enum Error {
     /// failure.
     #[error("farm: {0}")]
     Farm(String),
+    /// Denoising cannot be done (no library, a broken one, the wrong
+    /// version, an image too small). Bad input, found before rendering
+    /// where it can be.
+    #[error(transparent)]
+    Denoise(#[from] crate::denoise::DenoiseError),
+    /// Denoising failed after the render: the noisy image is on disk. A
+    /// failure.
+    #[error("{source}; the noisy image is kept as {}", kept.display())]
+    DenoiseFailed {
+        source: super::denoise::ApplyError,
+        kept: PathBuf,
+    },
 }
 
 impl Error {
@@ -136,6 +148,10 @@ impl Error {
             | Error::Resume(_)
             | Error::NoWindow(_) => EXIT_BAD_INPUT,
             Error::Converge(e) => e.exit_code(),
+            Error::Denoise(crate::denoise::DenoiseError::Oidn(_)) | Error::DenoiseFailed { .. } => {
+                EXIT_FAILURE
+            }
+            Error::Denoise(_) => EXIT_BAD_INPUT,
             Error::Render(_) | Error::Write(_) | Error::Signal(_) | Error::Farm(_) => EXIT_FAILURE,
         }
     }

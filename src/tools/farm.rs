@@ -22,12 +22,19 @@
 //!
 //! Resubmitting (`bash DIR/submit.sh` again) renders only the missing
 //! tiles and merges only the missing frames.
+//!
+//! Before the scripts are written, [`Plan::fit_to_partition`] fits the
+//! request to what the partition's nodes offer ([`partition`], from
+//! `sinfo`): jobs that no node can run would wait forever.
+
+pub mod partition;
 
 use super::{Error, UsageError, load_scene_frame};
 use crate::render::PixelAcc;
 use crate::render::aov::Aov;
 use crate::render::window::tile;
 use crate::scene::build::Overrides;
+use partition::{Sinfo, TimeLimit};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -43,8 +50,9 @@ pub struct FarmArgs {
     pub tiles: u32,
     /// The output folder (created if missing).
     pub out: PathBuf,
-    /// CPUs per task (`--cpus-per-task`, and the renders' `--threads`).
-    pub cpus: u32,
+    /// CPUs per task (`--cpus-per-task`, and the renders' `--threads`);
+    /// `None` = [`DEFAULT_CPUS`], lowered to the partition's largest node.
+    pub cpus: Option<u32>,
     /// Memory per task, MiB; `None` = the estimate ([`Plan::mem_mib`]).
     pub mem_mib: Option<u64>,
     /// Passed through as `#SBATCH --partition`, `--account`, `--time`.
@@ -55,6 +63,10 @@ pub struct FarmArgs {
     pub dofray: Option<PathBuf>,
     /// Merged frames as PNG instead of EXR.
     pub png: bool,
+    /// Denoise the merged frames (`dofray merge --denoise` in the merge
+    /// job; the tiles render with `--denoise`, which gives them the guides
+    /// and denoises no region on its own).
+    pub denoise: bool,
 }
 
 /// A farm run, planned.
@@ -67,6 +79,11 @@ pub struct Plan {
     pub out: PathBuf,
     pub first: u32,
     pub last: u32,
+    /// CPUs per task: `--cpus`, or [`DEFAULT_CPUS`] fitted to the
+    /// partition ([`Plan::fit_to_partition`]).
+    pub cpus: u32,
+    /// `--time`, parsed.
+    pub time: Option<TimeLimit>,
     /// Memory per task, MiB (estimate or `--mem`).
     pub mem_mib: u64,
     /// How the estimate was made, one line.
@@ -83,6 +100,22 @@ pub struct Plan {
 /// Memory of the process besides the scene and the image buffers, MiB
 /// (binary, thread stacks, allocator slack; measured: docs/farm.md).
 pub const BASE_MIB: u64 = 64;
+
+/// CPUs per task when `--cpus` is not given (and the partition's nodes
+/// have that many).
+pub const DEFAULT_CPUS: u32 = 4;
+
+/// What the farm command does with its plan: decides how a request that
+/// the partition cannot run is handled ([`Plan::fit_to_partition`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Write the scripts (warn about what cannot run).
+    Write,
+    /// Write and submit them (refuse what cannot run, exit code 2).
+    Submit,
+    /// Print the commands (report the partition, change nothing).
+    DryRun,
+}
 
 /// Parses `A-B` or `K` (frames, inclusive, 0-based).
 pub fn parse_frames(s: &str) -> Result<(u32, u32), UsageError> {
@@ -119,9 +152,10 @@ pub fn plan(args: FarmArgs) -> Result<Plan, Error> {
     if args.tiles == 0 {
         return Err(bad("--tiles must be at least 1".into()));
     }
-    if args.cpus == 0 {
+    if args.cpus == Some(0) {
         return Err(bad("--cpus must be at least 1".into()));
     }
+    let time = args.time.as_deref().map(parse_time_flag).transpose()?;
     let frames = crate::scene::build::animation_frames_of_file(&args.scene)?;
     // Load frame 0 (an invalid [animation] frames count is named here).
     let loaded = load_scene_frame(Some(&args.scene), &Overrides::default(), None)?;
@@ -191,11 +225,23 @@ pub fn plan(args: FarmArgs) -> Result<Plan, Error> {
         out: abs(&args.out),
         first,
         last,
+        cpus: args.cpus.unwrap_or(DEFAULT_CPUS),
+        time,
         mem_mib: args.mem_mib.unwrap_or(estimate),
         mem_note,
         merge_mem_mib,
         animated: animated.is_some(),
         args,
+    })
+}
+
+/// Parses `--time` (a Slurm time: `MINUTES`, `MM:SS`, `HH:MM:SS`, `D-HH`,
+/// `D-HH:MM`, `D-HH:MM:SS`, `UNLIMITED`).
+fn parse_time_flag(t: &str) -> Result<TimeLimit, Error> {
+    partition::parse_time(t).ok_or_else(|| {
+        Error::Usage(UsageError::Farm(format!(
+            "--time '{t}' is not a Slurm time (MINUTES, MM:SS, HH:MM:SS, D-HH, D-HH:MM, D-HH:MM:SS or UNLIMITED)"
+        )))
     })
 }
 
@@ -254,15 +300,17 @@ impl Plan {
         }
     }
 
-    /// `dofray render` of frame `f`, tile `i`.
+    /// `dofray render` of frame `f`, tile `i` (with `--denoise`: a tile
+    /// is not denoised on its own, but carries the guides for the merge).
     pub fn render_command(&self, f: u32, i: u32) -> String {
         format!(
-            "{} render {}{} --tile {i}/{} --threads {} -q -o {}",
+            "{} render {}{}{} --tile {i}/{} --threads {} -q -o {}",
             sh(&self.dofray),
             sh(&self.scene),
             self.frame_flag(f),
+            self.denoise_flag(),
             self.args.tiles,
-            self.args.cpus,
+            self.cpus,
             sh(&self.tile_path(f, i))
         )
     }
@@ -273,9 +321,10 @@ impl Plan {
             .map(|i| sh(&self.tile_path(f, i)))
             .collect();
         format!(
-            "{} merge {} -q -o {}",
+            "{} merge {}{} -q -o {}",
             sh(&self.dofray),
             tiles.join(" "),
+            self.denoise_flag(),
             sh(&self.frame_path(f))
         )
     }
@@ -317,7 +366,7 @@ impl Plan {
     pub fn render_script(&self) -> String {
         let mut s = self.sbatch_header(
             &format!("dofray-{}", self.stem()),
-            self.args.cpus,
+            self.cpus,
             self.mem_mib,
             "%A_%a.out",
         );
@@ -335,10 +384,11 @@ if [ -e "$out" ]; then
     echo "skip: $out exists (written atomically, so complete)"
     exit 0
 fi
-exec {dofray} render {scene}{frame_flag} --tile "$tile/{tiles}" --threads "${{SLURM_CPUS_PER_TASK:-{cpus}}}" -q -o "$out"
+exec {dofray} render {scene}{frame_flag}{denoise} --tile "$tile/{tiles}" --threads "${{SLURM_CPUS_PER_TASK:-{cpus}}}" -q -o "$out"
 "#,
             tasks = self.tasks(),
             frames = self.frames(),
+            denoise = self.denoise_flag(),
             first = self.first,
             last = self.last,
             tiles = self.args.tiles,
@@ -354,7 +404,7 @@ exec {dofray} render {scene}{frame_flag} --tile "$tile/{tiles}" --threads "${{SL
             } else {
                 ""
             },
-            cpus = self.args.cpus,
+            cpus = self.cpus,
         );
         s
     }
@@ -382,7 +432,7 @@ tiles=()
 for ((i = 0; i < {tiles}; i++)); do
     tiles+=("$(printf '{tiles_dir}/{stem}_%04d.tile_%0{d}d-of-{ntiles}.exr' "$frame" "$i")")
 done
-exec {dofray} merge "${{tiles[@]}}" -q -o "$out"
+exec {dofray} merge "${{tiles[@]}}"{denoise} -q -o "$out"
 "#,
             tiles = self.args.tiles,
             frames_dir = self.out.join("frames").display(),
@@ -391,8 +441,14 @@ exec {dofray} merge "${{tiles[@]}}" -q -o "$out"
             d = self.tile_digits(),
             ntiles = format_args!("{:0w$}", self.args.tiles, w = self.tile_digits()),
             dofray = sh(&self.dofray),
+            denoise = self.denoise_flag(),
         );
         s
+    }
+
+    /// ` --denoise` for the merges when asked, else nothing.
+    fn denoise_flag(&self) -> &'static str {
+        if self.args.denoise { " --denoise" } else { "" }
     }
 
     /// `submit.sh` (see the module docs).
@@ -454,6 +510,103 @@ done
         Ok(written)
     }
 
+    /// Fits the request to the partition (`--partition`, or the default
+    /// one) as `sinfo` (from [`partition::query`]) describes it: the
+    /// default CPU count is lowered to the largest node's ([`Mode::DryRun`]
+    /// only reports it), and what no node can run (CPUs, memory, time) is
+    /// refused with [`Mode::Submit`] (exit code 2, before anything is
+    /// written) and warned about otherwise. Without `sinfo` nothing is
+    /// checked. Returns the lines to print (standard error).
+    pub fn fit_to_partition(&mut self, mode: Mode, sinfo: Sinfo) -> Result<Vec<String>, Error> {
+        let mut lines = Vec::new();
+        let Some(p) = self.partition_of(mode, sinfo, &mut lines)? else {
+            return Ok(lines);
+        };
+        let fit = partition::fit(&p, &self.ask());
+        if mode == Mode::Submit && !fit.problems.is_empty() {
+            return Err(Error::Usage(UsageError::Farm(format!(
+                "no node of partition '{}' can run these jobs (Slurm would leave them pending forever): {}; nothing submitted",
+                p.name,
+                fit.problems.join("; ")
+            ))));
+        }
+        lines.extend(self.apply_fit(mode, &p, fit));
+        Ok(lines)
+    }
+
+    /// The partition of the run in `sinfo`'s output; `None` (with a
+    /// warning in `lines` when sinfo failed or does not list it) when it
+    /// cannot be checked; not listed is an error with [`Mode::Submit`].
+    fn partition_of(
+        &self,
+        mode: Mode,
+        sinfo: Sinfo,
+        lines: &mut Vec<String>,
+    ) -> Result<Option<partition::Partition>, Error> {
+        let text = match sinfo {
+            Sinfo::Missing => return Ok(None),
+            Sinfo::Failed(e) => {
+                lines.push(format!(
+                    "warning: the partition's limits are not checked: sinfo failed ({e})"
+                ));
+                return Ok(None);
+            }
+            Sinfo::Output(t) => t,
+        };
+        match partition::parse_sinfo(&text, self.args.partition.as_deref()) {
+            Ok(p) => Ok(Some(p)),
+            Err(e) if mode == Mode::Submit => Err(Error::Usage(UsageError::Farm(format!(
+                "{e}; nothing submitted"
+            )))),
+            Err(e) => {
+                lines.push(format!("warning: {e}; the jobs' limits are not checked"));
+                Ok(None)
+            }
+        }
+    }
+
+    /// What the partition's limits ask of the jobs.
+    fn ask(&self) -> partition::Ask {
+        partition::Ask {
+            cpus: self.args.cpus,
+            mem_mib: self.mem_mib,
+            mem_given: self.args.mem_mib.is_some(),
+            merge_mem_mib: self.merge_mem_mib,
+            time: self.args.time.clone().zip(self.time),
+        }
+    }
+
+    /// Takes the fitted CPU count (not in a dry run) and words the notes
+    /// and problems for `mode`.
+    fn apply_fit(
+        &mut self,
+        mode: Mode,
+        p: &partition::Partition,
+        fit: partition::Fit,
+    ) -> Vec<String> {
+        let mut lines = Vec::new();
+        if mode == Mode::DryRun {
+            lines.push(partition::summary(p));
+            lines.extend(
+                fit.notes
+                    .iter()
+                    .map(|n| format!("slurm: with --submit, {n}")),
+            );
+            lines.extend(
+                fit.problems
+                    .iter()
+                    .map(|n| format!("slurm: --submit would refuse: {n}")),
+            );
+            return lines;
+        }
+        self.cpus = fit.cpus;
+        lines.extend(fit.notes.iter().map(|n| format!("note: {n}")));
+        lines.extend(fit.problems.iter().map(|n| {
+            format!("warning: {n}: no node can run these jobs as written (--submit refuses them)")
+        }));
+        lines
+    }
+
     /// `--submit`: runs `bash DIR/submit.sh` and returns what it printed
     /// (the job ids). A failure (exit code 1) when sbatch is missing or
     /// refuses the jobs.
@@ -474,5 +627,162 @@ done
             )));
         }
         Ok(stdout)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A plan of frames 0-1 × 4 tiles of `/s/shot.toml` into `/o`,
+    /// without loading a scene.
+    fn plan_of(cpus: Option<u32>, denoise: bool) -> Plan {
+        let args = FarmArgs {
+            scene: "/s/shot.toml".into(),
+            frames: None,
+            tiles: 4,
+            out: "/o".into(),
+            cpus,
+            mem_mib: None,
+            partition: None,
+            account: None,
+            time: None,
+            dofray: None,
+            png: false,
+            denoise,
+        };
+        Plan {
+            scene: args.scene.clone(),
+            dofray: "/bin/dofray".into(),
+            out: args.out.clone(),
+            first: 0,
+            last: 1,
+            cpus: cpus.unwrap_or(DEFAULT_CPUS),
+            time: None,
+            mem_mib: 100,
+            mem_note: "test".into(),
+            merge_mem_mib: 150,
+            animated: true,
+            args,
+        }
+    }
+
+    #[test]
+    fn denoise_puts_merge_denoise_in_the_merge_job_and_nowhere_else() {
+        let plain = plan_of(None, false);
+        let m = plain.merge_script();
+        assert!(
+            m.contains(r#"exec '/bin/dofray' merge "${tiles[@]}" -q -o "$out""#),
+            "{m}"
+        );
+        assert!(!m.contains("--denoise"), "{m}");
+        let d = plan_of(None, true);
+        let m = d.merge_script();
+        assert!(
+            m.contains(r#"exec '/bin/dofray' merge "${tiles[@]}" --denoise -q -o "$out""#),
+            "{m}"
+        );
+        assert!(
+            d.merge_command(1)
+                .contains(".tile_03-of-04.exr' --denoise -q -o '/o/frames/shot_0001.exr'")
+        );
+        // The tiles render with --denoise: not denoised one by one (a
+        // region never is), but with the guides the merge needs.
+        assert!(d.render_script().contains(r#"--denoise --tile "$tile/4""#));
+        assert!(d.render_command(0, 0).contains("--denoise --tile 0/4"));
+        assert!(!plain.render_script().contains("--denoise"));
+    }
+
+    const ONE_NODE: &str = "ci*|vm|2|21692|infinite\n";
+
+    #[test]
+    fn the_default_cpus_are_fitted_in_the_scripts_and_dry_run_only_reports() {
+        let mut p = plan_of(None, false);
+        let lines = p
+            .fit_to_partition(Mode::Submit, Sinfo::Output(ONE_NODE.into()))
+            .unwrap();
+        assert_eq!(p.cpus, 2);
+        assert_eq!(lines.len(), 1, "{lines:?}");
+        assert!(
+            lines[0].starts_with("note: --cpus: 2 per task"),
+            "{lines:?}"
+        );
+        let r = p.render_script();
+        assert!(r.contains("#SBATCH --cpus-per-task=2\n"), "{r}");
+        assert!(
+            r.contains(r#"--threads "${SLURM_CPUS_PER_TASK:-2}""#),
+            "{r}"
+        );
+        let mut d = plan_of(None, false);
+        let lines = d
+            .fit_to_partition(Mode::DryRun, Sinfo::Output(ONE_NODE.into()))
+            .unwrap();
+        assert_eq!(d.cpus, 4, "a dry run's commands are not Slurm's");
+        assert!(lines[0].contains("partition 'ci' (default)"), "{lines:?}");
+        assert!(lines[1].contains("with --submit, --cpus: 2"), "{lines:?}");
+        // No sinfo: today's behaviour, nothing said.
+        let mut n = plan_of(None, false);
+        assert!(
+            n.fit_to_partition(Mode::Submit, Sinfo::Missing)
+                .unwrap()
+                .is_empty()
+        );
+        assert_eq!(n.cpus, 4);
+        let w = n
+            .fit_to_partition(Mode::Submit, Sinfo::Failed("exit 1: down".into()))
+            .unwrap();
+        assert!(
+            w[0].contains("not checked") && w[0].contains("down"),
+            "{w:?}"
+        );
+    }
+
+    #[test]
+    fn submit_refuses_what_no_node_can_run_and_write_warns() {
+        let mut p = plan_of(Some(64), false);
+        let e = p
+            .fit_to_partition(Mode::Submit, Sinfo::Output(ONE_NODE.into()))
+            .unwrap_err();
+        assert_eq!(e.exit_code(), super::super::EXIT_BAD_INPUT);
+        let e = e.to_string();
+        assert!(
+            e.contains("partition 'ci'")
+                && e.contains("--cpus 64: the largest node of partition 'ci' has 2 CPUs")
+                && e.contains("nothing submitted"),
+            "{e}"
+        );
+        let w = p
+            .fit_to_partition(Mode::Write, Sinfo::Output(ONE_NODE.into()))
+            .unwrap();
+        assert!(
+            w[0].starts_with("warning: --cpus 64") && w[0].contains("--submit refuses"),
+            "{w:?}"
+        );
+        assert_eq!(p.cpus, 64, "an explicit --cpus is kept");
+        // An unknown partition: refused by --submit, warned otherwise.
+        p.args.partition = Some("gpu".into());
+        let e = p
+            .fit_to_partition(Mode::Submit, Sinfo::Output(ONE_NODE.into()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("'gpu'") && e.contains("sinfo lists: ci"), "{e}");
+        let w = p
+            .fit_to_partition(Mode::Write, Sinfo::Output(ONE_NODE.into()))
+            .unwrap();
+        assert!(
+            w[0].contains("'gpu'") && w[0].contains("not checked"),
+            "{w:?}"
+        );
+    }
+
+    #[test]
+    fn a_bad_time_is_refused_naming_the_formats() {
+        let e = parse_time_flag("2h").unwrap_err();
+        assert_eq!(e.exit_code(), super::super::EXIT_BAD_INPUT);
+        assert!(e.to_string().contains("--time '2h'") && e.to_string().contains("D-HH:MM:SS"));
+        assert_eq!(
+            parse_time_flag("1-00:00:00").unwrap(),
+            TimeLimit::Seconds(86_400)
+        );
     }
 }

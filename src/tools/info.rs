@@ -155,3 +155,25 @@ pub fn lenses() -> String {
     }
     o
 }
+
+/// `dofray info --denoiser`: each place of the search path
+/// ([`crate::denoise::search_path`]) and whether a file is there, then the
+/// library found (version, device); no library is the
+/// [`crate::denoise::DenoiseError`] that `--denoise` would give.
+pub fn denoiser() -> Result<String, Error> {
+    use crate::denoise::{Denoiser, search_path};
+    let mut s = String::from("Open Image Denoise search path (first that loads is used):\n");
+    for (path, what) in search_path() {
+        let state = if path.components().count() == 1 {
+            "the loader searches it"
+        } else if path.is_file() {
+            "present"
+        } else {
+            "absent"
+        };
+        s += &format!("  {:<26} {} ({state})\n", what, path.display());
+    }
+    let d = Denoiser::find()?;
+    s += &format!("using: {}\n", d.describe());
+    Ok(s)
+}

@@ -5,6 +5,7 @@
 
 pub mod check;
 pub mod converge;
+pub mod denoise;
 pub mod error;
 pub mod farm;
 pub mod frames;

@@ -38,6 +38,7 @@
 
 use super::frames::{FRAME_KEY, frame_is_complete};
 use super::{DEMO_SCENE, Error, OutputRole, UsageError, lists, tiles};
+use crate::denoise::{Denoiser, Quality};
 use crate::io::image::Format;
 use crate::io::image::{self as image_io, OutputImage, RgbImage};
 use crate::io::output::{
@@ -182,6 +183,8 @@ pub struct RenderJob {
     load_seconds: f64,
     /// The metadata of a crop or tile render ([`tiles::tile_metadata`]).
     tile_metadata: Vec<(String, String)>,
+    /// The denoiser and its quality (`--denoise`), found before rendering.
+    denoiser: Option<(&'static Denoiser, Quality)>,
 }
 
 /// What [`RenderJob::render`] gives back: the image, and whether it was
@@ -248,7 +251,7 @@ impl RenderJob {
         let LoadedScene {
             scene: built,
             mut settings,
-            warnings,
+            mut warnings,
             description,
             frame: frame_info,
             ..
@@ -261,6 +264,22 @@ impl RenderJob {
             tile_metadata = tiles::tile_metadata(&settings, window, tile, &hash);
         }
         let load_seconds = t_load.elapsed().as_secs_f64();
+        // The library is found before any render time is spent.
+        let denoiser = match settings.denoise {
+            Some(_) if settings.width.min(settings.height) < crate::denoise::MIN_SIDE => {
+                return Err(crate::denoise::DenoiseError::TooSmall {
+                    width: settings.width,
+                    height: settings.height,
+                }
+                .into());
+            }
+            Some(q) if region.is_none() => Some((Denoiser::shared()?, q)),
+            Some(_) => {
+                warnings.push("a region (--crop, --tile) is not denoised on its own (its edges would show as seams): `dofray merge --denoise` denoises the merged image".into());
+                None
+            }
+            None => None,
+        };
         if !settings.aovs.is_empty() && needs_sidecar(&output) {
             check_render_output(&sidecar_path(&output), OutputRole::AovSidecar)?;
         }
@@ -299,6 +318,7 @@ impl RenderJob {
             tile_metadata,
             frame: frame_info,
             identity,
+            denoiser,
         };
         if resume {
             job.resume_from_file()?;
@@ -493,8 +513,9 @@ impl RenderJob {
             }),
             stats: rendered.stats,
             load_seconds: self.load_seconds,
+            denoised: None,
         };
-        let image = OutputImage {
+        let mut image = OutputImage {
             rgb: RgbImage {
                 width: rendered.width,
                 height: rendered.height,
@@ -503,6 +524,10 @@ impl RenderJob {
             layers: rendered.layers,
             metadata,
         };
+        let denoised = match self.denoiser {
+            Some((d, q)) => Some(self.denoise(d, q, &mut image, &written)?),
+            None => None,
+        };
         let files = output_files(&written, image, self.settings.view);
         image_io::write_outputs(&files).map_err(Error::Write)?;
         if summary.interrupted.is_none() {
@@ -510,7 +535,41 @@ impl RenderJob {
         }
         Ok(Summary {
             sidecar: files.get(1).map(|(p, _)| p.clone()),
+            denoised,
             ..summary
+        })
+    }
+
+    /// Denoises `image` in place ([`super::denoise::apply`]) once the noisy
+    /// image is on disk at `path` (without a frame's identity, so a
+    /// sequence's `--resume` does not take it for the finished frame): a
+    /// failure or a crash inside the library loses no render time. On an
+    /// error the noisy image stays the output.
+    fn denoise(
+        &self,
+        denoiser: &Denoiser,
+        quality: Quality,
+        image: &mut OutputImage,
+        path: &Path,
+    ) -> Result<super::denoise::Report, Error> {
+        let mut noisy = image.clone();
+        noisy.metadata.retain(|(k, _)| k != FRAME_KEY);
+        noisy.metadata.push((
+            super::denoise::DENOISER_KEY.into(),
+            "not applied: the noisy image, written before denoising".into(),
+        ));
+        image_io::write_outputs(&output_files(path, noisy, self.settings.view))
+            .map_err(Error::Write)?;
+        let threads = self
+            .settings
+            .threads
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+            as u32;
+        super::denoise::apply(denoiser, quality, image, threads).map_err(|source| {
+            Error::DenoiseFailed {
+                source,
+                kept: path.to_path_buf(),
+            }
         })
     }
 
@@ -881,6 +940,8 @@ pub struct Summary {
     pub interrupted: Option<Interrupted>,
     pub stats: RenderStats,
     pub load_seconds: f64,
+    /// What denoising did, when it was asked for.
+    pub denoised: Option<super::denoise::Report>,
 }
 
 impl fmt::Display for Summary {
@@ -902,6 +963,16 @@ impl fmt::Display for Summary {
             st.rays as f64 / st.seconds.max(1e-9) / 1e6,
             st.threads
         )?;
+        if let Some(d) = &self.denoised {
+            write!(f, "\ndenoised with {} in {:.3} s", d.what, d.seconds)?;
+            if d.non_finite > 0 {
+                write!(
+                    f,
+                    " ({} non-finite values set to 0 first: please report this scene)",
+                    d.non_finite
+                )?;
+            }
+        }
         if let Some(i) = &self.interrupted {
             write!(
                 f,

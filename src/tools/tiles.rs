@@ -38,6 +38,7 @@
 
 use super::frames::FRAME_KEY;
 use super::{Error, UsageError};
+use crate::denoise::{Denoiser, Quality};
 use crate::io::image::tonemap::{Tonemap, View};
 use crate::io::image::{
     self as image_io, CROP_KEY, FULL_SIZE_KEY, Format, Layer, OutputImage, RgbImage,
@@ -208,8 +209,10 @@ pub struct MergeSummary {
     pub width: u32,
     pub height: u32,
     pub tiles: usize,
-    /// Wall-clock seconds (read, check, write).
+    /// Wall-clock seconds (read, check, denoise, write).
     pub seconds: f64,
+    /// What `--denoise` did.
+    pub denoised: Option<super::denoise::Report>,
 }
 
 impl fmt::Display for MergeSummary {
@@ -225,7 +228,11 @@ impl fmt::Display for MergeSummary {
             self.width,
             self.height,
             self.seconds
-        )
+        )?;
+        if let Some(d) = &self.denoised {
+            write!(f, "\ndenoised with {} in {:.3} s", d.what, d.seconds)?;
+        }
+        Ok(())
     }
 }
 
@@ -250,7 +257,11 @@ impl Tile {
 /// (exit code 2, nothing written) when a tile cannot be read, is not a
 /// dofray crop, or the tiles disagree, overlap or leave pixels uncovered;
 /// the error lists the tiles concerned.
-pub fn merge(paths: &[PathBuf], output: &Path) -> Result<MergeSummary, Error> {
+pub fn merge(
+    paths: &[PathBuf],
+    output: &Path,
+    denoise: Option<Quality>,
+) -> Result<MergeSummary, Error> {
     let start = Instant::now();
     let bad = |m: String| Error::Usage(UsageError::Merge(m));
     super::error::check_output(output, super::OutputRole::Image)?;
@@ -307,8 +318,30 @@ pub fn merge(paths: &[PathBuf], output: &Path) -> Result<MergeSummary, Error> {
         ))
     })?;
     check_coverage(&tiles, fw, fh).map_err(bad)?;
-    let image = assemble(&tiles, fw, fh);
+    let denoiser = match denoise {
+        Some(q) => Some((merge_denoiser(&tiles[0], fw, fh)?, q)),
+        None => None,
+    };
+    let mut image = assemble(&tiles, fw, fh);
     let view = view_of(&tiles[0]).map_err(bad)?;
+    let denoised = match denoiser {
+        Some((d, q)) => {
+            let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u32;
+            match super::denoise::apply(d, q, &mut image, threads) {
+                Ok(r) => Some(r),
+                Err(source) => {
+                    // The merged samples are kept: the noisy image is the output.
+                    image_io::write_outputs(&output_files(output, image, view))
+                        .map_err(Error::Write)?;
+                    return Err(Error::DenoiseFailed {
+                        source,
+                        kept: output.to_path_buf(),
+                    });
+                }
+            }
+        }
+        None => None,
+    };
     let files = output_files(output, image, view);
     image_io::write_outputs(&files).map_err(Error::Write)?;
     Ok(MergeSummary {
@@ -318,7 +351,26 @@ pub fn merge(paths: &[PathBuf], output: &Path) -> Result<MergeSummary, Error> {
         height: fh,
         tiles: tiles.len(),
         seconds: start.elapsed().as_secs_f64(),
+        denoised,
     })
+}
+
+/// The denoiser of `merge --denoise`, once the tiles are known to carry
+/// the guides (every tile has the layers of `first`, checked by the
+/// agreement) and the image is large enough: before any merging is done.
+fn merge_denoiser(first: &Tile, width: u32, height: u32) -> Result<&'static Denoiser, Error> {
+    for guide in ["albedo", "normal"] {
+        if !first.image.layers.iter().any(|l| l.name == guide) {
+            return Err(Error::Usage(UsageError::Merge(format!(
+                "--denoise needs the '{guide}' layer in the tiles ('{}' has none): render the tiles with --denoise or --aov albedo,normal",
+                first.path.display()
+            ))));
+        }
+    }
+    if width.min(height) < crate::denoise::MIN_SIDE {
+        return Err(crate::denoise::DenoiseError::TooSmall { width, height }.into());
+    }
+    Ok(Denoiser::shared()?)
 }
 
 fn parse_size(s: &str) -> Option<(u32, u32)> {

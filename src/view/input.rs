@@ -4,7 +4,8 @@
 //! ([`Effect`]). Every change of what is rendered is [`Effect::Restart`].
 
 use super::state::{
-    ApertureChoice, DEFAULT_F_NUMBER, FOCUS_STEP, SAMPLERS, THIRD_STOP, ViewState, cycle,
+    ApertureChoice, DEFAULT_F_NUMBER, FOCUS_STEP, SAMPLERS, THIRD_STOP, VIEW_QUALITY, ViewState,
+    cycle,
 };
 use crate::camera::{LensModel, Sensor};
 use glam::{DQuat, DVec3};
@@ -48,6 +49,8 @@ pub enum Key {
     NextFrame,
     /// `Shift+N`: the previous frame.
     PreviousFrame,
+    /// `D`: the denoised display on/off.
+    Denoise,
 }
 
 /// One input event, in film pixels.
@@ -250,14 +253,18 @@ pub fn handle(
                 Effect::Redraw
             }
             Key::Reset => {
-                let (mode, hud, help) = (state.view_mode, state.hud, state.help);
-                *state = ViewState {
-                    view_mode: mode,
-                    hud,
-                    help,
-                    ..initial.clone()
-                };
+                *state = state.with_display_of(initial);
                 Effect::Restart
+            }
+            // Display only: the passes carry the guides either way
+            // ([`super::schedule::GUIDE_AOVS`]). On, at the scene's quality
+            // (`[render] denoise`), else the viewer's.
+            Key::Denoise => {
+                state.denoise = match state.denoise {
+                    Some(_) => None,
+                    None => Some(initial.denoise.unwrap_or(VIEW_QUALITY)),
+                };
+                Effect::Redraw
             }
             Key::Save => Effect::Save,
             Key::WriteScene => Effect::WriteScene,

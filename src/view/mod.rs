@@ -10,13 +10,15 @@
 //!   `0x00RRGGBB` buffer;
 //! - [`pick`]: depth and CoC under the cursor, and the click's autofocus;
 //! - [`save`]: `P` (image + AOVs) and `W` (`NAME.view.toml`);
-//! - [`source`]: the scene text rebuilt for every change.
+//! - [`source`]: the scene text rebuilt for every change;
+//! - [`denoise`]: `D`, the latest pass denoised on a thread of its own.
 //!
 //! [`Viewer`] ties them together; a window front end (the `viewer`
 //! feature's `window`, minifb) only turns its events into [`input::Event`]s,
 //! calls [`Viewer::event`] and [`Viewer::poll`], and shows
 //! [`Viewer::compose`].
 
+pub mod denoise;
 pub mod hud;
 pub mod input;
 pub mod pick;
@@ -33,7 +35,8 @@ pub mod window;
 
 use crate::camera::{LensModel, Sensor};
 use crate::scene::build::{LoadedScene, Overrides, SceneError};
-use input::{Effect, Event};
+use denoise::{DenoiseWorker, Denoised, Find, Outcome};
+use input::{Effect, Event, Key};
 use schedule::{Frame, Message, Stage, Worker};
 use source::Source;
 use state::{ViewState, is_progressive};
@@ -70,6 +73,26 @@ pub struct Viewer {
     pub cursor: Option<(u32, u32)>,
     /// A message for the HUD (what was saved, what was refused).
     pub message: Option<String>,
+    /// Where `D` finds the library ([`denoise::shared`], or a test's).
+    find: Find,
+    /// The denoiser, once `D` (or the scene's `[render] denoise`) asked
+    /// for it.
+    lib: Lib,
+    /// The latest denoised pass (shown while `D` is on and it is of the
+    /// current job).
+    denoised: Option<Arc<Denoised>>,
+    /// Why the current job's last denoise failed.
+    denoise_failed: Option<String>,
+    /// Seconds from the last change to its first denoised frame.
+    pub denoise_latency: Option<f64>,
+}
+
+/// The denoiser: not asked for yet, running, or why it cannot run (the
+/// [`crate::denoise::DenoiseError`]'s text).
+enum Lib {
+    Unasked,
+    Ready(DenoiseWorker),
+    Missing(String),
 }
 
 impl Viewer {
@@ -84,6 +107,16 @@ impl Viewer {
     pub fn from_text(text: &str, name: &str, overrides: Overrides) -> Result<Viewer, SceneError> {
         let (source, loaded) = Source::from_text(text, name, overrides)?;
         Ok(Self::start(source, loaded))
+    }
+
+    /// Where `D` finds the library from now on (the default:
+    /// [`denoise::shared`], the search of `dofray render --denoise`); for
+    /// tests. A library already loaded is kept.
+    pub fn set_denoiser(&mut self, find: Find) {
+        self.find = find;
+        if matches!(self.lib, Lib::Missing(_)) {
+            self.lib = Lib::Unasked;
+        }
     }
 
     fn start(source: Source, loaded: LoadedScene) -> Viewer {
@@ -106,6 +139,11 @@ impl Viewer {
             scene: Arc::new(loaded),
             cursor: None,
             message: None,
+            find: denoise::shared(),
+            lib: Lib::Unasked,
+            denoised: None,
+            denoise_failed: None,
+            denoise_latency: None,
         };
         v.restart();
         v
@@ -142,7 +180,98 @@ impl Viewer {
         self.submitted = Instant::now();
         self.latency = None;
         self.full = None;
+        self.denoise_failed = None;
+        self.denoise_latency = None;
         self.worker.submit(self.generation, self.state.clone());
+    }
+
+    /// The denoiser, found on first use ([`Viewer::set_denoiser`]); the
+    /// reason when there is none.
+    fn denoiser(&mut self) -> Result<&DenoiseWorker, String> {
+        if matches!(self.lib, Lib::Unasked) {
+            self.lib = match (self.find)() {
+                Ok(d) => Lib::Ready(DenoiseWorker::start(d)),
+                Err(e) => Lib::Missing(e),
+            };
+        }
+        match &self.lib {
+            Lib::Ready(w) => Ok(w),
+            Lib::Missing(e) => Err(e.clone()),
+            Lib::Unasked => unreachable!("asked above"),
+        }
+    }
+
+    /// With `D` on, hands the latest full-resolution pass of the current
+    /// job to the denoise thread (which keeps only the newest).
+    fn request_denoise(&mut self) {
+        let (Some(q), Some(f)) = (self.state.denoise, self.full.clone()) else {
+            return;
+        };
+        if f.generation != self.generation {
+            return;
+        }
+        let generation = self.generation;
+        if let Ok(w) = self.denoiser() {
+            w.submit(generation, f, q);
+        }
+    }
+
+    /// The denoised pass shown: `D` on and one of the current job.
+    pub fn denoised(&self) -> Option<&Denoised> {
+        self.state.denoise?;
+        self.denoised
+            .as_deref()
+            .filter(|d| d.generation == self.generation)
+    }
+
+    /// Whether the denoised frame of the current job's latest pass is in
+    /// (or its denoise failed, or there is no library, or `D` is off).
+    pub fn denoise_settled(&self) -> bool {
+        if self.state.denoise.is_none()
+            || self.denoise_failed.is_some()
+            || matches!(self.lib, Lib::Missing(_))
+        {
+            return true;
+        }
+        match (self.denoised(), self.full.as_deref()) {
+            (Some(d), Some(f)) => d.source.stage == f.stage,
+            _ => false,
+        }
+    }
+
+    /// Waits at most `timeout` until the current job has converged and its
+    /// last pass is denoised ([`Viewer::denoise_settled`]).
+    pub fn wait_denoised(&mut self, timeout: Duration) -> bool {
+        let end = Instant::now() + timeout;
+        loop {
+            self.poll();
+            if !self.busy() && self.denoise_settled() {
+                return true;
+            }
+            if Instant::now() >= end {
+                return false;
+            }
+            if self.busy() {
+                self.wait_frame(Duration::from_millis(5).min(end - Instant::now()));
+            } else {
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        }
+    }
+
+    /// Waits at most `timeout` for the current job's first denoised frame.
+    pub fn wait_first_denoised(&mut self, timeout: Duration) -> bool {
+        let end = Instant::now() + timeout;
+        loop {
+            self.poll();
+            if self.denoised().is_some() || self.denoise_failed.is_some() {
+                return self.denoised().is_some();
+            }
+            if Instant::now() >= end || matches!(self.lib, Lib::Missing(_)) {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
     }
 
     /// Whether the current job still renders (not converged, or its first
@@ -172,13 +301,26 @@ impl Viewer {
     /// [`Viewer::write_scene`] do the first two).
     pub fn event(&mut self, event: Event) -> Effect {
         let scene = self.scene.clone();
-        let effect = input::handle(
+        let mut effect = input::handle(
             &mut self.state,
             &self.initial,
             &self.sensor,
             event,
             &|x, y| pick::focus_at(&scene.scene, x, y),
         );
+        if event == Event::Key(Key::Denoise) && self.state.denoise.is_some() {
+            // On: without a library, the reason, and nothing changes.
+            match self.denoiser() {
+                Ok(_) => {
+                    self.message = None;
+                    self.request_denoise();
+                }
+                Err(e) => {
+                    self.state.denoise = None;
+                    effect = Effect::Refused(e);
+                }
+            }
+        }
         match &effect {
             Effect::Restart => {
                 self.message = None;
@@ -239,6 +381,7 @@ impl Viewer {
         state.aperture = s.aperture;
         state.hud = s.hud;
         state.help = s.help;
+        state.denoise = s.denoise;
         self.initial = frame_state;
         self.last_good = state.clone();
         self.state = state;
@@ -255,7 +398,34 @@ impl Viewer {
         while let Some(m) = self.worker.try_recv() {
             new |= self.take(m);
         }
+        let mut outcomes = Vec::new();
+        if let Lib::Ready(w) = &self.lib {
+            while let Some(o) = w.try_recv() {
+                outcomes.push(o);
+            }
+        }
+        for o in outcomes {
+            new |= self.take_denoised(o);
+        }
         new
+    }
+
+    /// A denoise result; `true` if it is to be shown.
+    fn take_denoised(&mut self, o: Outcome) -> bool {
+        match o {
+            Outcome::Done(d) if d.generation == self.generation => {
+                if self.denoise_latency.is_none() {
+                    self.denoise_latency = Some(self.submitted.elapsed().as_secs_f64());
+                }
+                self.denoised = Some(Arc::from(d));
+                self.state.denoise.is_some()
+            }
+            Outcome::Failed { generation, error } if generation == self.generation => {
+                self.denoise_failed = Some(error);
+                self.state.denoise.is_some()
+            }
+            Outcome::Done(_) | Outcome::Failed { .. } => false,
+        }
     }
 
     /// Waits at most `timeout` for a frame of the current job.
@@ -298,10 +468,14 @@ impl Viewer {
                 self.scene = f.scene.clone();
                 self.last_good = self.state.clone();
                 let f: Arc<Frame> = Arc::from(f);
-                if matches!(f.stage, Stage::Pass { .. }) {
+                let pass = matches!(f.stage, Stage::Pass { .. });
+                if pass {
                     self.full = Some(f.clone());
                 }
                 self.frame = Some(f);
+                if pass {
+                    self.request_denoise();
+                }
                 true
             }
             Message::Failed { generation, error } if generation == self.generation => {
@@ -311,12 +485,7 @@ impl Viewer {
                     // is refused): keep the message, render nothing.
                     return false;
                 }
-                self.state = ViewState {
-                    view_mode: self.state.view_mode,
-                    hud: self.state.hud,
-                    help: self.state.help,
-                    ..self.last_good.clone()
-                };
+                self.state = self.state.with_display_of(&self.last_good);
                 self.restart();
                 false
             }
@@ -326,28 +495,38 @@ impl Viewer {
 
     /// `P`: saves the latest full-resolution frame into the current folder
     /// as PNG, with the AOV layers (depth, CoC) in `NAME.aovs.exr`
-    /// ([`save::save_name`]). Returns the files written.
+    /// ([`save::save_name`]); with `D` on, what is shown: the denoised
+    /// pass (`NAME…-Nspp-denoised.png`), its noisy beauty kept as the layer
+    /// `noisy` beside the guides ([`denoise::layered`]). Returns the files
+    /// written.
     pub fn save(&self) -> Result<Vec<PathBuf>, String> {
         self.save_in(Path::new("."))
     }
 
     /// [`Viewer::save`] into `dir`.
     pub fn save_in(&self, dir: &Path) -> Result<Vec<PathBuf>, String> {
-        let f = self
-            .full
-            .as_deref()
-            .ok_or("no full-resolution pass yet: wait a moment")?;
+        let denoised = self.denoised();
+        let f = match denoised {
+            Some(d) => &d.source,
+            None => self
+                .full
+                .as_deref()
+                .ok_or("no full-resolution pass yet: wait a moment")?,
+        };
         let Stage::Pass { spp, .. } = f.stage else {
             unreachable!("full frames are passes")
         };
-        let name = save::save_name(
+        let mut name = save::save_name(
             &self.source.name,
             &self.state,
             self.state.f_number(&self.sensor),
             spp,
             "png",
         );
-        save::save_image(f, &dir.join(name)).map_err(|e| e.to_string())
+        if denoised.is_some() {
+            name = name.replace(".png", "-denoised.png");
+        }
+        save::save_image(f, denoised, &dir.join(name)).map_err(|e| e.to_string())
     }
 
     /// `W`: writes the shown camera and lens into `NAME.view.toml`
@@ -371,16 +550,21 @@ impl Viewer {
     /// the film size, with the HUD and the key map when on (`0x00RRGGBB`).
     pub fn compose(&self) -> Vec<u32> {
         let (w, h) = self.size();
-        let mut buf = match &self.frame {
-            Some(f) => hud::compose_image(
-                &f.image,
+        let image = match (self.denoised(), &self.frame) {
+            (Some(d), _) => Some(&d.image),
+            (None, Some(f)) => Some(&f.image),
+            (None, None) => None,
+        };
+        let mut buf = match (image, &self.frame) {
+            (Some(image), Some(f)) => hud::compose_image(
+                image,
                 self.state.view_mode,
                 f.settings.view,
                 pick::IN_FOCUS_PX,
                 w,
                 h,
             ),
-            None => vec![0; w as usize * h as usize],
+            _ => vec![0; w as usize * h as usize],
         };
         if self.state.hud {
             hud::draw_text_box(&mut buf, w, 8, 8, &self.hud_lines());
@@ -456,11 +640,40 @@ impl Viewer {
             }
             _ => l.push(format!("rendering…, {sampler}")),
         }
+        if let Some(line) = self.denoise_line() {
+            l.push(line);
+        }
         if let Some(m) = &self.message {
             l.push(m.clone());
         }
         l.push("? or H: keys".into());
         l
+    }
+
+    /// The HUD's line of `D` (none while off): the denoised pass's
+    /// samples, the quality and the library's time, or why there is none.
+    pub fn denoise_line(&self) -> Option<String> {
+        let q = self.state.denoise?;
+        if let Lib::Missing(e) = &self.lib {
+            return Some(e.clone());
+        }
+        if let Some(e) = &self.denoise_failed {
+            return Some(e.clone());
+        }
+        Some(match self.denoised() {
+            Some(d) => {
+                let spp = match d.source.stage {
+                    Stage::Pass { spp, .. } => spp,
+                    Stage::Preview => 0,
+                };
+                format!(
+                    "denoised ({}, {spp} spp), {:.0} ms",
+                    q.name(),
+                    d.seconds * 1e3
+                )
+            }
+            None => format!("denoise ({}): waiting for the first pass", q.name()),
+        })
     }
 
     /// What pixel `(x, y)` sees in the current scene (the HUD's cursor
@@ -482,6 +695,7 @@ pub fn help_lines() -> Vec<String> {
         "drag: orbit, shift/right-drag: pan, ctrl-wheel: dolly",
         "R: reset camera, P: save image, W: write NAME.view.toml",
         "N / shift-N: next / previous frame of an animation",
+        "D: denoised display (Open Image Denoise)",
         "Tab: HUD, ? / H: this help, Esc / Q: quit",
     ]
     .iter()

@@ -5,7 +5,8 @@
 //! the command line changed replaced (toml_edit keeps its comments and
 //! layout), so that `dofray render NAME.view.toml` renders what was seen.
 
-use super::schedule::Frame;
+use super::denoise::{Denoised, layered};
+use super::schedule::{Frame, VIEW_AOVS};
 use super::state::ViewState;
 use crate::camera::LensModel;
 use crate::io::ImageError;
@@ -13,7 +14,7 @@ use crate::io::atomic::write_atomic;
 use crate::io::image::{self as image_io, OutputImage, RgbImage};
 use crate::io::output::{output_files, render_metadata};
 use crate::scene::file::{
-    self as scene_file, AdaptiveDesc, ApertureDesc, FocusCoord, FocusOnDesc, LensDesc,
+    self as scene_file, AdaptiveDesc, ApertureDesc, DenoiseDesc, FocusCoord, FocusOnDesc, LensDesc,
     LensLightDesc, SceneDescription,
 };
 use std::path::{Path, PathBuf};
@@ -42,11 +43,28 @@ pub fn save_name(name: &str, state: &ViewState, f_number: f64, spp: u32, ext: &s
 /// Writes `frame` (a full-resolution pass) to `path`, atomically, with the
 /// same metadata and AOV policy as `dofray render`: a PNG gets its AOV
 /// layers (depth, CoC, …) in the sidecar `NAME.aovs.exr`, an EXR holds
-/// them. Returns the files written.
-pub fn save_image(frame: &Frame, path: &Path) -> Result<Vec<PathBuf>, ImageError> {
-    let image = frame.image.clone();
-    let metadata = render_metadata(&frame.scene.scene.camera, &frame.settings, &image);
-    let out = OutputImage {
+/// them. With `denoised` (the pass denoised, `D`) the beauty is the
+/// denoised one and the noisy beauty the layer `noisy`, beside the
+/// `albedo` and `normal` guides, as `dofray render --denoise` writes
+/// ([`layered`]); without, the guides the passes carry for `D` are left
+/// out unless the scene asks for them. Returns the files written.
+pub fn save_image(
+    frame: &Frame,
+    denoised: Option<&Denoised>,
+    path: &Path,
+) -> Result<Vec<PathBuf>, ImageError> {
+    let mut image = frame.image.clone();
+    let mut settings = (*frame.settings).clone();
+    if denoised.is_none() {
+        let own = &frame.scene.settings.aovs;
+        let keep = |a: &crate::render::aov::Aov| VIEW_AOVS.contains(a) || own.contains(a);
+        image
+            .layers
+            .retain(|l| crate::render::aov::Aov::from_name(&l.name).is_none_or(|a| keep(&a)));
+        settings.aovs.retain(keep);
+    }
+    let metadata = render_metadata(&frame.scene.scene.camera, &settings, &image);
+    let mut out = OutputImage {
         rgb: RgbImage {
             width: image.width,
             height: image.height,
@@ -55,6 +73,9 @@ pub fn save_image(frame: &Frame, path: &Path) -> Result<Vec<PathBuf>, ImageError
         layers: image.layers,
         metadata,
     };
+    if let Some(d) = denoised {
+        out = layered(out, d);
+    }
     let files = output_files(path, out, frame.settings.view);
     image_io::write_outputs(&files)?;
     Ok(files.into_iter().map(|(p, _)| p).collect())
@@ -74,7 +95,8 @@ pub fn view_scene_path(scene: Option<&Path>, name: &str) -> PathBuf {
 /// The text of `original` with the values of `shown` (the description the
 /// viewer rendered: the file's, the command line's overrides and the
 /// viewer's state) wherever they differ from the file's: film size,
-/// samples, seed, sampler, lens light sampling, AOVs, camera placement
+/// samples, seed, sampler, lens light sampling, firefly controls,
+/// denoising (`D`), AOVs, camera placement
 /// (`from_gltf` and `fov` too: a moved glTF camera is written out as
 /// explicit keys) and every `[camera.lens]` key (removed where the shown lens has none).
 /// Comments, order and layout of the rest are kept, and a replaced value
@@ -141,7 +163,21 @@ pub fn edited_scene_text(original: &str, shown: &SceneDescription) -> Result<Str
             },
         );
         set(render, "seed", &a.seed, &b.seed, i64v);
+        let (ca, cb) = (&a.clamp_indirect, &b.clamp_indirect);
+        set(render, "clamp_indirect", ca, cb, f64v);
+        let (fa, fb) = (&a.filter_glossy, &b.filter_glossy);
+        set(render, "filter_glossy", fa, fb, f64v);
         set(render, "sampler", &a.sampler, &b.sampler, strv);
+        set(
+            render,
+            "denoise",
+            &a.denoise,
+            &b.denoise,
+            |v: &DenoiseDesc| match v {
+                DenoiseDesc::Bool(on) => Value::from(*on),
+                DenoiseDesc::Name(name) => Value::from(name.as_str()),
+            },
+        );
         set(
             render,
             "lens_light_sampling",

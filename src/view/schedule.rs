@@ -77,11 +77,18 @@ pub fn advance_steps(from: u32, to: u32) -> impl Iterator<Item = u32> {
 /// peaking, the saved file), added to the scene's own.
 pub const VIEW_AOVS: [Aov; 2] = [Aov::Depth, Aov::Coc];
 
+/// The denoiser's guides (`D`, [`super::denoise`]), in every
+/// full-resolution pass: the integrator traces them for every sample
+/// anyway (summing them costs two additions per sample), so `D` denoises
+/// the pass in hand without restarting, and the beauty is the same with
+/// them or without.
+pub const GUIDE_AOVS: [Aov; 2] = [Aov::Albedo, Aov::Normal];
+
 /// The settings of a full-resolution pass: the scene's, with
-/// [`VIEW_AOVS`] added.
+/// [`VIEW_AOVS`] and [`GUIDE_AOVS`] added.
 pub fn full_settings(s: &Settings) -> Settings {
     let mut s = s.clone();
-    for a in VIEW_AOVS {
+    for a in VIEW_AOVS.into_iter().chain(GUIDE_AOVS) {
         if !s.aovs.contains(&a) {
             s.aovs.push(a);
         }

@@ -6,9 +6,10 @@
 //! file.
 
 use crate::camera::{LensModel, Sensor};
+use crate::denoise::Quality;
 use crate::sampling::sampler::SamplerKind;
 use crate::scene::Scene;
-use crate::scene::file::{ApertureDesc, LensDesc, PolygonDesc, SceneDescription};
+use crate::scene::file::{ApertureDesc, DenoiseDesc, LensDesc, PolygonDesc, SceneDescription};
 use glam::DVec3;
 
 /// One third of a photographic stop as an f-number factor: `2^(1/6)`
@@ -189,6 +190,23 @@ pub struct ViewState {
     pub help: bool,
     /// The animation frame shown (0 for a still scene).
     pub frame: u32,
+    /// `D`: the denoised display and its quality; `None` off. Display
+    /// only (the passes carry the guides either way), written by `W`.
+    pub denoise: Option<Quality>,
+}
+
+/// The quality of the viewer's denoised display (`D`): "fast" for `[render]
+/// denoise = true` and when the scene says nothing, else the scene's.
+pub const VIEW_QUALITY: Quality = Quality::Fast;
+
+/// The viewer's reading of `[render] denoise`: `true` is
+/// [`VIEW_QUALITY`] (a batch render's is "high"), a name that quality.
+pub fn view_denoise(d: Option<&DenoiseDesc>) -> Option<Quality> {
+    match d {
+        None | Some(DenoiseDesc::Bool(false)) => None,
+        Some(DenoiseDesc::Bool(true)) => Some(VIEW_QUALITY),
+        Some(DenoiseDesc::Name(n)) => Quality::from_name(n),
+    }
 }
 
 impl ViewState {
@@ -256,6 +274,20 @@ impl ViewState {
             hud: true,
             help: false,
             frame: 0,
+            denoise: view_denoise(desc.render.denoise.as_ref()),
+        }
+    }
+
+    /// The display-only parts of `self` ([`ViewMode`], HUD, key map,
+    /// `D`) laid over `other`: a reset, a refused change and a frame step
+    /// keep them.
+    pub fn with_display_of(&self, other: &ViewState) -> ViewState {
+        ViewState {
+            view_mode: self.view_mode,
+            hud: self.hud,
+            help: self.help,
+            denoise: self.denoise,
+            ..other.clone()
         }
     }
 
@@ -294,6 +326,16 @@ impl ViewState {
     /// view a moved `from_gltf` camera keeps.
     pub fn apply(&self, desc: &mut SceneDescription, fov_y: f64, height: u32) {
         desc.render.sampler = Some(self.effective_sampler().name().to_string());
+        // `D`: the file's own value where it means the shown quality,
+        // else `true` (the viewer's "fast") or the quality's name.
+        let r = &mut desc.render;
+        if view_denoise(r.denoise.as_ref()) != self.denoise {
+            r.denoise = match self.denoise {
+                None => None,
+                Some(VIEW_QUALITY) => Some(DenoiseDesc::Bool(true)),
+                Some(q) => Some(DenoiseDesc::Name(q.name().into())),
+            };
+        }
         let cam = desc.camera.get_or_insert_with(Default::default);
         if self.placement != self.scene_placement {
             // A glTF camera gives the placement and the field of view: a

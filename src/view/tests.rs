@@ -467,6 +467,9 @@ fn the_edited_text_carries_every_override_flag() {
         "render.seed",
         "render.sampler",
         "render.lens_light_sampling",
+        "render.clamp_indirect",
+        "render.filter_glossy",
+        "render.denoise",
     ];
     for f in crate::scene::overrides::FLAGS {
         let k = f.key_path();
@@ -814,4 +817,243 @@ fn a_lone_width_keeps_the_aspect_ratio_as_in_batch() {
         batch.settings.height, 30,
         "the file's own height is not kept"
     );
+}
+
+/// The library for the tests that need it (`#[ignore]`d in a plain `cargo
+/// test`; `.ci/run` runs them with `--ignored`): `DOFRAY_TEST_OIDN`, the
+/// folder `.ci/run` installs it into, must hold one that loads, or the
+/// test fails.
+fn test_denoiser() -> super::denoise::Find {
+    use crate::denoise::{Denoiser, library_file_name};
+    static LIB: std::sync::OnceLock<Denoiser> = std::sync::OnceLock::new();
+    let dir = std::env::var_os("DOFRAY_TEST_OIDN")
+        .filter(|d| !d.is_empty())
+        .expect(
+            "DOFRAY_TEST_OIDN is not set: .ci/run sets it once it has installed Open Image Denoise",
+        );
+    let path = std::path::PathBuf::from(dir).join(library_file_name());
+    if LIB.get().is_none() {
+        let d = Denoiser::load(&path).unwrap_or_else(|e| {
+            panic!("DOFRAY_TEST_OIDN is set but the library does not load: {e}")
+        });
+        let _ = LIB.set(d);
+    }
+    let lib: &'static Denoiser = LIB.get().unwrap();
+    Arc::new(move || Ok(lib))
+}
+
+/// Mean squared error of two images (all channels).
+fn mse(a: &[glam::Vec3], b: &[glam::Vec3]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let s: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (*x - *y).as_dvec3().length_squared())
+        .sum();
+    s / (3 * a.len()) as f64
+}
+
+/// `D` on: once converged the window shows the denoised pass, which
+/// differs from the noisy one and is closer to a 256-spp batch render of
+/// the same scene (MSE at most half the noisy one's; measured 0.27 of it
+/// at 2 spp, fast, 160×120: 1.77e-4 against 6.68e-4, and 0.22-0.50 at 1-8
+/// spp, the denoised error tending to a floor of about 1e-4); the HUD says "denoised", the quality and the time; `P` saves it
+/// with the noisy beauty as the layer `noisy` and `dofray:denoiser` in the
+/// metadata; and the beauty of the passes is still the batch render's.
+#[test]
+#[ignore = "needs Open Image Denoise: .ci/run installs it and runs this with --ignored (DOFRAY_TEST_OIDN)"]
+fn d_shows_the_denoised_pass_closer_to_a_high_spp_render() {
+    let find = test_denoiser();
+    let o = Overrides {
+        spp: Some(2),
+        width: Some(160),
+        height: Some(120),
+        max_depth: Some(4),
+        sampler: Some("independent".into()),
+        ..Default::default()
+    };
+    let text = scene_text(THIN);
+    let mut v = Viewer::from_text(&text, "t", o.clone()).unwrap();
+    v.set_denoiser(find);
+    assert_eq!(v.event(Event::Key(Key::Denoise)), Effect::Redraw);
+    assert_eq!(v.message, None);
+    assert!(v.wait_denoised(Duration::from_secs(120)), "not denoised");
+    let noisy_view = {
+        let mut s = v.state.clone();
+        s.denoise = None;
+        let d = std::mem::replace(&mut v.state, s);
+        let c = v.compose();
+        v.state = d;
+        c
+    };
+    assert_ne!(v.compose(), noisy_view, "the window shows the noisy pass");
+    let line = v.denoise_line().unwrap();
+    assert!(line.starts_with("denoised (fast, 2 spp), "), "{line}");
+    assert!(v.hud_lines().contains(&line));
+    let d = v.denoised().unwrap();
+    let noisy = &v.full_frame().unwrap().image;
+    assert!(std::ptr::eq(&d.source.image, noisy), "the last pass");
+    // The same scene in batch: at 2 spp the viewer's noisy pass, and at
+    // 256 spp the reference.
+    let batch = crate::scene::build::load_scene_str(
+        &text,
+        std::path::Path::new("<inline>"),
+        std::path::Path::new("."),
+        &o,
+    )
+    .unwrap();
+    let r2 = render::render(&batch.scene, &batch.settings, None).unwrap();
+    assert!(r2.pixels == noisy.pixels, "progressive = batch with D on");
+    let mut s = batch.settings.clone();
+    s.spp = 256;
+    let reference = render::render(&batch.scene, &s, None).unwrap();
+    let (e_noisy, e_denoised) = (
+        mse(&noisy.pixels, &reference.pixels),
+        mse(&d.image.pixels, &reference.pixels),
+    );
+    eprintln!("MSE against 256 spp: noisy {e_noisy:.3e}, denoised {e_denoised:.3e}");
+    assert!(
+        e_denoised < 0.5 * e_noisy,
+        "denoised {e_denoised:.3e} vs noisy {e_noisy:.3e}"
+    );
+    // P: what is shown, the noisy beauty kept.
+    let dir = std::env::temp_dir().join(format!("dofray-view-pd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let files = v.save_in(&dir).unwrap();
+    let name = files[0].file_name().unwrap().to_string_lossy().into_owned();
+    assert_eq!(name, "t-thin-f0.2-focus10.00-independent-2spp-denoised.png");
+    let meta = crate::io::image::read_text_metadata(&files[0]).unwrap();
+    let denoiser = meta.iter().find(|(k, _)| k == "dofray:denoiser").unwrap();
+    assert!(denoiser.1.contains("quality fast"), "{denoiser:?}");
+    let side = crate::io::image::read_exr_layers(&files[1]).unwrap();
+    let layer = |n: &str| side.layers.iter().find(|l| l.name == n);
+    let noisy_layer = layer("noisy").expect("the noisy layer");
+    let flat: Vec<f32> = noisy.pixels.iter().flat_map(|c| c.to_array()).collect();
+    assert!(noisy_layer.data == flat, "the noisy layer is the pass");
+    assert!(layer("albedo").is_some() && layer("normal").is_some());
+    assert!(side.rgb.pixels == d.image.pixels, "the sidecar's beauty");
+    // Off again: the noisy pass, no HUD line, P saves it without `noisy`.
+    assert_eq!(v.event(Event::Key(Key::Denoise)), Effect::Redraw);
+    assert_eq!(v.compose(), noisy_view);
+    assert_eq!(v.denoise_line(), None);
+    let files = v.save_in(&dir).unwrap();
+    let side = crate::io::image::read_exr_layers(&files[1]).unwrap();
+    let names: Vec<&str> = side.layers.iter().map(|l| l.name.as_str()).collect();
+    assert_eq!(names, ["depth", "coc"], "{files:?}");
+    // A focus click: the new job's first denoised frame comes with its
+    // first pass.
+    let (x, y) = sphere_pixel(v.scene());
+    v.event(Event::Key(Key::Denoise));
+    let click = Event::Click {
+        x: x as f64,
+        y: y as f64,
+    };
+    assert_eq!(v.event(click), Effect::Restart);
+    assert!(v.denoised().is_none(), "the old job's denoised frame");
+    assert!(v.wait_first_denoised(Duration::from_secs(60)));
+    assert!(v.denoise_latency.is_some());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Without the library `D` says why (the search's error text) and
+/// changes nothing else; a scene with `[render] denoise = true` opens with
+/// `D` on, says why in the HUD, renders on, and `W` keeps the key.
+#[test]
+fn without_the_library_d_says_why_and_the_viewer_renders_on() {
+    let error = crate::denoise::DenoiseError::NotFound {
+        tried: vec!["/nonexistent/libOpenImageDenoise.so.2 (DOFRAY_OIDN)".into()],
+    }
+    .to_string();
+    let e = error.clone();
+    let missing: super::denoise::Find = Arc::new(move || Err(e.clone()));
+    let mut v = Viewer::from_text(&scene_text(THIN), "t", Overrides::default()).unwrap();
+    v.set_denoiser(missing.clone());
+    assert!(v.wait_converged(Duration::from_secs(120)));
+    let (state, generation, shown) = (v.state.clone(), v.generation(), v.compose());
+    assert_eq!(
+        v.event(Event::Key(Key::Denoise)),
+        Effect::Refused(error.clone())
+    );
+    assert_eq!(v.message.as_deref(), Some(error.as_str()));
+    assert!(error.contains("Open Image Denoise"), "{error}");
+    assert_eq!(v.state, state);
+    assert_eq!(v.generation(), generation);
+    assert!(v.hud_lines().contains(&error));
+    assert!(!v.busy());
+    v.state.hud = false;
+    v.message = None;
+    let bare = v.compose();
+    v.state.hud = true;
+    assert_ne!(bare, shown, "the HUD is drawn");
+    // Still a working viewer: a change renders.
+    assert_eq!(v.event(Event::Key(Key::StopUp)), Effect::Restart);
+    assert!(v.wait_converged(Duration::from_secs(120)));
+    assert!(v.denoise_line().is_none());
+
+    // A scene that asks for denoising opens with D on.
+    let text = scene_text(THIN).replace("seed = 3", "seed = 3\ndenoise = true # denoised");
+    let mut v = Viewer::from_text(&text, "t", Overrides::default()).unwrap();
+    v.set_denoiser(missing);
+    assert_eq!(v.state.denoise, Some(crate::denoise::Quality::Fast));
+    assert!(v.wait_denoised(Duration::from_secs(120)));
+    assert_eq!(v.denoise_line().as_deref(), Some(error.as_str()));
+    assert!(v.denoised().is_none());
+    let dir = std::env::temp_dir().join(format!("dofray-view-nolib-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("t.view.toml");
+    v.write_scene_to(&path).unwrap();
+    let written = std::fs::read_to_string(&path).unwrap();
+    assert!(written.contains("denoise = true # denoised"), "{written}");
+    // P saves the noisy pass (what is shown).
+    let files = v.save_in(&dir).unwrap();
+    assert!(
+        !files[0].to_string_lossy().contains("denoised"),
+        "{files:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `W` with `D` on writes `denoise = true` (the viewer's quality, "fast";
+/// another quality by name), and the written scene loads and renders the
+/// viewer's image; `D` off removes the file's key.
+#[test]
+fn w_with_d_on_writes_denoise_and_the_scene_loads() {
+    use crate::denoise::Quality;
+    let text = scene_text(THIN);
+    let mut v = Viewer::from_text(&text, "t", Overrides::default()).unwrap();
+    assert!(v.wait_converged(Duration::from_secs(120)));
+    let dir = std::env::temp_dir().join(format!("dofray-view-wd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("t.view.toml");
+    let write = |v: &Viewer| {
+        v.write_scene_to(&path).unwrap();
+        let written = std::fs::read_to_string(&path).unwrap();
+        let again = crate::scene::build::load_scene_file(&path, &Overrides::default())
+            .unwrap_or_else(|e| panic!("{e}\n{written}"));
+        (written, again)
+    };
+    // What D sets (display only: no restart, the library not needed here).
+    v.state.denoise = Some(Quality::Fast);
+    let (written, again) = write(&v);
+    assert!(written.contains("denoise = true"), "{written}");
+    assert!(written.contains("# samples, kept by W"), "{written}");
+    assert_eq!(again.settings.denoise, Some(Quality::High), "batch's true");
+    let r = render::render(&again.scene, &again.settings, None).unwrap();
+    assert!(r.pixels == v.full_frame().unwrap().image.pixels);
+    // It opens with D on, at the viewer's quality.
+    let reopened = Viewer::open(Some(&path), Overrides::default()).unwrap();
+    assert_eq!(reopened.state.denoise, Some(Quality::Fast));
+    drop(reopened);
+    v.state.denoise = Some(Quality::Balanced);
+    let (written, again) = write(&v);
+    assert!(written.contains("denoise = \"balanced\""), "{written}");
+    assert_eq!(again.settings.denoise, Some(Quality::Balanced));
+    // Off: a file's `denoise = true` goes.
+    let on = text.replace("seed = 3", "seed = 3\ndenoise = true");
+    let mut v = Viewer::from_text(&on, "t", Overrides::default()).unwrap();
+    v.state.denoise = None;
+    let (written, again) = write(&v);
+    assert!(!written.contains("denoise"), "{written}");
+    assert_eq!(again.settings.denoise, None);
+    std::fs::remove_dir_all(&dir).ok();
 }

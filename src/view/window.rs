@@ -112,6 +112,7 @@ fn key_of(k: MKey, shift: bool) -> Option<Key> {
         MKey::Tab => Key::Hud,
         MKey::N if shift => Key::PreviousFrame,
         MKey::N => Key::NextFrame,
+        MKey::D => Key::Denoise,
         _ => return None,
     })
 }

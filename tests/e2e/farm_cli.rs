@@ -647,6 +647,163 @@ fn farm_writes_the_slurm_scripts_and_dry_run_prints_the_commands() {
     assert!(e.contains("--tiles 5000"), "{e}");
 }
 
+/// A folder of stand-ins for Slurm's commands: `sinfo` prints `sinfo_out`
+/// (the format of `tools::farm::partition::SINFO_ARGS`), `sbatch` appends
+/// its arguments to `sbatch.log` there and prints a job id.
+fn fake_slurm(dir: &Path, sinfo_out: &str) -> PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let bin = dir.join("fake-slurm");
+    std::fs::create_dir_all(&bin).unwrap();
+    let log = bin.join("sbatch.log");
+    for (name, body) in [
+        ("sinfo", format!("printf '%s' '{sinfo_out}'")),
+        (
+            "sbatch",
+            format!("echo \"$*\" >> '{}'\necho 42", log.display()),
+        ),
+    ] {
+        let p = util::write_file(&bin, name, &format!("#!/bin/sh\n{body}\n"));
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+    bin
+}
+
+/// Runs `dofray ARGS` with `path` first on the PATH.
+fn run_with_path(path: &Path, args: &[&str]) -> std::process::Output {
+    let old = std::env::var("PATH").unwrap_or_default();
+    util::bin()
+        .args(args)
+        .env("PATH", format!("{}:{old}", path.display()))
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn farm_fits_its_default_cpus_to_the_partition_and_refuses_what_no_node_has() {
+    let dir = util::temp_dir("farm-fit");
+    let scene = small_scene(&dir, "");
+    // One 2-CPU node of 1800 MiB, a day's time limit (sinfo's formats).
+    let bin = fake_slurm(&dir, "ci*|n1|2|1800|1-00:00:00\n");
+    let log = bin.join("sbatch.log");
+    let out = dir.join("run");
+    let farm = |extra: &[&str]| {
+        let mut a = vec!["farm", s(&scene), "--tiles", "2", "--out", s(&out)];
+        a.extend_from_slice(extra);
+        run_with_path(&bin, &a)
+    };
+    // The default --cpus 4: fitted to 2, said in one line, submitted.
+    let o = farm(&["--submit"]);
+    let (so, se) = (util::stdout(&o), util::stderr(&o));
+    assert!(o.status.success(), "{se}");
+    assert!(
+        se.contains("--cpus: 2 per task, the most a node of partition 'ci' has"),
+        "{se}"
+    );
+    assert!(so.contains("2 tasks (1 frames x 2 tiles), 2 CPUs"), "{so}");
+    assert!(
+        so.contains("render 42") && so.contains("merge 0 42"),
+        "{so}"
+    );
+    let r = std::fs::read_to_string(out.join("render.sbatch")).unwrap();
+    assert!(r.contains("#SBATCH --cpus-per-task=2\n"), "{r}");
+    assert!(r.contains("SLURM_CPUS_PER_TASK:-2"), "{r}");
+    let submitted = std::fs::read_to_string(&log).unwrap();
+    assert_eq!(submitted.lines().count(), 2, "{submitted}");
+    std::fs::remove_dir_all(&out).unwrap();
+
+    // What no node offers: refused before anything is written or submitted.
+    for (extra, wants) in [
+        (
+            &["--cpus", "64"][..],
+            &["--cpus 64: the largest node of partition 'ci' has 2 CPUs"][..],
+        ),
+        (
+            &["--mem", "4000"],
+            &["--mem 4000 MiB is more than the largest node of partition 'ci' has, 1800 MiB"],
+        ),
+        (
+            &["--time", "2-00:00:00"],
+            &["--time 2-00:00:00: the time limit of partition 'ci' is 1-00:00:00"],
+        ),
+        (
+            &["--partition", "gpu"],
+            &["partition 'gpu'", "sinfo lists: ci"],
+        ),
+    ] {
+        let mut a = extra.to_vec();
+        a.push("--submit");
+        let o = farm(&a);
+        let e = util::stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {e}");
+        assert!(!e.contains("panicked"), "{e}");
+        for w in wants {
+            assert!(
+                e.contains(w) && e.contains("nothing submitted"),
+                "{extra:?}: {e}"
+            );
+        }
+        assert!(!out.exists(), "{extra:?}: scripts written");
+    }
+    assert_eq!(
+        std::fs::read_to_string(&log).unwrap(),
+        submitted,
+        "sbatch ran"
+    );
+    let e = bad(&["farm", s(&scene), "--out", s(&out), "--time", "2h"]);
+    assert!(e.contains("--time '2h'") && e.contains("HH:MM:SS"), "{e}");
+
+    // Without --submit an explicit --cpus 64 is written as asked, with a
+    // warning; a dry run reports and keeps its commands (--threads 4).
+    let o = farm(&["--cpus", "64"]);
+    assert!(o.status.success());
+    assert!(
+        util::stderr(&o).contains("warning: --cpus 64"),
+        "{}",
+        util::stderr(&o)
+    );
+    let r = std::fs::read_to_string(out.join("render.sbatch")).unwrap();
+    assert!(r.contains("#SBATCH --cpus-per-task=64\n"), "{r}");
+    let o = farm(&["--dry-run"]);
+    let (so, se) = (util::stdout(&o), util::stderr(&o));
+    assert!(o.status.success(), "{se}");
+    assert!(
+        se.contains("slurm: partition 'ci' (default): 1 node(s), the largest 2 CPUs and 1800 MiB, time limit 1-00:00:00"),
+        "{se}"
+    );
+    assert!(se.contains("with --submit, --cpus: 2"), "{se}");
+    assert_eq!(
+        so.lines().filter(|l| l.contains("--threads 4 ")).count(),
+        2,
+        "{so}"
+    );
+
+    // No sinfo (not a Slurm machine): the scripts as before, nothing said.
+    let empty = dir.join("no-slurm");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = util::bin()
+        .args([
+            "farm",
+            s(&scene),
+            "--tiles",
+            "2",
+            "--out",
+            s(&dir.join("plain")),
+            "--dry-run",
+        ])
+        .env("PATH", &empty)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", util::stderr(&o));
+    assert_eq!(util::stderr(&o), "");
+    assert_eq!(
+        util::stdout(&o)
+            .lines()
+            .filter(|l| l.contains("--threads 4 "))
+            .count(),
+        2
+    );
+}
+
 // ---------------------------------------------------------------------------
 // A real Slurm cluster
 // ---------------------------------------------------------------------------
@@ -855,4 +1012,87 @@ fn on_a_slurm_cluster_frames_merge_exactly_and_resubmission_completes_a_cancelle
             assert_eq!(&now, b, "tile {i} changed");
         }
     }
+}
+
+#[test]
+fn on_a_slurm_cluster_the_default_cpus_fit_the_node_and_too_many_are_refused() {
+    if std::env::var("DOFRAY_TEST_SLURM").as_deref() != Ok("1") {
+        eprintln!("skipped: DOFRAY_TEST_SLURM is not 1 (.ci/run sets it)");
+        return;
+    }
+    // The default partition's largest node (one node in CI: nproc CPUs).
+    let nodes = slurm("sinfo", &["-h", "-N", "-o", "%P %c"]);
+    let (part, node_cpus) = nodes
+        .lines()
+        .filter_map(|l| l.split_once(' '))
+        .filter_map(|(p, c)| Some((p.strip_suffix('*')?, c.trim().parse::<u32>().ok()?)))
+        .max_by_key(|&(_, c)| c)
+        .expect("a node of the default partition");
+    let dir = util::temp_dir("farm-slurm-fit");
+    let scene = small_scene(&dir, "");
+    let out = dir.join("run");
+    let o = util::run(&[
+        "farm",
+        s(&scene),
+        "--tiles",
+        "2",
+        "--out",
+        s(&out),
+        "--submit",
+    ]);
+    let (so, se) = (util::stdout(&o), util::stderr(&o));
+    assert!(o.status.success(), "{se}");
+    let fitted = node_cpus.min(4);
+    if node_cpus < 4 {
+        assert!(
+            se.contains(&format!(
+                "--cpus: {node_cpus} per task, the most a node of partition '{part}' has"
+            )),
+            "{se}"
+        );
+    }
+    let r = std::fs::read_to_string(out.join("render.sbatch")).unwrap();
+    assert!(
+        r.contains(&format!("#SBATCH --cpus-per-task={fitted}\n")),
+        "{r}"
+    );
+    // The jobs start and finish (unfitted, they would pend forever with
+    // Reason=PartitionConfig), and the frame is the direct render's.
+    let (render, merges) = job_ids(&so);
+    let mut all = merges;
+    all.push(render);
+    let took = wait_for(&all, Duration::from_secs(180));
+    eprintln!(
+        "slurm: fitted to {fitted} CPUs, done in {:.1} s",
+        took.as_secs_f64()
+    );
+    let direct = dir.join("direct.exr");
+    ok(&["render", s(&scene), "-q", "-o", s(&direct)]);
+    assert_same_pixels(
+        &read_exr_layers(&out.join("frames/small_0000.exr")).unwrap(),
+        &read_exr_layers(&direct).unwrap(),
+        "fitted run",
+    );
+    // More CPUs than the node has: refused, naming the limit, before
+    // anything is written or submitted.
+    let ask = 64.max(node_cpus + 1).to_string();
+    let out2 = dir.join("run2");
+    let e = bad(&[
+        "farm",
+        s(&scene),
+        "--tiles",
+        "2",
+        "--out",
+        s(&out2),
+        "--cpus",
+        &ask,
+        "--submit",
+    ]);
+    assert!(
+        e.contains(&format!(
+            "--cpus {ask}: the largest node of partition '{part}' has {node_cpus} CPUs"
+        )),
+        "{e}"
+    );
+    assert!(!out2.exists(), "scripts written for a refused run");
 }

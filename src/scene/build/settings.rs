@@ -2,8 +2,9 @@
 //! curve, sample counts, sampler, adaptive sampling.
 
 use super::*;
+use crate::denoise::Quality;
 use crate::io::image::tonemap::{Tonemap, View};
-use crate::scene::file::LensLightDesc;
+use crate::scene::file::{DenoiseDesc, LensLightDesc};
 
 /// Largest `[film] exposure_ev` magnitude, stops.
 const MAX_EXPOSURE_EV: f32 = 40.0;
@@ -87,6 +88,16 @@ impl Ctx {
                 }
             };
         }
+        s.denoise = self.denoise(&render.key("denoise"), d.render.denoise.as_ref())?;
+        if s.denoise.is_some() {
+            // The guides the denoiser needs, added where not asked for.
+            for a in [Aov::Albedo, Aov::Normal] {
+                if !s.aovs.contains(&a) {
+                    s.aovs.push(a);
+                }
+            }
+        }
+        (s.clamp_indirect, s.filter_glossy) = self.fireflies(d)?;
         if let Some(a) = &d.render.adaptive {
             let (spp_key, adaptive_key) = (render.key("spp"), render.key("adaptive"));
             let (spp_flag, adaptive_flag) = (
@@ -119,6 +130,24 @@ impl Ctx {
             s.adaptive = Some(adaptive);
         }
         Ok(s)
+    }
+
+    /// `[render] denoise`: `true` is quality "high", `false` none.
+    fn denoise(&self, key: &KeyPath, v: Option<&DenoiseDesc>) -> R<Option<Quality>> {
+        match v {
+            None | Some(DenoiseDesc::Bool(false)) => Ok(None),
+            Some(DenoiseDesc::Bool(true)) => Ok(Some(Quality::High)),
+            Some(DenoiseDesc::Name(n)) => Quality::from_name(n).map(Some).ok_or_else(|| {
+                self.err(
+                    key,
+                    format!(
+                        "unknown value '{n}'{} (expected true, false, or a quality: {})",
+                        did_you_mean(n, Quality::NAMES.iter().copied()),
+                        Quality::NAMES.join(", ")
+                    ),
+                )
+            }),
+        }
     }
 
     /// `[film] width, height`: each 1 to [`MAX_IMAGE_SIDE`], together at
@@ -312,6 +341,32 @@ impl Ctx {
             s.threads = Some(t as usize);
         }
         Ok(())
+    }
+
+    /// `[render] clamp_indirect` (finite, > 0) and `filter_glossy`
+    /// (finite, in [0, 1]); each `None` when absent (off).
+    fn fireflies(&self, d: &SceneDescription) -> R<(Option<f32>, Option<f32>)> {
+        let render = KeyPath::root().key("render");
+        let clamp = d
+            .render
+            .clamp_indirect
+            .map(|x| self.positive(&render.key("clamp_indirect"), x))
+            .transpose()?;
+        let filter = match d.render.filter_glossy {
+            None => None,
+            Some(r) => {
+                let path = render.key("filter_glossy");
+                let v = self.finite(&path, r)?;
+                if !(0.0..=1.0).contains(&v) {
+                    return Err(self.err(
+                        &path,
+                        format!("must be a roughness between 0 and 1 (got {r})"),
+                    ));
+                }
+                Some(v)
+            }
+        };
+        Ok((clamp, filter))
     }
 
     /// `[film] aovs`: known names, no repeats.

@@ -341,6 +341,41 @@ pub struct RenderDesc {
     /// Lens light sampling: `true`, `false` or `"auto"` (default); see
     /// [`crate::render::LensLightMode`].
     pub lens_light_sampling: Option<LensLightDesc>,
+    /// Firefly control: the largest indirect radiance of a sample; see
+    /// [`crate::render::Settings::clamp_indirect`].
+    pub clamp_indirect: Option<f64>,
+    /// Path regularisation: the least roughness after a non-delta bounce;
+    /// see [`crate::render::Settings::filter_glossy`].
+    pub filter_glossy: Option<f64>,
+    /// Denoise the beauty (Open Image Denoise): `true` (quality "high"),
+    /// `false` (default), or a quality, `"high" | "balanced" | "fast"`.
+    pub denoise: Option<DenoiseDesc>,
+}
+
+/// `[render] denoise = true | false | "high" | "balanced" | "fast"`, as
+/// written (checked by the builder).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(
+    untagged,
+    expecting = "expected true, false, \"high\", \"balanced\" or \"fast\""
+)]
+pub enum DenoiseDesc {
+    Bool(bool),
+    Name(String),
+}
+
+impl std::str::FromStr for DenoiseDesc {
+    type Err = String;
+
+    /// The flag's value: `true` / `false` as booleans, any other word a
+    /// quality name (the builder rejects unknown names).
+    fn from_str(s: &str) -> Result<Self, String> {
+        Ok(match s {
+            "true" => Self::Bool(true),
+            "false" => Self::Bool(false),
+            _ => Self::Name(s.to_string()),
+        })
+    }
 }
 
 /// `[render] lens_light_sampling = true | false | "auto"`, as written

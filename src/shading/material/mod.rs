@@ -28,6 +28,7 @@ use glam::{Vec2, Vec3};
 use std::sync::Arc;
 
 pub use microfacet::{AlbedoTable, Ggx, fresnel_dielectric};
+pub use mirror::RoughMirror;
 pub use plastic::Plastic;
 pub use principled::{
     Channel, ColorParam, NormalMap, Principled, PrincipledBsdf, PrincipledParams, ScalarParam,
@@ -214,6 +215,9 @@ pub enum Bsdf<'a> {
     RoughDielectric(RoughDielectric),
     Plastic(Plastic<'a>),
     Principled(PrincipledBsdf<'a>),
+    /// A mirror roughened by path regularisation ([`Bsdf::regularize`]);
+    /// no material produces it.
+    RoughMirror(RoughMirror),
     /// Emitters and anything that does not scatter.
     Black,
 }
@@ -239,6 +243,7 @@ impl Bsdf<'_> {
             Bsdf::Mirror { .. } | Bsdf::Glass { .. } | Bsdf::Black => true,
             Bsdf::RoughConductor(c) => c.is_specular(),
             Bsdf::RoughDielectric(d) => d.is_specular(),
+            Bsdf::RoughMirror(m) => m.is_specular(),
             Bsdf::Lambert { .. } | Bsdf::Plastic(_) | Bsdf::Principled(_) => false,
         }
     }
@@ -254,6 +259,7 @@ impl Bsdf<'_> {
             | Bsdf::Mirror { .. }
             | Bsdf::Glass { .. }
             | Bsdf::RoughConductor(_)
+            | Bsdf::RoughMirror(_)
             | Bsdf::Plastic(_)
             | Bsdf::Black => false,
         }
@@ -277,6 +283,7 @@ impl Bsdf<'_> {
             | Bsdf::Lambert { .. }
             | Bsdf::Mirror { .. }
             | Bsdf::RoughConductor(_)
+            | Bsdf::RoughMirror(_)
             | Bsdf::Plastic(_)
             | Bsdf::Black => 1.0,
         }
@@ -291,6 +298,7 @@ impl Bsdf<'_> {
         match self {
             Bsdf::Lambert { albedo } => *albedo,
             Bsdf::Mirror { reflectance } => *reflectance,
+            Bsdf::RoughMirror(m) => m.reflectance,
             Bsdf::RoughConductor(c) => c.fresnel(1.0),
             Bsdf::Plastic(p) => p.albedo,
             Bsdf::Principled(p) => p.base,
@@ -305,6 +313,7 @@ impl Bsdf<'_> {
         match self {
             Bsdf::Lambert { albedo } => diffuse::eval(*albedo, wo, wi),
             Bsdf::RoughConductor(c) => c.eval(wo, wi),
+            Bsdf::RoughMirror(m) => m.eval(wo, wi),
             Bsdf::RoughDielectric(d) => d.eval(wo, wi),
             Bsdf::Plastic(p) => p.eval(wo, wi),
             Bsdf::Principled(p) => p.eval(wo, wi),
@@ -322,10 +331,58 @@ impl Bsdf<'_> {
             Bsdf::Mirror { reflectance } => Some(mirror::sample(reflectance, wo)),
             Bsdf::Glass { eta } => glass::sample(eta, wo, u1),
             Bsdf::RoughConductor(c) => c.sample(wo, u2),
+            Bsdf::RoughMirror(m) => m.sample(wo, u2),
             Bsdf::RoughDielectric(d) => d.sample(wo, u1, u2),
             Bsdf::Plastic(p) => p.sample(wo, u1, u2),
             Bsdf::Principled(p) => p.sample(wo, u1, u2),
             Bsdf::Black => None,
+        }
+    }
+}
+
+impl Bsdf<'_> {
+    /// Path regularisation (`[render] filter_glossy`, Kaplanyan and
+    /// Dachsbacher 2013; Cycles' "Filter Glossy"): every GGX lobe is
+    /// widened to at least perceptual roughness `min_roughness` ∈ [0, 1]
+    /// (α ≥ `min_roughness²`): rough metals and dielectrics, the coatings
+    /// of plastic and principled (whose albedo tables follow the new
+    /// roughness). The perfectly specular BSDFs become their rough
+    /// counterparts at `min_roughness`: smooth glass the rough dielectric
+    /// of the same ior, the mirror a [`RoughMirror`] of the same
+    /// reflectance (each is the other's smooth limit); below α = 1e-3
+    /// (`min_roughness` < 0.032) they stay deltas. Lambert and black are
+    /// unchanged. The integrator applies it after a non-delta bounce.
+    pub fn regularize(&mut self, min_roughness: f32) {
+        let r = min_roughness.clamp(0.0, 1.0);
+        let min = Ggx::from_roughness(r);
+        let widen = |g: &mut Ggx| g.alpha = g.alpha.max(min.alpha);
+        match self {
+            Bsdf::Lambert { .. } | Bsdf::Black => {}
+            Bsdf::Mirror { reflectance } if !min.is_smooth() => {
+                *self = Bsdf::RoughMirror(RoughMirror {
+                    ggx: min,
+                    reflectance: *reflectance,
+                });
+            }
+            Bsdf::Glass { eta } if !min.is_smooth() => {
+                *self = Bsdf::RoughDielectric(RoughDielectric {
+                    ggx: min,
+                    eta: *eta,
+                    thin: false,
+                });
+            }
+            Bsdf::Mirror { .. } | Bsdf::Glass { .. } => {}
+            Bsdf::RoughConductor(c) => widen(&mut c.ggx),
+            Bsdf::RoughDielectric(d) => widen(&mut d.ggx),
+            Bsdf::RoughMirror(m) => widen(&mut m.ggx),
+            Bsdf::Plastic(p) => {
+                p.roughness = p.roughness.max(r);
+                p.ggx = plastic::coat_ggx(p.roughness);
+            }
+            Bsdf::Principled(p) => {
+                p.roughness = p.roughness.max(r);
+                p.ggx = plastic::coat_ggx(p.roughness);
+            }
         }
     }
 }

@@ -74,20 +74,10 @@ impl RoughConductor {
     /// `(f, pdf)`: zero across the surface and for the mirror limit.
     #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> (Vec3, f32) {
-        if self.ggx.is_smooth() || wo.z * wi.z <= 0.0 {
+        if self.ggx.is_smooth() {
             return (Vec3::ZERO, 0.0);
         }
-        let (wo, wi) = (up(wo), up(wi));
-        let Some(m) = (wo + wi).try_normalize() else {
-            return (Vec3::ZERO, 0.0);
-        };
-        let c = wo.dot(m);
-        if c <= 0.0 {
-            return (Vec3::ZERO, 0.0);
-        }
-        let g = &self.ggx;
-        let f = self.fresnel(c) * (g.d(m) * g.g2(wo, wi) / (4.0 * wo.z * wi.z));
-        (f, g.pdf_visible(wo, m) / (4.0 * c))
+        ggx_reflection_eval(&self.ggx, |c| self.fresnel(c), wo, wi)
     }
 
     /// A visible normal `m` from `wo`, `wi` its mirror direction; weight
@@ -106,24 +96,61 @@ impl RoughConductor {
                 specular: true,
             });
         }
-        let s = wo.z.signum();
-        let wo_up = up(wo);
-        let g = &self.ggx;
-        let m = g.sample_visible(wo_up, u);
-        let wi = reflect(wo_up, m);
-        let c = wo_up.dot(m);
-        if wi.z <= 0.0 || c <= 0.0 {
-            return None;
-        }
-        let pdf = g.pdf_visible(wo_up, m) / (4.0 * c);
-        if pdf.is_nan() || pdf <= 0.0 {
-            return None;
-        }
-        Some(BsdfSample {
-            wi: Vec3::new(wi.x, wi.y, wi.z * s),
-            weight: self.fresnel(c) * (g.g2(wo_up, wi) / g.g1(wo_up)),
-            pdf,
-            specular: false,
-        })
+        ggx_reflection_sample(&self.ggx, |c| self.fresnel(c), wo, u)
     }
+}
+
+/// GGX reflection with the Fresnel term `fresnel(wo·m)` (rough metal, and
+/// the regularised mirror of [`super::mirror::RoughMirror`]): `(f, pdf)`,
+/// two-sided, zero across the surface. `ggx` must not be smooth.
+#[inline]
+pub(super) fn ggx_reflection_eval(
+    g: &Ggx,
+    fresnel: impl Fn(f32) -> Vec3,
+    wo: Vec3,
+    wi: Vec3,
+) -> (Vec3, f32) {
+    if wo.z * wi.z <= 0.0 {
+        return (Vec3::ZERO, 0.0);
+    }
+    let (wo, wi) = (up(wo), up(wi));
+    let Some(m) = (wo + wi).try_normalize() else {
+        return (Vec3::ZERO, 0.0);
+    };
+    let c = wo.dot(m);
+    if c <= 0.0 {
+        return (Vec3::ZERO, 0.0);
+    }
+    let f = fresnel(c) * (g.d(m) * g.g2(wo, wi) / (4.0 * wo.z * wi.z));
+    (f, g.pdf_visible(wo, m) / (4.0 * c))
+}
+
+/// Samples [`ggx_reflection_eval`]'s lobe: a visible normal `m` from `wo`,
+/// `wi` its mirror direction, weight `F(wo·m) · G2 / G1(wo)`. `ggx` must
+/// not be smooth; `wo.z != 0`.
+#[inline]
+pub(super) fn ggx_reflection_sample(
+    g: &Ggx,
+    fresnel: impl Fn(f32) -> Vec3,
+    wo: Vec3,
+    u: Vec2,
+) -> Option<BsdfSample> {
+    let s = wo.z.signum();
+    let wo_up = up(wo);
+    let m = g.sample_visible(wo_up, u);
+    let wi = reflect(wo_up, m);
+    let c = wo_up.dot(m);
+    if wi.z <= 0.0 || c <= 0.0 {
+        return None;
+    }
+    let pdf = g.pdf_visible(wo_up, m) / (4.0 * c);
+    if pdf.is_nan() || pdf <= 0.0 {
+        return None;
+    }
+    Some(BsdfSample {
+        wi: Vec3::new(wi.x, wi.y, wi.z * s),
+        weight: fresnel(c) * (g.g2(wo_up, wi) / g.g1(wo_up)),
+        pdf,
+        specular: false,
+    })
 }

@@ -113,6 +113,13 @@ fn cases_at(rs: &[f32]) -> Vec<(String, Bsdf<'static>)> {
     let mut v = Vec::new();
     for &r in rs {
         v.push((format!("gold r={r}"), gold(r)));
+        v.push((
+            format!("rough mirror r={r}"),
+            Bsdf::RoughMirror(super::RoughMirror {
+                ggx: Ggx::from_roughness(r),
+                reflectance: Vec3::new(0.9, 0.7, 0.4),
+            }),
+        ));
         v.push((format!("dielectric r={r}"), frosted(r, false)));
         v.push((format!("thin r={r}"), frosted(r, true)));
         v.push((
@@ -615,4 +622,49 @@ fn normal_map_follows_the_uv_tangents() {
     assert!(c.y < -0.4 && c.x.abs() < 1e-6, "{c}");
     texel.set(Vec3::new(1.0, 0.5, 0.0));
     assert_eq!(n(Vec3::Y), Vec3::Z);
+}
+
+/// Path regularisation widens every lobe to at least the roughness asked,
+/// never narrows one, turns the deltas into their rough counterparts of
+/// the same reflectance / ior (energy kept: the rough mirror of constant
+/// reflectance ρ reflects ρ times what a white one does), and leaves them
+/// deltas below α = 1e-3.
+#[test]
+fn regularize_widens_lobes_and_roughens_deltas() {
+    let alpha = |b: &Bsdf| match b {
+        Bsdf::RoughConductor(c) => c.ggx.alpha,
+        Bsdf::RoughDielectric(d) => d.ggx.alpha,
+        Bsdf::RoughMirror(m) => m.ggx.alpha,
+        Bsdf::Plastic(p) => p.ggx.alpha,
+        Bsdf::Principled(p) => p.ggx.alpha,
+        _ => f32::NAN,
+    };
+    let a03 = Ggx::from_roughness(0.3).alpha;
+    for (name, b) in cases() {
+        let mut w = b;
+        w.regularize(0.3);
+        if !matches!(b, Bsdf::Lambert { .. }) {
+            assert_eq!(alpha(&w), alpha(&b).max(a03), "{name}");
+        }
+        let mut n = b;
+        n.regularize(0.0);
+        assert_eq!(alpha(&n).to_bits(), alpha(&b).to_bits(), "{name}");
+    }
+    let mut m = Bsdf::Mirror {
+        reflectance: Vec3::new(0.9, 0.7, 0.4),
+    };
+    m.regularize(0.01);
+    assert!(matches!(m, Bsdf::Mirror { .. }), "below α = 1e-3: a delta");
+    m.regularize(0.3);
+    let Bsdf::RoughMirror(rm) = m else {
+        panic!("{m:?}")
+    };
+    assert_eq!(rm.reflectance, Vec3::new(0.9, 0.7, 0.4));
+    let mut g = Bsdf::Glass { eta: 1.5 };
+    g.regularize(0.3);
+    assert!(
+        matches!(g, Bsdf::RoughDielectric(d) if d.eta == 1.5 && !d.thin && d.ggx.alpha == a03),
+        "{g:?}"
+    );
+    assert!(!m.is_specular() && !g.is_specular());
 }
