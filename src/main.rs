@@ -29,7 +29,8 @@ enum Command {
     Converge(Box<ConvergeArgs>),
     /// Validate a scene file and print a summary.
     Check {
-        /// The scene file (TOML).
+        /// The scene: a scene file (TOML), or a .glb, .gltf or .obj model
+        /// (docs/import.md).
         scene: PathBuf,
         #[command(flatten)]
         warnings: dofray::scene::overrides::WarningPolicy,
@@ -108,7 +109,8 @@ struct FarmArgs {
 
 #[derive(Args)]
 struct ViewArgs {
-    /// The scene file (TOML).
+    /// The scene: a scene file (TOML), or a .glb, .gltf or .obj model
+    /// (docs/import.md).
     #[arg(required_unless_present = "demo", conflicts_with = "demo")]
     scene: Option<PathBuf>,
     /// View the built-in depth-of-field demo scene.
@@ -121,7 +123,8 @@ struct ViewArgs {
 
 #[derive(Args)]
 struct InfoArgs {
-    /// The scene file (TOML).
+    /// The scene: a scene file (TOML), or a .glb, .gltf or .obj model
+    /// (docs/import.md).
     #[arg(required_unless_present_any = ["lenses", "denoiser"])]
     scene: Option<PathBuf>,
     /// List the built-in lens prescriptions (for `model = "realistic"`)
@@ -757,7 +760,8 @@ fn render_with_bar(
 
 #[derive(Args)]
 struct ConvergeArgs {
-    /// The scene file (TOML).
+    /// The scene: a scene file (TOML), or a .glb, .gltf or .obj model
+    /// (docs/import.md).
     #[arg(required_unless_present = "demo", conflicts_with = "demo")]
     scene: Option<PathBuf>,
     /// Use the built-in demo scene.

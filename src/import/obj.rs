@@ -22,7 +22,7 @@
 //!
 //! A missing MTL file is a warning naming the path; its faces get the
 //! default material. A texture that cannot be read is a warning naming
-//! it and the material ([`super::texture_warning`]); the material renders
+//! it and the material (`import::texture_warning`); the material renders
 //! with the factor alone (`Kd` for `map_Kd`).
 
 use super::{ImportError, Imported, ImportedMaterial, ImportedPart, TextureRef, UvTransform};
