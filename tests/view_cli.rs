@@ -142,6 +142,58 @@ fn save_new(dir: &Path, seen: &[PathBuf], child: &mut Child) -> PathBuf {
     panic!("no image saved at 4 spp in {}", dir.display());
 }
 
+/// Starts `dofray ARGS` (a `view`) in `dir`, saves an image with `P` and
+/// checks that pixel `(x, y)` is out of focus; runs the xdotool commands
+/// of `click` (150 ms apart) with the pointer over it, saves again and
+/// checks that the pixel is in focus (|CoC| < `tol_px`). Returns the
+/// viewer, still running, and the image saved after the click.
+fn click_focuses(
+    dir: &Path,
+    args: &[&str],
+    (x, y): (u32, u32),
+    click: &[&[&str]],
+    tol_px: f32,
+) -> (Running, PathBuf) {
+    let mut running = Running(Some(
+        util::bin()
+            .args(args)
+            .current_dir(dir)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    ));
+    let child = running.child();
+    let window = find_window(child);
+    // The pointer over the window: keys go to it (X's default focus
+    // follows the pointer).
+    xdotool(&["mousemove", "--window", &window, "5", "5"]);
+    let before = save_new(dir, &[], child);
+    let coc_before = coc_at(&before, x, y);
+    assert!(
+        coc_before.abs() > 1.0,
+        "in focus before the click: {coc_before}"
+    );
+    let (xs, ys) = (x.to_string(), y.to_string());
+    xdotool(&["mousemove", "--window", &window, &xs, &ys]);
+    std::thread::sleep(Duration::from_millis(200));
+    for (i, c) in click.iter().enumerate() {
+        if i > 0 {
+            std::thread::sleep(Duration::from_millis(150));
+        }
+        xdotool(c);
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let after = save_new(dir, std::slice::from_ref(&before), child);
+    let coc_after = coc_at(&after, x, y);
+    assert!(
+        coc_after.abs() < tol_px,
+        "CoC {coc_after} px at the clicked pixel {x},{y} after {click:?} ({})",
+        after.display()
+    );
+    (running, after)
+}
+
 /// One window session at a time: the tests find the window by its title
 /// and type into the window under the pointer, so two at once would drive
 /// each other's viewer.
@@ -377,47 +429,10 @@ fn under_xvfb_a_click_focuses_p_saves_and_esc_quits() {
         .unwrap();
     let (x, y) = (p.x as u32, p.y as u32);
 
-    let mut running = Running(Some(
-        util::bin()
-            .args(["view", scene.to_str().unwrap()])
-            .current_dir(&dir)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    ));
-    let child = running.child();
-    let window = find_window(child);
-    // The pointer over the window: keys go to it (X's default focus
-    // follows the pointer).
-    xdotool(&["mousemove", "--window", &window, "5", "5"]);
-    let before = save_new(&dir, &[], child);
-    let coc_before = coc_at(&before, x, y);
-    assert!(
-        coc_before.abs() > 1.0,
-        "in focus before the click: {coc_before}"
-    );
-
-    xdotool(&[
-        "mousemove",
-        "--window",
-        &window,
-        &x.to_string(),
-        &y.to_string(),
-    ]);
-    std::thread::sleep(Duration::from_millis(200));
-    xdotool(&["mousedown", "1"]);
-    std::thread::sleep(Duration::from_millis(150));
-    xdotool(&["mouseup", "1"]);
-    std::thread::sleep(Duration::from_millis(200));
-    let after = save_new(&dir, std::slice::from_ref(&before), child);
-    let coc_after = coc_at(&after, x, y);
-    assert!(
-        coc_after.abs() < 0.05,
-        "CoC {coc_after} px at the clicked pixel {x},{y} ({})",
-        after.display()
-    );
-
+    // A press held for 150 ms.
+    let press: &[&[&str]] = &[&["mousedown", "1"], &["mouseup", "1"]];
+    let args = ["view", scene.to_str().unwrap()];
+    let (mut running, _) = click_focuses(&dir, &args, (x, y), press, 0.05);
     quit_with_esc(&mut running);
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -465,40 +480,8 @@ fn under_xvfb_a_gltf_camera_views_an_instant_click_focuses_and_w_renders_the_sam
 
     let mut args = vec!["view", glb.to_str().unwrap()];
     args.extend(flags);
-    let mut running = Running(Some(
-        util::bin()
-            .args(&args)
-            .current_dir(&dir)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap(),
-    ));
-    let child = running.child();
-    let window = find_window(child);
-    xdotool(&["mousemove", "--window", &window, "5", "5"]);
-    let before = save_new(&dir, &[], child);
-    let coc_before = coc_at(&before, x, y);
-    assert!(
-        coc_before.abs() > 1.0,
-        "in focus before the click: {coc_before}"
-    );
-    xdotool(&[
-        "mousemove",
-        "--window",
-        &window,
-        &x.to_string(),
-        &y.to_string(),
-    ]);
-    std::thread::sleep(Duration::from_millis(200));
-    xdotool(&["click", "1"]);
-    std::thread::sleep(Duration::from_millis(300));
-    let after = save_new(&dir, std::slice::from_ref(&before), child);
-    let coc_after = coc_at(&after, x, y);
-    assert!(
-        coc_after.abs() < 0.5,
-        "CoC {coc_after} px at the clicked pixel {x},{y} after an instant click"
-    );
+    // Press and release in one xdotool command: within one frame.
+    let (mut running, after) = click_focuses(&dir, &args, (x, y), &[&["click", "1"]], 0.5);
 
     let written = dir.join("still_life.view.toml");
     let end = Instant::now() + Duration::from_secs(30);
