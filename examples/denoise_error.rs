@@ -51,7 +51,30 @@ fn render_at(l: &LoadedScene, spp: u32) -> (Rendered, f64) {
     (r, t.elapsed().as_secs_f64())
 }
 
+/// The settings compared: OIDN's quality and whether the guides are
+/// prefiltered; the first is what `dofray render --denoise` uses.
+type Config = (Quality, Option<Quality>);
+const CONFIGS: [Config; 6] = [
+    (Quality::High, Some(Quality::High)),
+    (Quality::Balanced, Some(Quality::Balanced)),
+    (Quality::Balanced, Some(Quality::Fast)),
+    (Quality::High, None),
+    (Quality::Balanced, None),
+    (Quality::Fast, None),
+];
+
+fn config_name((q, pre): Config) -> String {
+    match pre {
+        Some(p) => format!("{}+pre:{}", q.name(), p.name()),
+        None => q.name().to_string(),
+    }
+}
+
 fn denoise(d: &Denoiser, r: &Rendered) -> (Vec<Vec3>, f64) {
+    denoise_with(d, r, CONFIGS[0])
+}
+
+fn denoise_with(d: &Denoiser, r: &Rendered, (quality, prefilter): Config) -> (Vec<Vec3>, f64) {
     let albedo = layer_rgb(&r.layers, "albedo").expect("albedo");
     let normal = layer_rgb(&r.layers, "normal").expect("normal");
     let out = d
@@ -63,12 +86,31 @@ fn denoise(d: &Denoiser, r: &Rendered) -> (Vec<Vec3>, f64) {
                 albedo: &albedo,
                 normal: &normal,
             }),
-            quality: Quality::High,
-            prefilter: true,
+            quality,
+            prefilter,
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()) as u32,
         })
         .expect("denoises");
     (out.pixels, out.seconds)
+}
+
+/// relMSE and seconds of each of [`CONFIGS`] on each render.
+fn compare_configs(d: &Denoiser, renders: &[(u32, Rendered)], reference: &Rendered) {
+    println!("  relMSE denoised (seconds) by setting:");
+    for (spp, r) in renders {
+        let cells: Vec<String> = CONFIGS
+            .iter()
+            .map(|&c| {
+                let (dn, td) = denoise_with(d, r, c);
+                format!(
+                    "{} {:.5} ({td:.2} s)",
+                    config_name(c),
+                    rel_mse(&dn, &reference.pixels)
+                )
+            })
+            .collect();
+        println!("  {spp:>3}  {}", cells.join("  "));
+    }
 }
 
 fn mean(v: &[Vec3]) -> f64 {
@@ -117,8 +159,10 @@ fn main() {
         );
         println!("  spp  relMSE noisy  relMSE denoised  render s  denoise s");
         let mut at16 = (0.0, 0.0);
+        let mut renders = Vec::new();
         for spp in [4, 16, 64] {
             let (r, t) = render_at(&l, spp);
+            renders.push((spp, r.clone()));
             let (dn, td) = denoise(&d, &r);
             let (en, ed) = (
                 rel_mse(&r.pixels, &reference.pixels),
@@ -133,6 +177,7 @@ fn main() {
             "  noisy spp for the denoised 16-spp error (1/spp law): {:.0}",
             16.0 * at16.0 / at16.1
         );
+        compare_configs(&d, &renders, &reference);
         let (dn, _) = denoise(&d, &reference);
         println!(
             "  bias on the {ref_spp}-spp image: mean {:+.3} %, relMSE denoised vs itself {:.2e}",
@@ -148,10 +193,14 @@ fn main() {
         };
         let l = load(None, &o);
         let (r, t) = render_at(&l, 16);
-        let (_, td) = denoise(&d, &r);
-        println!(
-            "demo {w}x{h}: 16 spp render {t:.2} s, denoise {td:.3} s ({:.0} % of the render)",
-            100.0 * td / t
-        );
+        println!("demo {w}x{h}: 16 spp render {t:.2} s");
+        for c in CONFIGS {
+            let (_, td) = denoise_with(&d, &r, c);
+            println!(
+                "  {:<16} denoise {td:.3} s ({:.0} % of the render)",
+                config_name(c),
+                100.0 * td / t
+            );
+        }
     }
 }

@@ -154,6 +154,9 @@ fn pyoidn_dir() -> Option<PathBuf> {
 /// A loaded OIDN library: where it was found and its version.
 pub struct Denoiser {
     oidn: oidn::Oidn,
+    /// The device of the last denoise and its filters, kept for the next
+    /// (a sequence's frames, the viewer's passes): its setup is paid once.
+    device: std::sync::Mutex<Option<oidn::Device>>,
     /// The library's path (a bare name when the system's loader found it).
     pub path: PathBuf,
     /// Which entry of the search path found it.
@@ -185,9 +188,10 @@ pub struct Request<'a> {
     pub beauty: &'a [Vec3],
     pub guides: Option<Guides<'a>>,
     pub quality: Quality,
-    /// Denoise the guides first (OIDN's `cleanAux` flow), for noisy
-    /// guides: low spp, strong defocus.
-    pub prefilter: bool,
+    /// Denoise the guides first, at this quality, and tell the main pass
+    /// they are clean (OIDN's `cleanAux` flow); `None` passes the guides
+    /// as they are and lets the main pass treat them as noisy.
+    pub prefilter: Option<Quality>,
     /// CPU threads (0: the library's choice).
     pub threads: u32,
 }
@@ -263,6 +267,7 @@ impl Denoiser {
         }
         Ok(Denoiser {
             oidn: lib,
+            device: std::sync::Mutex::new(None),
             path,
             found_by,
             version,
@@ -311,73 +316,92 @@ impl Denoiser {
         };
         let color = finite(beauty);
         let aux = guides.map(|g| (finite(g.albedo), finite(g.normal)));
-        let device = self.oidn.cpu_device(threads).map_err(DenoiseError::Oidn)?;
-        let run = |images: &mut [oidn::Image<'_>], hdr: bool, clean_aux: bool| {
-            let f = device.rt_filter()?;
-            if hdr {
-                f.set_bool("hdr", true);
-            }
-            if clean_aux {
-                f.set_bool("cleanAux", true);
-            }
-            f.set_int("quality", quality.oidn_value());
-            f.execute(w, h, images)
-        };
-        let mut out = vec![Vec3::ZERO; w * h];
-        match &aux {
-            None => run(
-                &mut [
-                    oidn::Image::Input("color", &color),
-                    oidn::Image::Output(&mut out),
-                ],
-                true,
-                false,
-            ),
-            Some((albedo, normal)) => {
-                let (albedo, normal) = if prefilter {
-                    let mut a = vec![Vec3::ZERO; w * h];
-                    let mut n = vec![Vec3::ZERO; w * h];
-                    run(
-                        &mut [
-                            oidn::Image::Input("albedo", albedo),
-                            oidn::Image::Output(&mut a),
-                        ],
-                        false,
-                        false,
-                    )
-                    .map_err(DenoiseError::Oidn)?;
-                    run(
-                        &mut [
-                            oidn::Image::Input("normal", normal),
-                            oidn::Image::Output(&mut n),
-                        ],
-                        false,
-                        false,
-                    )
-                    .map_err(DenoiseError::Oidn)?;
-                    (a, n)
-                } else {
-                    (albedo.clone(), normal.clone())
-                };
-                run(
-                    &mut [
-                        oidn::Image::Input("color", &color),
-                        oidn::Image::Input("albedo", &albedo),
-                        oidn::Image::Input("normal", &normal),
-                        oidn::Image::Output(&mut out),
-                    ],
-                    true,
-                    prefilter,
-                )
-            }
+        let mut kept = self.device.lock().unwrap_or_else(|p| p.into_inner());
+        if kept.as_ref().is_none_or(|d| d.threads != threads) {
+            *kept = None;
+            *kept = Some(self.oidn.cpu_device(threads).map_err(DenoiseError::Oidn)?);
         }
-        .map_err(DenoiseError::Oidn)?;
+        let device = kept.as_mut().expect("a device was just made");
+        let mut out = vec![Vec3::ZERO; w * h];
+        let ran = run_passes(
+            device,
+            (w, h),
+            &color,
+            aux.as_ref(),
+            quality,
+            prefilter,
+            &mut out,
+        );
+        if ran.is_err() {
+            // A device that reported an error is not reused.
+            *kept = None;
+        }
+        ran.map_err(DenoiseError::Oidn)?;
         Ok(Denoised {
             pixels: out,
             non_finite,
             seconds: t0.elapsed().as_secs_f64(),
         })
     }
+}
+
+/// The filter passes of one denoise on `device`: the guides first when
+/// `prefilter` says so, then the beauty into `out`.
+fn run_passes(
+    device: &mut oidn::Device,
+    (width, height): (usize, usize),
+    color: &[Vec3],
+    aux: Option<&(Vec<Vec3>, Vec<Vec3>)>,
+    quality: Quality,
+    prefilter: Option<Quality>,
+    out: &mut [Vec3],
+) -> Result<(), String> {
+    let key = |hdr: bool, clean_aux: bool, q: Quality, inputs: &[&'static str]| oidn::FilterKey {
+        width,
+        height,
+        hdr,
+        clean_aux,
+        quality: q.oidn_value(),
+        inputs: inputs.to_vec(),
+    };
+    use oidn::Image::{Input, Output};
+    let Some((albedo, normal)) = aux else {
+        let k = key(true, false, quality, &["color"]);
+        return device.run(&k, &mut [Input("color", color), Output(out)]);
+    };
+    let cleaned;
+    let (albedo, normal) = match prefilter {
+        Some(pq) => {
+            let mut a = vec![Vec3::ZERO; albedo.len()];
+            let mut n = vec![Vec3::ZERO; normal.len()];
+            device.run(
+                &key(false, false, pq, &["albedo"]),
+                &mut [Input("albedo", albedo), Output(&mut a)],
+            )?;
+            device.run(
+                &key(false, false, pq, &["normal"]),
+                &mut [Input("normal", normal), Output(&mut n)],
+            )?;
+            cleaned = (a, n);
+            (&cleaned.0, &cleaned.1)
+        }
+        None => (albedo, normal),
+    };
+    let k = key(
+        true,
+        prefilter.is_some(),
+        quality,
+        &["color", "albedo", "normal"],
+    );
+    device.run(
+        &k,
+        &mut [
+            Input("color", color),
+            Input("albedo", albedo),
+            Input("normal", normal),
+            Output(out),
+        ],
+    )
 }
 
 #[cfg(test)]

@@ -2,25 +2,32 @@
 //! denoiser's guides ([`super::schedule::GUIDE_AOVS`]: they cost the
 //! render nothing, the integrator traces them anyway), and a thread of its
 //! own ([`DenoiseWorker`]) denoises the latest pass with Open Image
-//! Denoise on one thread ([`crate::denoise`]), so that input and
-//! accumulation never wait for it:
+//! Denoise ([`crate::denoise`], on [`threads`] threads: the first
+//! denoised frame of a click is what the user waits for), so that input
+//! and accumulation never wait for it:
 //!
 //! - only the newest request is kept: a pass that arrives while another
 //!   is denoised replaces the one waiting (stale ones are dropped);
 //! - the first pass of a job (a change: a focus click) is denoised at once,
-//!   and so is the last (the render is idle then);
+//!   with the render held meanwhile ([`super::schedule::Hold`]: the
+//!   library then has the whole machine for the frame the user waits
+//!   for), and so is the last (the render is idle then);
 //! - the passes between are denoised at most every
 //!   [`MIN_INTERVAL`], and no sooner than [`DUTY`] times the last denoise's
-//!   own duration after it: the denoiser's one thread then takes at most
-//!   `1/(DUTY+1)` of one core from the render (about 5 % of two cores;
-//!   the accumulation's slowdown target is 10 %).
+//!   own duration times its thread count after it: the denoiser then
+//!   takes at most `1/(DUTY+1)` of one core from the render (about 5 % of
+//!   two cores; the accumulation's slowdown target is 10 %).
+//!
+//! The library keeps its device and filter between passes
+//! ([`Denoiser::denoise`]), so only the first denoise of a size pays for
+//! the filter's setup.
 //!
 //! The layering of a saved denoised image (the beauty denoised, the noisy
 //! one kept as the layer `noisy`, `dofray:denoiser` in the metadata) is
 //! [`layered`]: the one of `dofray render --denoise` (`tools::denoise`,
 //! which sits above the viewer and is not imported here).
 
-use super::schedule::Frame;
+use super::schedule::{Frame, Hold};
 use crate::denoise::{self, Denoiser, Guides, Quality};
 use crate::io::denoised::{lay_out, layer_rgb};
 use crate::io::image::OutputImage;
@@ -44,11 +51,15 @@ pub fn shared() -> Find {
 pub const MIN_INTERVAL: Duration = Duration::from_millis(250);
 
 /// A denoise of a job's intermediate pass starts no sooner than this many
-/// times the previous denoise's duration after it ended.
+/// times the previous denoise's duration (times [`threads`]) after it
+/// ended.
 pub const DUTY: f64 = 8.0;
 
-/// OIDN's thread count in the viewer: one, beside the render's threads.
-pub const THREADS: u32 = 1;
+/// OIDN's thread count in the viewer: the machine's hardware threads, as
+/// the render's (the duty cycle, not the thread count, bounds its share).
+pub fn threads() -> u32 {
+    std::thread::available_parallelism().map_or(1, |n| n.get()) as u32
+}
 
 pub use crate::io::denoised::{DENOISE_SECONDS_KEY, DENOISER_KEY, NOISY_LAYER};
 
@@ -95,13 +106,14 @@ pub struct DenoiseWorker {
 }
 
 impl DenoiseWorker {
-    /// Starts the thread for `denoiser`.
-    pub fn start(denoiser: &'static Denoiser) -> DenoiseWorker {
+    /// Starts the thread for `denoiser`; it holds the render through
+    /// `hold` while it denoises a job's first pass.
+    pub fn start(denoiser: &'static Denoiser, hold: Hold) -> DenoiseWorker {
         let (requests, rx) = mpsc::channel::<Request>();
         let (tx, results) = mpsc::channel();
         let thread = std::thread::Builder::new()
             .name("dofray-view-denoise".into())
-            .spawn(move || serve(denoiser, &rx, &tx))
+            .spawn(move || serve(denoiser, &rx, &tx, &hold))
             .expect("the viewer's denoise thread starts");
         DenoiseWorker {
             requests: Some(requests),
@@ -149,7 +161,7 @@ fn newest(first: Request, rx: &Receiver<Request>) -> Request {
 }
 
 /// The thread's loop: the newest request, denoised when it is due.
-fn serve(denoiser: &'static Denoiser, rx: &Receiver<Request>, tx: &Sender<Outcome>) {
+fn serve(denoiser: &'static Denoiser, rx: &Receiver<Request>, tx: &Sender<Outcome>, hold: &Hold) {
     // The job and the end and duration of the last denoise.
     let mut last: Option<(u64, Instant, Duration)> = None;
     let Ok(first) = rx.recv() else { return };
@@ -160,7 +172,7 @@ fn serve(denoiser: &'static Denoiser, rx: &Receiver<Request>, tx: &Sender<Outcom
         // arrives meanwhile replaces the waiting one.
         let due = match last {
             Some((g, end, took)) if g == pending.generation && !pending.frame.last => {
-                end + MIN_INTERVAL.max(took.mul_f64(DUTY))
+                end + MIN_INTERVAL.max(took.mul_f64(DUTY * f64::from(threads())))
             }
             _ => Instant::now(),
         };
@@ -176,7 +188,12 @@ fn serve(denoiser: &'static Denoiser, rx: &Receiver<Request>, tx: &Sender<Outcom
             }
         }
         let t0 = Instant::now();
+        // A job's first denoise holds the render (a newer job lifts it;
+        // one submitted just before the hold waits at most this denoise).
+        let first = last.is_none_or(|(g, _, _)| g != pending.generation) && !pending.frame.last;
+        let held = first.then(|| hold.held());
         let outcome = denoise_frame(denoiser, &pending);
+        drop(held);
         last = Some((pending.generation, Instant::now(), t0.elapsed()));
         if tx.send(outcome).is_err() {
             return;
@@ -209,8 +226,8 @@ fn denoise_frame(denoiser: &Denoiser, r: &Request) -> Outcome {
             normal: &normal,
         }),
         quality: r.quality,
-        prefilter: false,
-        threads: THREADS,
+        prefilter: None,
+        threads: threads(),
     }) {
         Ok(d) => d,
         Err(e) => return fail(e.to_string()),

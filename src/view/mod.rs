@@ -190,7 +190,7 @@ impl Viewer {
     fn denoiser(&mut self) -> Result<&DenoiseWorker, String> {
         if matches!(self.lib, Lib::Unasked) {
             self.lib = match (self.find)() {
-                Ok(d) => Lib::Ready(DenoiseWorker::start(d)),
+                Ok(d) => Lib::Ready(DenoiseWorker::start(d, self.worker.hold())),
                 Err(e) => Lib::Missing(e),
             };
         }

@@ -18,6 +18,9 @@
 //! [`Worker::set_paused`]`(false)` goes on from there. A pause is not a
 //! change: the job and its sample indices are the same, so the image at
 //! every pass is the one an unpaused render gives, bit for bit.
+//! [`Worker::hold`] is the same pause for a second reason: the denoise
+//! thread holds the render while it denoises a job's first pass (the
+//! frame the user waits for after a click), and a new job lifts it.
 
 use super::source::Source;
 use super::state::{ViewState, is_progressive};
@@ -166,9 +169,13 @@ struct Gate {
     tiles: AtomicU64,
 }
 
-/// Whether the render is paused, and for how long it has been.
+/// Whether the render is paused, why, and for how long it has been.
 #[derive(Default)]
 struct Pause {
+    /// The window is hidden ([`Worker::set_paused`]).
+    hidden: bool,
+    /// The denoise thread holds the render ([`Hold`]).
+    held: bool,
     /// When the current pause began; `None` while running.
     since: Option<Instant>,
     /// Time spent in the pauses that have ended.
@@ -191,9 +198,12 @@ impl Gate {
             .unwrap_or_else(|e| e.into_inner());
     }
 
-    /// Sets the pause and wakes the waiting threads.
-    fn set(&self, paused: bool) {
+    /// Sets one reason of the pause (`hidden` or `held`) and wakes the
+    /// waiting threads; the render is paused while either is set.
+    fn set(&self, reason: fn(&mut Pause) -> &mut bool, on: bool) {
         let mut p = self.lock();
+        *reason(&mut p) = on;
+        let paused = p.hidden || p.held;
         match (p.since, paused) {
             (None, true) => p.since = Some(Instant::now()),
             (Some(t), false) => {
@@ -214,8 +224,8 @@ impl Gate {
         self.wake.notify_all();
     }
 
-    fn is_paused(&self) -> bool {
-        self.lock().since.is_some()
+    fn is_hidden(&self) -> bool {
+        self.lock().hidden
     }
 
     /// Time spent paused since the worker started, the pause in progress
@@ -223,6 +233,28 @@ impl Gate {
     fn paused_time(&self) -> Duration {
         let p = self.lock();
         p.before + p.since.map_or(Duration::ZERO, |t| t.elapsed())
+    }
+}
+
+/// Pauses the render of a [`Worker`] ([`Worker::hold`]): not a change,
+/// like a hidden window's pause.
+#[derive(Clone)]
+pub struct Hold(Arc<Gate>);
+
+impl Hold {
+    /// Holds the render until the guard is dropped (or the next job).
+    pub fn held(&self) -> Held<'_> {
+        self.0.set(|p| &mut p.held, true);
+        Held(self)
+    }
+}
+
+/// The render held by [`Hold::held`], released on drop.
+pub struct Held<'a>(&'a Hold);
+
+impl Drop for Held<'_> {
+    fn drop(&mut self) {
+        self.0.0.set(|p| &mut p.held, false);
     }
 }
 
@@ -270,12 +302,19 @@ impl Worker {
     /// resumed, the job goes on where it stopped (nothing is redone, the
     /// image is the same). A job submitted while paused waits too.
     pub fn set_paused(&self, paused: bool) {
-        self.gate.set(paused);
+        self.gate.set(|p| &mut p.hidden, paused);
     }
 
     /// Whether the worker is paused ([`Worker::set_paused`]).
     pub fn paused(&self) -> bool {
-        self.gate.is_paused()
+        self.gate.is_hidden()
+    }
+
+    /// A handle that pauses the render for a while ([`Hold::set`]), as
+    /// [`Worker::set_paused`] does, for the denoise thread; the next
+    /// [`Worker::submit`] lifts it.
+    pub fn hold(&self) -> Hold {
+        Hold(self.gate.clone())
     }
 
     /// Tiles finished since the worker started, a count (the passes'
@@ -293,6 +332,7 @@ impl Worker {
             *c = cancel.clone();
         }
         self.gate.cancelled();
+        self.gate.set(|p| &mut p.held, false);
         if let Some(tx) = &self.jobs {
             // A send fails only when the thread has ended; the viewer then
             // sees no frames and says so.

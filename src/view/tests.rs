@@ -498,6 +498,62 @@ fn settled_tiles(w: &Worker, quiet: Duration, timeout: Duration) -> Option<u64> 
     None
 }
 
+/// The denoise thread's hold ([`Worker::hold`]) stops the render like a
+/// hidden window's pause, the two reasons combine (the render runs only
+/// when neither holds it), the guard releases it on drop, and a new job
+/// lifts it at once.
+#[test]
+fn a_hold_stops_the_render_until_released_or_a_new_job() {
+    let o = Overrides {
+        spp: Some(100_000),
+        sampler: Some("sobol".into()),
+        width: Some(64),
+        height: Some(48),
+        ..Default::default()
+    };
+    let (src, loaded) = source(THIN, o);
+    let state = state_of(&loaded);
+    let w = Worker::start(Arc::new(src));
+    let hold = w.hold();
+    let quiet = Duration::from_millis(300);
+    let running = |w: &Worker| {
+        let t = w.tiles_done();
+        let end = std::time::Instant::now() + Duration::from_secs(30);
+        while w.tiles_done() == t {
+            assert!(std::time::Instant::now() < end, "the render does not run");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    };
+    w.submit(1, state.clone());
+    running(&w);
+    {
+        let _held = hold.held();
+        settled_tiles(&w, quiet, Duration::from_secs(30)).expect("held: stops");
+        assert!(!w.paused(), "a hold is not the window's pause");
+        // Hidden as well, then shown again: still held.
+        w.set_paused(true);
+        w.set_paused(false);
+        let t = settled_tiles(&w, quiet, Duration::from_secs(30)).expect("still held");
+        std::thread::sleep(quiet);
+        assert_eq!(w.tiles_done(), t, "tiles rendered while held");
+    }
+    running(&w);
+    // Held and hidden: the guard's release leaves the window's pause.
+    w.set_paused(true);
+    drop(hold.held());
+    settled_tiles(&w, quiet, Duration::from_secs(30)).expect("hidden: stops");
+    w.set_paused(false);
+    running(&w);
+    // A new job lifts a hold still in place.
+    let held = hold.held();
+    settled_tiles(&w, quiet, Duration::from_secs(30)).expect("held: stops");
+    let mut other = state;
+    other.focus_distance *= 1.5;
+    w.submit(2, other);
+    running(&w);
+    drop(held);
+}
+
 /// A paused worker renders nothing (no tile, no frame), and resumed it
 /// goes on with the same job: the same passes, and at the target the
 /// batch render's image bit for bit, however often it was paused.

@@ -48,6 +48,14 @@ fn demo(out: &Path, spp: &str, extra: &[&str]) -> Vec<String> {
     a
 }
 
+/// The image's `dofray:denoiser` ("" without).
+fn denoiser_of(img: &dofray::io::image::OutputImage) -> String {
+    img.metadata
+        .iter()
+        .find(|(k, _)| k == "dofray:denoiser")
+        .map_or(String::new(), |(_, v)| v.clone())
+}
+
 fn strs(v: &[String]) -> Vec<&str> {
     v.iter().map(String::as_str).collect()
 }
@@ -239,12 +247,7 @@ fn a_denoised_render_is_much_closer_to_the_reference_and_keeps_the_noisy_layer()
     for l in ["depth", "albedo", "normal", "noisy"] {
         assert!(img.layers.iter().any(|x| x.name == l), "no {l} layer");
     }
-    let denoiser = img
-        .metadata
-        .iter()
-        .find(|(k, _)| k == "dofray:denoiser")
-        .map(|(_, v)| v.as_str())
-        .unwrap_or_default();
+    let denoiser = denoiser_of(&img);
     assert!(
         denoiser.starts_with("Intel Open Image Denoise 2.") && denoiser.contains("quality high"),
         "{denoiser}"
@@ -262,6 +265,52 @@ fn a_denoised_render_is_much_closer_to_the_reference_and_keeps_the_noisy_layer()
     for l in ["albedo", "normal", "noisy"] {
         assert!(side.layers.iter().any(|x| x.name == l), "sidecar: no {l}");
     }
+    std::fs::remove_dir_all(&d).ok();
+}
+
+/// The frames of a sequence are denoised by one library device whose
+/// filter is kept from frame to frame (its setup paid once): each frame
+/// is still the one a render of that frame alone gives.
+#[test]
+#[ignore = "needs Open Image Denoise: .ci/run installs it and runs this with --ignored (DOFRAY_TEST_OIDN)"]
+fn frames_denoised_in_one_run_are_the_frames_denoised_alone() {
+    let lib = oidn();
+    let d = util::temp_dir("denoise-frames");
+    let scene = util::repo_root().join("scenes/animation/rack-focus.toml");
+    let common = ["--width", "64", "--spp", "4", "--threads", "2", "--denoise"];
+    let pattern = d.join("f_%02d.exr");
+    let mut args = vec![
+        "render",
+        scene.to_str().unwrap(),
+        "--frames",
+        "3-5",
+        "-o",
+        pattern.to_str().unwrap(),
+    ];
+    args.extend(common);
+    let o = run_with(&lib, &args);
+    assert!(o.status.success(), "{}", util::stderr(&o));
+    let alone = d.join("alone.exr");
+    let mut args = vec![
+        "render",
+        scene.to_str().unwrap(),
+        "--frame",
+        "5",
+        "-o",
+        alone.to_str().unwrap(),
+    ];
+    args.extend(common);
+    let o = run_with(&lib, &args);
+    assert!(o.status.success(), "{}", util::stderr(&o));
+    let (seq, one) = (
+        read_exr_layers(&d.join("f_05.exr")).unwrap(),
+        read_exr_layers(&alone).unwrap(),
+    );
+    assert!(denoiser_of(&seq).starts_with("Intel Open Image Denoise"));
+    assert!(
+        seq.rgb.pixels == one.rgb.pixels,
+        "frame 5 of a sequence differs from frame 5 alone"
+    );
     std::fs::remove_dir_all(&d).ok();
 }
 
@@ -331,11 +380,16 @@ fn info_denoiser_names_the_library_and_its_version() {
 
 /// Renders the demo's tiles `i/n` (96x54, 4 spp) into `dir`, with `extra`.
 fn tiles(lib: &Path, dir: &Path, n: u32, extra: &[&str]) -> Vec<String> {
+    tiles_at(lib, dir, n, "4", extra)
+}
+
+/// [`tiles`] at `spp`.
+fn tiles_at(lib: &Path, dir: &Path, n: u32, spp: &str, extra: &[&str]) -> Vec<String> {
     (0..n)
         .map(|i| {
-            let t = dir.join(format!("t{i}.exr"));
+            let t = dir.join(format!("t{spp}-{i}.exr"));
             let tile = format!("{i}/{n}");
-            let mut args = demo(&t, "4", &["--tile", &tile, "--threads", "2"]);
+            let mut args = demo(&t, spp, &["--tile", &tile, "--threads", "2"]);
             args.extend(extra.iter().map(|s| s.to_string()));
             let o = run_with(lib, &strs(&args));
             assert!(o.status.success(), "{}", util::stderr(&o));
@@ -369,30 +423,43 @@ fn merge_denoise_refuses_tiles_without_the_guides() {
 fn a_denoised_merge_is_the_denoised_render_of_the_whole_image() {
     let lib = oidn();
     let d = util::temp_dir("denoise-merge");
-    // Tiles are not denoised one by one (they say so), but carry the guides.
-    let t = tiles(&lib, &d, 4, &["--denoise"]);
-    let merged = d.join("merged.exr");
-    let mut args = vec!["merge", "--denoise", "-o", merged.to_str().unwrap()];
-    args.extend(t.iter().map(String::as_str));
-    let o = run_with(&lib, &args);
-    assert!(o.status.success(), "{}", util::stderr(&o));
-    let whole = d.join("whole.exr");
-    let o = run_with(
-        &lib,
-        &strs(&demo(&whole, "4", &["--denoise", "--threads", "2"])),
-    );
-    assert!(o.status.success(), "{}", util::stderr(&o));
-    let (m, w) = (
-        read_exr_layers(&merged).unwrap(),
-        read_exr_layers(&whole).unwrap(),
-    );
-    assert!(
-        layer_rgb(&m, "noisy") == layer_rgb(&w, "noisy"),
-        "the merged noisy image is the render's"
-    );
-    assert!(
-        m.rgb.pixels == w.rgb.pixels,
-        "the denoised merge differs from the denoised render"
-    );
+    // At 4 spp the guides go in as they are; from 64 spp on quality high
+    // prefilters them (tools::denoise::prefilter_for): the merge decides
+    // as the whole render does.
+    for (spp, prefiltered) in [("4", false), ("64", true)] {
+        // Tiles are not denoised one by one (they say so), but carry the guides.
+        let t = tiles_at(&lib, &d, 4, spp, &["--denoise"]);
+        let merged = d.join(format!("merged{spp}.exr"));
+        let mut args = vec!["merge", "--denoise", "-o", merged.to_str().unwrap()];
+        args.extend(t.iter().map(String::as_str));
+        let o = run_with(&lib, &args);
+        assert!(o.status.success(), "{}", util::stderr(&o));
+        let whole = d.join(format!("whole{spp}.exr"));
+        let o = run_with(
+            &lib,
+            &strs(&demo(&whole, spp, &["--denoise", "--threads", "2"])),
+        );
+        assert!(o.status.success(), "{}", util::stderr(&o));
+        let (m, w) = (
+            read_exr_layers(&merged).unwrap(),
+            read_exr_layers(&whole).unwrap(),
+        );
+        assert!(
+            layer_rgb(&m, "noisy") == layer_rgb(&w, "noisy"),
+            "{spp} spp: the merged noisy image is the render's"
+        );
+        assert!(
+            m.rgb.pixels == w.rgb.pixels,
+            "{spp} spp: the denoised merge differs from the denoised render"
+        );
+        for img in [&m, &w] {
+            let said = denoiser_of(img);
+            assert_eq!(
+                said.contains("(prefiltered)"),
+                prefiltered,
+                "{spp} spp: {said}"
+            );
+        }
+    }
     std::fs::remove_dir_all(&d).ok();
 }
