@@ -265,6 +265,21 @@ pub struct LensMis<'a> {
     pub choice: &'a LensChoice,
 }
 
+/// The perceptual roughness of the GGX lobe whose peak density equals
+/// `pdf` (sr⁻¹), `(4π·pdf)^(−1/4)` clamped to [0, 1]: a GGX reflection of
+/// `α = roughness²` at normal incidence peaks at `1/(4π α²)`. A Lambertian
+/// bounce (`pdf ≤ 1/π`) counts at least 0.71; a near-specular one (glass of
+/// roughness 0.05, peak about 1.3·10⁴) about its own roughness. Path
+/// regularisation uses it so that what is seen through a sharp glossy
+/// bounce stays sharp (Cycles' "Filter Glossy" likewise scales its blur by
+/// the path's smallest pdf).
+pub fn equivalent_roughness(pdf: f32) -> f32 {
+    if pdf.is_nan() || pdf <= 0.0 {
+        return 1.0;
+    }
+    (4.0 * std::f32::consts::PI * pdf).powf(-0.25).min(1.0)
+}
+
 /// Estimates the radiance arriving along `ray`. For a camera ray of a
 /// render with lens light sampling, `lens` weighs emission seen directly
 /// (the power heuristic against [`connect_lens`]).
@@ -272,7 +287,8 @@ pub struct LensMis<'a> {
 /// Each vertex is a sequence of named steps: emission found by the ray
 /// (`environment_emission`, `emission_weight`), the surface's BSDF
 /// ([`Material::bsdf`], regularised after a non-delta bounce when
-/// `opts.filter_glossy` is on), next-event estimation (`next_event`), then
+/// `opts.filter_glossy` is on, to at most the path's
+/// [`equivalent_roughness`]), next-event estimation (`next_event`), then
 /// the BSDF-sampled continuation with Russian roulette. With
 /// `opts.clamp_indirect`, the contributions of [`INDIRECT_SEGMENTS`] or
 /// more segments are summed apart and their sum's largest channel clamped
@@ -303,8 +319,10 @@ pub fn trace(
     let mut eta_scale = 1.0f32;
     let mut first_hit = None;
     let mut guide = GuideTrace::new();
-    // A non-delta bounce happened (path regularisation applies after it).
-    let mut rough_seen = false;
+    // The blurriest non-delta bounce so far, as a perceptual roughness
+    // ([`equivalent_roughness`]; 0: none yet): path regularisation widens
+    // later lobes to at most this.
+    let mut path_roughness = 0.0f32;
     // Number of path segments up to the current vertex.
     let mut depth = 1i32;
     let mut rays = 0u32;
@@ -370,8 +388,10 @@ pub fn trace(
             hit.dpdv,
             front,
         );
-        if let (true, Some(r)) = (rough_seen, opts.filter_glossy) {
-            bsdf.regularize(r);
+        if let Some(r) = opts.filter_glossy
+            && path_roughness > 0.0
+        {
+            bsdf.regularize(r.min(path_roughness));
         }
         let n_facing = if ns.dot(wo) >= 0.0 { ns } else { -ns };
         guide.surface(bsdf.albedo(), n_facing, bsdf.is_specular());
@@ -422,7 +442,9 @@ pub fn trace(
         eta_scale *= eta * eta;
         guide.passes(bs.weight, eta);
         specular = bs.specular;
-        rough_seen |= !bs.specular;
+        if !bs.specular && opts.filter_glossy.is_some() {
+            path_roughness = path_roughness.max(equivalent_roughness(bs.pdf));
+        }
         prev_pdf = bs.pdf;
         ray = Ray {
             o: offset_ray_origin(hit.p, hit.ng, wi),
@@ -1364,6 +1386,90 @@ material = "lamp"
         let plain = render_with("", 1);
         let zero = render_with("filter_glossy = 0", 1);
         assert!(plain.pixels == zero.pixels);
+    }
+
+    /// `filter_glossy` widens lobes only after a blurry bounce: what the
+    /// camera sees through a near-specular glass sphere (rough dielectric,
+    /// roughness 0.05) in front of a checker wall keeps its detail. Same
+    /// seed and samples with and without `filter_glossy = 0.5`: the
+    /// pixels through the sphere differ by a relMSE under 1e-2 (measured
+    /// 3.3e-3; widening every lobe after the first non-delta bounce, as
+    /// before [`equivalent_roughness`], frosted the sphere: 0.54). The
+    /// equivalent roughness of a Lambertian bounce is at least 0.7.
+    #[test]
+    fn filter_glossy_keeps_what_is_seen_through_sharp_glass_sharp() {
+        assert!(equivalent_roughness(1.0 / std::f32::consts::PI) > 0.7);
+        let alpha = 0.05f32 * 0.05;
+        let peak = 1.0 / (4.0 * std::f32::consts::PI * alpha * alpha);
+        assert!((equivalent_roughness(peak) - 0.05).abs() < 1e-4);
+        let text = |extra: &str| {
+            format!(
+                r#"
+[film]
+width = 40
+height = 40
+[render]
+spp = 16
+seed = 3
+max_depth = 8
+{extra}
+[camera]
+position = [0, 0, 4]
+look_at = [0, 0, 0]
+fov = 20
+[textures.checks]
+type = "solid_checker"
+even = 0.9
+odd = 0.05
+scale = 0.25
+[materials.wall]
+type = "diffuse"
+albedo = "checks"
+[materials.glass]
+type = "rough_dielectric"
+ior = 1.5
+roughness = 0.05
+[[shapes]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 0.6
+material = "glass"
+[[shapes]]
+type = "quad"
+corner = [-6, -6, -3]
+edge_u = [12, 0, 0]
+edge_v = [0, 12, 0]
+material = "wall"
+[[lights]]
+type = "environment"
+radiance = 1.0
+"#
+            )
+        };
+        let render = |extra: &str| {
+            let l = load_scene_text(&text(extra)).unwrap();
+            crate::render::render(&l.scene, &l.settings, None).unwrap()
+        };
+        let (plain, filtered) = (render(""), render("filter_glossy = 0.5"));
+        // The pixels whose centre sees the sphere (radius 0.6 at distance
+        // 4 in a 20° field: about 17 pixels across).
+        let (mut sum, mut n) = (0.0f64, 0);
+        for y in 0..40 {
+            for x in 0..40 {
+                let (dx, dy) = (x as f32 + 0.5 - 20.0, y as f32 + 0.5 - 20.0);
+                if dx * dx + dy * dy > 6.0 * 6.0 {
+                    continue;
+                }
+                let (a, b) = (plain.pixels[y * 40 + x], filtered.pixels[y * 40 + x]);
+                for c in 0..3 {
+                    sum += f64::from((a[c] - b[c]).powi(2) / (b[c] * b[c] + 0.01));
+                }
+                n += 3;
+            }
+        }
+        let rel = sum / f64::from(n);
+        eprintln!("through the sphere: relMSE plain vs filter_glossy = 0.5: {rel:.2e}");
+        assert!(rel < 1e-2, "relMSE {rel}");
     }
 
     /// Irradiance at `x` (normal +y) from the scene's one light, two ways:
