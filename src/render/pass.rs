@@ -255,11 +255,12 @@ fn sample_pixel(
         let ps = integrator::trace(scene, ray, &mut s, &opts, connect.as_ref());
         rays += ps.rays as u64;
         let mut radiance = ps.radiance * cam_weight;
+        let mut albedo = ps.guide.albedo;
         if let (Some(lm), Some(u)) = (connect, u_connect) {
-            let (c, r) =
-                integrator::connect_lens(scene, camera, lm.choice, film, lm.focal_point, u);
-            radiance += c;
-            rays += r as u64;
+            let c = integrator::connect_lens(scene, camera, lm.choice, film, lm.focal_point, u);
+            radiance += c.radiance;
+            albedo += c.albedo;
+            rays += u64::from(c.rays);
         }
         // A non-finite sample (numerical accident) must not poison the
         // pixel.
@@ -275,7 +276,7 @@ fn sample_pixel(
         p.m2 += d * (y_lum - p.mean);
         if want_hits {
             p.normal += ps.guide.normal;
-            p.albedo += ps.guide.albedo;
+            p.albedo += albedo;
         }
     }
     p.n = p.n.max(target);
