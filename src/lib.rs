@@ -23,7 +23,7 @@
 //!
 //! ```
 //! use dofray::io::image::{OutputImage, RgbImage, write_output};
-//! use dofray::io::output::render_metadata;
+//! use dofray::render::output::render_metadata;
 //! use dofray::scene::build::{Overrides, load_scene_str};
 //! use std::path::Path;
 //!

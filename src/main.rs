@@ -392,7 +392,7 @@ fn cmd_contact_sheet(args: RenderArgs, list: &[u32]) -> Result<bool, Error> {
             format!("frames {}, {} a row", frames.join(", "), args.sheet_columns),
         )],
     };
-    dofray::io::output::create_output_folder(&sheet).map_err(Error::Write)?;
+    dofray::render::output::create_output_folder(&sheet).map_err(Error::Write)?;
     image_io::write_output(&sheet, &image).map_err(Error::Write)?;
     if !args.quiet {
         println!(
@@ -489,7 +489,7 @@ fn resume_plan(job: &mut RenderJob, label: &str, quiet: bool) -> Result<FramePla
             FramePlan::Skip,
             format!("{} is complete, skipped", out.display()),
         )
-    } else if dofray::io::resume::resume_path(&out).exists() {
+    } else if dofray::render::resume::resume_path(&out).exists() {
         job.resume_from_file()?;
         let reached = job.resumed_spp().unwrap_or(0);
         let note = format!(

@@ -21,8 +21,11 @@
 pub mod aov;
 pub mod integrator;
 pub mod lens_auto;
+pub mod output;
 mod pass;
-pub mod window;
+pub mod resume;
+/// Image windows (crops, tiles), defined with the images they cut.
+pub use crate::io::image::window;
 
 use crate::io::image::tonemap::View;
 

@@ -3,6 +3,7 @@
 
 pub mod animation;
 pub mod build;
+pub mod demo;
 pub mod error;
 pub mod file;
 pub mod focus;

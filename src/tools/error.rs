@@ -158,7 +158,8 @@ impl Error {
 }
 
 /// Checks, before rendering, that `path` can be written as the output
-/// `role` ([`crate::io::output::check_output_path`]).
+/// `role` ([`crate::render::output::check_output_path`]).
 pub fn check_output(path: &std::path::Path, role: OutputRole) -> Result<(), Error> {
-    crate::io::output::check_output_path(path).map_err(|source| Error::OutputPath { source, role })
+    crate::render::output::check_output_path(path)
+        .map_err(|source| Error::OutputPath { source, role })
 }

@@ -20,8 +20,7 @@ pub use error::{EXIT_BAD_INPUT, EXIT_FAILURE, Error, OutputRole, UsageError};
 use crate::scene::build::{self as scene_build, LoadedScene, Overrides, SceneError};
 use std::path::Path;
 
-/// The built-in demo scene (`--demo`).
-pub const DEMO_SCENE: &str = include_str!("../../scenes/demo.toml");
+pub use crate::scene::demo::{DEMO_SCENE, scene_name};
 
 /// Loads the scene file `scene`, or the built-in demo when `None` (named
 /// `<demo>` in errors, assets relative to the current folder).
@@ -51,13 +50,4 @@ pub fn load_scene_frame(
             frame,
         ),
     }
-}
-
-/// The name default output files are derived from: the scene file's stem,
-/// or `dofray-demo` for the demo.
-pub fn scene_name(scene: Option<&Path>) -> String {
-    scene
-        .and_then(|p| p.file_stem())
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "dofray-demo".into())
 }

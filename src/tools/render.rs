@@ -41,11 +41,11 @@ use super::{DEMO_SCENE, Error, OutputRole, UsageError, lists, tiles};
 use crate::denoise::{Denoiser, Quality};
 use crate::io::image::Format;
 use crate::io::image::{self as image_io, OutputImage, RgbImage};
-use crate::io::output::{
+use crate::render::output::{
     check_output_path_creatable, create_output_folder, needs_sidecar, output_files, partial_path,
     render_metadata, sidecar_path,
 };
-use crate::io::resume::{ResumeHeader, read_resume, resume_path, write_resume};
+use crate::render::resume::{ResumeHeader, read_resume, resume_path, write_resume};
 use crate::render::{self, Advance, Progressive, RenderState, RenderStats, Rendered, Settings};
 use crate::sampling::sampler::SamplerKind;
 use crate::scene::Scene;

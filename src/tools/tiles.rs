@@ -34,7 +34,7 @@
 //! single-machine render, or a PNG tone-mapped as a PNG render of the
 //! scene is.
 //!
-//! [`render_metadata`]: crate::io::output::render_metadata
+//! [`render_metadata`]: crate::render::output::render_metadata
 
 use super::frames::FRAME_KEY;
 use super::{Error, UsageError};
@@ -44,8 +44,8 @@ use crate::io::image::{
     self as image_io, CROP_KEY, FULL_SIZE_KEY, Format, Layer, OutputImage, RgbImage,
     read_exr_windowed,
 };
-use crate::io::output::output_files;
 use crate::render::Settings;
+use crate::render::output::output_files;
 use crate::render::window::{Window, tile, tile_grid};
 use crate::scene::file::SceneDescription;
 use glam::Vec3;

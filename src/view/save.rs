@@ -12,7 +12,7 @@ use crate::camera::LensModel;
 use crate::io::ImageError;
 use crate::io::atomic::write_atomic;
 use crate::io::image::{self as image_io, OutputImage, RgbImage};
-use crate::io::output::{output_files, render_metadata};
+use crate::render::output::{output_files, render_metadata};
 use crate::scene::file::{
     self as scene_file, AdaptiveDesc, ApertureDesc, DenoiseDesc, FocusCoord, FocusOnDesc, LensDesc,
     LensLightDesc, SceneDescription,

@@ -10,8 +10,8 @@ use super::save;
 use super::schedule::PREVIEW_BLOCK;
 use super::state::ViewState;
 use crate::scene::build::{self, LoadedScene, Overrides, SceneError};
+use crate::scene::demo::{DEMO_SCENE, scene_name};
 use crate::scene::file::{self as scene_file, SceneDescription};
-use crate::tools::{DEMO_SCENE, scene_name};
 use std::path::{Path, PathBuf};
 
 /// A scene file (or the demo) with the command line's overrides.

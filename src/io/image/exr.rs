@@ -187,7 +187,7 @@ pub fn read_exr_layers(path: &Path) -> Result<OutputImage, ImageError> {
 #[derive(Clone, Debug)]
 pub struct WindowedImage {
     pub image: OutputImage,
-    pub data_window: crate::render::Window,
+    pub data_window: super::window::Window,
     pub display_size: (u32, u32),
 }
 
@@ -220,7 +220,7 @@ pub fn read_exr_windowed(path: &Path) -> Result<WindowedImage, ImageError> {
         let image = decode_exr_all(&bytes)?;
         Ok(WindowedImage {
             image,
-            data_window: crate::render::Window {
+            data_window: super::window::Window {
                 x0: x0 as u32,
                 y0: y0 as u32,
                 x1: x1 as u32,

@@ -19,7 +19,7 @@
 //! [`srgb::srgb_to_linear`], writing the inverse [`srgb::linear_to_srgb`]
 //! (after clamping to `[0, 1]`). A render's PNG gets its display values
 //! first through exposure and a tone curve ([`tonemap`], applied by
-//! [`crate::io::output::output_files`]). EXR and PFM store the linear
+//! [`crate::render::output::output_files`]). EXR and PFM store the linear
 //! values unchanged.
 //!
 //! # EXR channel naming
@@ -50,6 +50,7 @@ mod pfm;
 mod png;
 pub mod srgb;
 pub mod tonemap;
+pub mod window;
 
 pub use self::exr::{WindowedImage, read_exr_layers, read_exr_windowed};
 pub(crate) use self::png::write_rgb8 as write_png_rgb8;
@@ -112,7 +113,7 @@ pub const CROP_KEY: &str = "dofray:crop";
 pub const FULL_SIZE_KEY: &str = "dofray:full_size";
 
 /// A crop window and the full image size `(width, height)`, pixels.
-pub type CropWindow = (crate::render::Window, (u32, u32));
+pub type CropWindow = (window::Window, (u32, u32));
 
 /// The crop and full size an image's metadata record ([`CROP_KEY`],
 /// [`FULL_SIZE_KEY`]), checked against its `width × height`: `None` when
@@ -128,7 +129,7 @@ pub fn data_window(
         (Some(c), Some(f)) => (c, f),
         _ => return Err(format!("{CROP_KEY} and {FULL_SIZE_KEY} go together")),
     };
-    let w = crate::render::Window::parse(crop).map_err(|e| format!("{CROP_KEY}: {e}"))?;
+    let w = window::Window::parse(crop).map_err(|e| format!("{CROP_KEY}: {e}"))?;
     let size = full
         .split_once('x')
         .and_then(|(a, b)| Some((a.parse::<u32>().ok()?, b.parse::<u32>().ok()?)))
@@ -197,7 +198,7 @@ impl Format {
 
     /// Whether the format carries extra layers (AOVs) besides the beauty
     /// image; outputs of the other formats get a sidecar
-    /// ([`crate::io::output::sidecar_path`]).
+    /// ([`crate::render::output::sidecar_path`]).
     pub fn has_layers(self) -> bool {
         match self {
             Format::Exr => true,

@@ -417,7 +417,7 @@ fn write_reference(
             pixels: r.pixels,
         },
         layers: Vec::new(),
-        metadata: crate::io::output::reference_metadata(&scene.camera, spp, REFERENCE_SAMPLER),
+        metadata: crate::render::output::reference_metadata(&scene.camera, spp, REFERENCE_SAMPLER),
     };
     image_io::write_output(path, &image).map_err(ConvergeError::WriteReference)?;
     Ok(image.rgb.pixels)

@@ -17,9 +17,9 @@
 //! where a pixel is `sum, normal, albedo` (9 × f32), `mean, m2` (2 × f64)
 //! and `n` (u32): 60 bytes, bit-exact.
 
-use super::ImageError;
-use super::atomic::write_atomic;
-use super::error::{read_err, write_err};
+use crate::io::ImageError;
+use crate::io::atomic::write_atomic;
+use crate::io::error::{read_err, write_err};
 use crate::render::{PixelAcc, RenderState};
 use glam::Vec3;
 use std::io::Write;

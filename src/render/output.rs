@@ -3,11 +3,11 @@
 //! whose format has none go to an EXR next to it), and the output metadata
 //! (one place for every key written to PNG text chunks and EXR headers).
 
-use super::ImageError;
-use super::error::write_err;
-use super::image::tonemap::View;
-use super::image::{Format, OutputImage};
 use crate::camera::Camera;
+use crate::io::ImageError;
+use crate::io::error::write_err;
+use crate::io::image::tonemap::View;
+use crate::io::image::{Format, OutputImage};
 use crate::render::{Rendered, Settings};
 use crate::sampling::sampler::SamplerKind;
 use rayon::prelude::*;
