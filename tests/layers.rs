@@ -25,7 +25,6 @@ const LAYERS: &[(&str, u32)] = &[
 
 /// Upward edges still present, each `(from, to)`.
 const KNOWN_UPWARD: &[(&str, &str)] = &[
-    ("camera", "render"),
     ("camera", "scene"),
     ("geometry", "scene"),
     ("scene", "render"),

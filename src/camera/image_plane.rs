@@ -1,11 +1,11 @@
 //! The classic "image-plane" depth of field of the write-up *Depth Of
 //! Field Using Raytracing* (docs/seed-model.md).
 
+use crate::camera::FilmSize;
 use crate::camera::aperture::Aperture;
 use crate::camera::thin::{ThinLens, ThinOptions};
 use crate::camera::{CameraFrame, Film};
 use crate::geometry::Ray;
-use crate::render::Settings;
 use crate::scene::build::{Ctx, FocusPlan, MAX_IMAGE_SIDE, R, show};
 use crate::scene::file::{KeyPath, LensDesc};
 use glam::{Vec2, Vec3};
@@ -216,7 +216,7 @@ impl ImagePlaneLens {
         lp: &KeyPath,
         l: &LensDesc,
         film: &Film,
-        s: &Settings,
+        s: &FilmSize,
         look_at_distance: f32,
     ) -> R<ImagePlanePlan> {
         let d = cx.positive(

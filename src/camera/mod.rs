@@ -35,12 +35,28 @@ pub use thin::{FocusError, ThinLens, ThinOptions};
 
 use crate::camera::aperture::ImageAperture;
 use crate::geometry::Ray;
-use crate::render::Settings;
 use crate::scene::build::{ApertureImagePlan, Ctx, FocusPlan, R};
 use crate::scene::file::{KeyPath, LensDesc};
 use glam::{Vec2, Vec3};
 use realistic::RealisticPlan;
 use thin::ThinPlan;
+
+/// The film's size, pixels: `[film] width` and `height` (the lenses read
+/// their keys against it: a focus point in pixels, the image-plane lens's
+/// aperture in pixels of the scene's own size).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FilmSize {
+    pub width: u32,
+    pub height: u32,
+}
+
+impl FilmSize {
+    /// The film of a scene that sets no size: 640 × 360 pixels.
+    pub const DEFAULT: FilmSize = FilmSize {
+        width: 640,
+        height: 360,
+    };
+}
 
 /// The film: its size in pixels, the field of view and the lens shift,
 /// and the mapping between film positions and the image plane at z = 1.
@@ -364,7 +380,7 @@ impl LensPlan {
         l: &LensDesc,
         sensor: &Sensor,
         film: &Film,
-        s: &Settings,
+        s: &FilmSize,
         look_at_distance: f32,
     ) -> R<Self> {
         Ok(match model {

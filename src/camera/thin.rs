@@ -1,10 +1,10 @@
 //! The ideal thin lens at the eye with planar focus, and its options:
 //! aperture shape, anamorphic squeeze, cat's eye, tilt (Scheimpflug).
 
+use crate::camera::FilmSize;
 use crate::camera::aperture::{Aperture, ImageAperture};
 use crate::camera::{CameraFrame, Film, Sensor};
 use crate::geometry::Ray;
-use crate::render::Settings;
 use crate::scene::build::{
     ApertureImagePlan, ApertureSpec, Ctx, FocusPlan, MAX_WORLD_COORD, R, show,
 };
@@ -345,7 +345,7 @@ impl ThinLens {
         lp: &KeyPath,
         l: &LensDesc,
         sensor: &Sensor,
-        s: &Settings,
+        s: &FilmSize,
         look_at_distance: f32,
     ) -> R<ThinPlan> {
         let aperture_radius = Self::read_radius(cx, lp, l, sensor)?;
@@ -402,7 +402,7 @@ impl ThinLens {
         cx: &Ctx,
         lp: &KeyPath,
         l: &LensDesc,
-        s: &Settings,
+        s: &FilmSize,
         look_at_distance: f32,
     ) -> R<(f32, Option<FocusPlan>)> {
         let given = [
@@ -448,8 +448,8 @@ impl ThinLens {
     /// rendered `W × H` film through the image plane (same vertical field
     /// of view): `x' = (x + ½ − Ws/2)·H/Hs + W/2`, `y' = (y + ½)·H/Hs`; at
     /// the scene's own size that is the pixel's centre.
-    fn focus_at_position(cx: &Ctx, k: &KeyPath, p: [FocusCoord; 2], s: &Settings) -> R<Vec2> {
-        let defaults = Settings::default();
+    fn focus_at_position(cx: &Ctx, k: &KeyPath, p: [FocusCoord; 2], s: &FilmSize) -> R<Vec2> {
+        let defaults = FilmSize::DEFAULT;
         let (w, h) = (s.width, s.height);
         // Pixels of the scene's own size, from the file or `--focus-at`
         // alike, whatever `--width` and `--height`.

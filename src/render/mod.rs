@@ -129,8 +129,8 @@ impl LensLightMode {
 impl Default for Settings {
     fn default() -> Self {
         Self {
-            width: 640,
-            height: 360,
+            width: crate::camera::FilmSize::DEFAULT.width,
+            height: crate::camera::FilmSize::DEFAULT.height,
             filter: Filter::Box,
             spp: 16,
             max_depth: 8,
@@ -153,6 +153,14 @@ impl Settings {
     /// The most samples any pixel can take: `adaptive.max_spp` or `spp`.
     pub fn max_spp(&self) -> u32 {
         self.adaptive.map_or(self.spp, |a| a.max_spp)
+    }
+
+    /// The film's size, pixels.
+    pub fn film_size(&self) -> crate::camera::FilmSize {
+        crate::camera::FilmSize {
+            width: self.width,
+            height: self.height,
+        }
     }
 
     /// The window the output covers: the crop, or the whole image.

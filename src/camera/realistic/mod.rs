@@ -41,10 +41,10 @@ pub mod trace;
 #[cfg(test)]
 mod tests;
 
+use crate::camera::FilmSize;
 use crate::camera::aperture::{Aperture, ImageAperture};
 use crate::camera::{CameraFrame, Film, Sensor, ThinLens, ThinOptions};
 use crate::geometry::Ray;
-use crate::render::Settings;
 use crate::scene::build::{ApertureImagePlan, ApertureSpec, Ctx, FocusPlan, R, show};
 use crate::scene::file::{KeyPath, LensDesc};
 use glam::{DVec3, Vec2, Vec3};
@@ -455,7 +455,7 @@ impl RealisticLens {
         l: &LensDesc,
         sensor: &Sensor,
         film: &Film,
-        s: &Settings,
+        s: &FilmSize,
         look_at_distance: f32,
     ) -> R<RealisticPlan> {
         let camera = KeyPath::root().key("camera");

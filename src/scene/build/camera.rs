@@ -7,7 +7,7 @@
 use super::*;
 use crate::camera::aperture::ApertureImageError;
 use crate::camera::realistic::RealisticPlan;
-use crate::camera::{Film, ImagePlaneLens, LensModel, LensPlan, ThinLens};
+use crate::camera::{Film, FilmSize, ImagePlaneLens, LensModel, LensPlan, ThinLens};
 use crate::scene::focus;
 
 impl Ctx {
@@ -31,7 +31,7 @@ impl Ctx {
             &switch.lens,
             &sensor,
             &film,
-            s,
+            &s.film_size(),
             look_at_distance,
         )?;
         let (sensor, film) = self.lens_focal_length(&lp, &switch.lens, s, &lens, sensor, film)?;
@@ -234,7 +234,7 @@ impl Ctx {
                         "a thin lens at the default f-number of a switch",
                     )
                 };
-                let pixel = self.aperture_pixel_side(film, s);
+                let pixel = self.aperture_pixel_side(film, &s.film_size());
                 let m = std::f32::consts::SQRT_2 * a * (f - d) / (f * d * pixel);
                 lens.aperture_pixels = Some(m as f64);
                 let d_note = d_note.map(|n| format!(" and {n}")).unwrap_or_default();
@@ -263,7 +263,14 @@ impl Ctx {
                 let mut ip_desc = l.clone();
                 ip_desc.focus_at = None;
                 ip_desc.focus_on = None;
-                let ip = ImagePlaneLens::from_desc(self, lp, &ip_desc, film, s, look_at_distance)?;
+                let ip = ImagePlaneLens::from_desc(
+                    self,
+                    lp,
+                    &ip_desc,
+                    film,
+                    &s.film_size(),
+                    look_at_distance,
+                )?;
                 let eq = ip.lens().equivalent_thin_lens();
                 let a = eq.aperture_radius();
                 lens.aperture_radius = Some(a as f64);
@@ -280,8 +287,8 @@ impl Ctx {
     /// Image-plane units (on the plane z = 1) of one pixel of the scene's
     /// own resolution, the unit of `aperture_pixels`: a preview at another
     /// size has the same blur relative to the image.
-    pub(crate) fn aperture_pixel_side(&self, film: &Film, s: &Settings) -> f32 {
-        let d = Settings::default();
+    pub(crate) fn aperture_pixel_side(&self, film: &Film, s: &FilmSize) -> f32 {
+        let d = FilmSize::DEFAULT;
         let (_, hs) = self.scene_size((d.width, d.height));
         film.plane_per_pixel() * (s.height as f32 / hs as f32)
     }
