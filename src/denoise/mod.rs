@@ -285,7 +285,10 @@ impl Denoiser {
     }
 
     /// Denoises `r.beauty` ([`Request`]). Non-finite values become 0
-    /// (counted). A library error is [`DenoiseError::Oidn`].
+    /// (counted). A library error is [`DenoiseError::Oidn`]. The device
+    /// (for `r.threads`) and its filters are kept for the next call, so
+    /// the filters' setup is paid once per size; calls from several
+    /// threads take turns (one device, locked).
     pub fn denoise(&self, r: &Request<'_>) -> Result<Denoised, DenoiseError> {
         let Request {
             width,
