@@ -310,7 +310,7 @@ impl Worker {
         self.gate.is_hidden()
     }
 
-    /// A handle that pauses the render for a while ([`Hold::set`]), as
+    /// A handle that pauses the render for a while ([`Hold::held`]), as
     /// [`Worker::set_paused`] does, for the denoise thread; the next
     /// [`Worker::submit`] lifts it.
     pub fn hold(&self) -> Hold {
