@@ -199,16 +199,17 @@ fn click_focuses(
 /// each other's viewer.
 static X_SESSION: Mutex<()> = Mutex::new(());
 
-/// Whether the Xvfb session tests run (`DOFRAY_TEST_XVFB=1`): then the
-/// session's lock (held until the test ends), and a missing `DISPLAY` or
-/// xdotool fails the test instead of skipping it.
-fn xvfb_session() -> Option<MutexGuard<'static, ()>> {
-    if std::env::var("DOFRAY_TEST_XVFB").as_deref() != Ok("1") {
-        eprintln!(
-            "skipped: DOFRAY_TEST_XVFB is not 1 (.ci/run sets it once it has started Xvfb and installed xdotool)"
-        );
-        return None;
-    }
+/// The Xvfb session of a test (`#[ignore]`d in a plain `cargo test`;
+/// `.ci/run` starts Xvfb, sets `DOFRAY_TEST_XVFB=1` and runs them with
+/// `--ignored`): the session's lock (held until the test ends). Without
+/// `DOFRAY_TEST_XVFB=1`, a `DISPLAY` or xdotool the test fails, never
+/// skips.
+fn xvfb_session() -> MutexGuard<'static, ()> {
+    assert_eq!(
+        std::env::var("DOFRAY_TEST_XVFB").as_deref(),
+        Ok("1"),
+        "this test needs Xvfb and xdotool: run it as .ci/run does (DOFRAY_TEST_XVFB=1, DISPLAY set)"
+    );
     let session = X_SESSION.lock().unwrap_or_else(|e| e.into_inner());
     let display = std::env::var("DISPLAY").unwrap_or_default();
     assert!(
@@ -226,7 +227,7 @@ fn xvfb_session() -> Option<MutexGuard<'static, ()>> {
         xdotool.is_ok_and(|s| s.success()),
         "DOFRAY_TEST_XVFB=1 but no X server answers on DISPLAY={display}"
     );
-    Some(session)
+    session
 }
 
 /// A viewer process, killed if the test fails before it quits.
@@ -328,10 +329,9 @@ fn cpu_share(pid: u32, span: Duration) -> f64 {
 /// core; mapped again it renders on; Esc still quits.
 #[cfg(feature = "viewer")]
 #[test]
+#[ignore = "needs Xvfb and xdotool: .ci/run starts them and runs this with --ignored (DOFRAY_TEST_XVFB=1)"]
 fn under_xvfb_a_hidden_viewer_pauses_and_resumes_when_shown() {
-    let Some(_session) = xvfb_session() else {
-        return;
-    };
+    let _session = xvfb_session();
     let dir = util::temp_dir("view-hidden");
     let scene = util::write_file(&dir, "small.toml", SCENE);
     // 100 000 spp: hours of work, so the viewer would render all along;
@@ -412,10 +412,9 @@ fn without_the_viewer_feature_view_says_so_and_exits_2() {
 
 #[cfg(feature = "viewer")]
 #[test]
+#[ignore = "needs Xvfb and xdotool: .ci/run starts them and runs this with --ignored (DOFRAY_TEST_XVFB=1)"]
 fn under_xvfb_a_click_focuses_p_saves_and_esc_quits() {
-    let Some(_session) = xvfb_session() else {
-        return;
-    };
+    let _session = xvfb_session();
 
     let dir = util::temp_dir("view-xvfb");
     let scene = util::write_file(&dir, "small.toml", SCENE);
@@ -444,10 +443,9 @@ fn under_xvfb_a_click_focuses_p_saves_and_esc_quits() {
 /// renders in batch the image `P` saved, pixel for pixel.
 #[cfg(feature = "viewer")]
 #[test]
+#[ignore = "needs Xvfb and xdotool: .ci/run starts them and runs this with --ignored (DOFRAY_TEST_XVFB=1)"]
 fn under_xvfb_a_gltf_camera_views_an_instant_click_focuses_and_w_renders_the_same() {
-    let Some(_session) = xvfb_session() else {
-        return;
-    };
+    let _session = xvfb_session();
     let dir = util::temp_dir("view-gltf");
     let glb = dir.join("still_life.glb");
     std::fs::copy(util::repo_root().join("scenes/assets/still_life.glb"), &glb).unwrap();

@@ -808,6 +808,17 @@ fn farm_fits_its_default_cpus_to_the_partition_and_refuses_what_no_node_has() {
 // A real Slurm cluster
 // ---------------------------------------------------------------------------
 
+/// The Slurm tests are `#[ignore]`d in a plain `cargo test`; `.ci/run`
+/// starts a one-node cluster, sets `DOFRAY_TEST_SLURM=1` and runs them
+/// with `--ignored`. Without it they fail, never skip.
+fn needs_slurm() {
+    assert_eq!(
+        std::env::var("DOFRAY_TEST_SLURM").as_deref(),
+        Ok("1"),
+        "this test needs a Slurm cluster: run it as .ci/run does (.ci/slurm-up.sh, DOFRAY_TEST_SLURM=1)"
+    );
+}
+
 fn slurm(cmd: &str, args: &[&str]) -> String {
     let o = Command::new(cmd)
         .args(args)
@@ -854,13 +865,9 @@ fn job_ids(out: &str) -> (String, Vec<String>) {
 }
 
 #[test]
+#[ignore = "needs a Slurm cluster: .ci/run starts one (.ci/slurm-up.sh) and runs this with --ignored (DOFRAY_TEST_SLURM=1)"]
 fn on_a_slurm_cluster_frames_merge_exactly_and_resubmission_completes_a_cancelled_set() {
-    if std::env::var("DOFRAY_TEST_SLURM").as_deref() != Ok("1") {
-        eprintln!(
-            "skipped: DOFRAY_TEST_SLURM is not 1 (.ci/run sets it once .ci/slurm-up.sh has started a one-node Slurm cluster)"
-        );
-        return;
-    }
+    needs_slurm();
     let info = slurm("sinfo", &["-h", "-o", "%T"]);
     assert!(
         info.lines()
@@ -1015,11 +1022,9 @@ fn on_a_slurm_cluster_frames_merge_exactly_and_resubmission_completes_a_cancelle
 }
 
 #[test]
+#[ignore = "needs a Slurm cluster: .ci/run starts one (.ci/slurm-up.sh) and runs this with --ignored (DOFRAY_TEST_SLURM=1)"]
 fn on_a_slurm_cluster_the_default_cpus_fit_the_node_and_too_many_are_refused() {
-    if std::env::var("DOFRAY_TEST_SLURM").as_deref() != Ok("1") {
-        eprintln!("skipped: DOFRAY_TEST_SLURM is not 1 (.ci/run sets it)");
-        return;
-    }
+    needs_slurm();
     // The default partition's largest node (one node in CI: nproc CPUs).
     let nodes = slurm("sinfo", &["-h", "-N", "-o", "%P %c"]);
     let (part, node_cpus) = nodes
