@@ -14,9 +14,10 @@
 //!   for), and so is the last (the render is idle then);
 //! - the passes between are denoised at most every
 //!   [`MIN_INTERVAL`], and no sooner than [`DUTY`] times the last denoise's
-//!   own duration times its thread count after it: the denoiser then
-//!   takes at most `1/(DUTY+1)` of one core from the render (about 5 % of
-//!   two cores; the accumulation's slowdown target is 10 %).
+//!   own duration times its thread count `T` after it: the denoiser then
+//!   takes `T/(1 + DUTY·T)` of one core from the render, at most
+//!   `1/DUTY` (a ninth for one thread, 2/17 for two: about 6 % of two
+//!   cores; the accumulation's slowdown target is 10 %).
 //!
 //! The library keeps its device and filter between passes
 //! ([`Denoiser::denoise`]), so only the first denoise of a size pays for
