@@ -6,7 +6,7 @@
 //! lighting, 3 = one indirect bounce, …; a negative value means no limit
 //! (paths end by Russian roulette).
 
-use crate::geometry::shapes::{Hit, ShapeSample};
+use crate::geometry::shapes::{Hit, PrimId, ShapeSample};
 use crate::geometry::{Ray, offset_ray_origin, spawn_ray_to};
 use crate::sampling::sampler::SampleStream;
 use crate::scene::Scene;
@@ -313,8 +313,7 @@ pub fn trace(
     };
     let mut beta = Vec3::ONE;
     let mut ray = ray;
-    let mut specular = true;
-    let mut prev_pdf = 1.0f32;
+    let mut prev = PrevVertex::CAMERA;
     // Product of the relative IORs of the transmissions so far.
     let mut eta_scale = 1.0f32;
     let mut first_hit = None;
@@ -330,7 +329,7 @@ pub fn trace(
     loop {
         rays += 1;
         let Some(hit) = scene.primitives.intersect(&ray, f32::INFINITY) else {
-            let env = environment_emission(scene, ray.d, specular, prev_pdf);
+            let env = environment_emission(scene, ray.d, &prev);
             if let Some((le, w)) = env {
                 radiance.add(depth, beta * le * w);
             }
@@ -365,7 +364,7 @@ pub fn trace(
             // MIS weight too (its complement comes from `connect_lens`).
             let mut guide_w = 1.0;
             if front {
-                let w = emission_weight(scene, &hit, &ray, depth, specular, prev_pdf, lens);
+                let w = emission_weight(scene, &hit, &ray, depth, &prev, lens);
                 radiance.add(depth, beta * le * w);
                 if depth == 1 {
                     guide_w = w;
@@ -382,7 +381,7 @@ pub fn trace(
             && p.emits()
         {
             let le = p.emission(&|t| scene.texture(t, &tc));
-            let w = emission_weight(scene, &hit, &ray, depth, specular, prev_pdf, lens);
+            let w = emission_weight(scene, &hit, &ray, depth, &prev, lens);
             radiance.add(depth, beta * le * w);
         }
 
@@ -447,11 +446,15 @@ pub fn trace(
         let eta = bsdf.transmission_eta(wo_local, bs.wi);
         eta_scale *= eta * eta;
         guide.passes(bs.weight, eta);
-        specular = bs.specular;
         if !bs.specular && opts.filter_glossy.is_some() {
             path_roughness = path_roughness.max(equivalent_roughness(bs.pdf));
         }
-        prev_pdf = bs.pdf;
+        prev = PrevVertex {
+            p: hit.p,
+            n: ng,
+            pdf: bs.pdf,
+            specular: bs.specular,
+        };
         ray = Ray {
             o: offset_ray_origin(hit.p, hit.ng, wi),
             d: wi,
@@ -477,26 +480,46 @@ pub fn trace(
     }
 }
 
+/// The path's last scattering vertex, for the MIS weight of emission that
+/// the next ray finds: where next-event estimation would have sampled
+/// from (`p`, world space; `n`, its oriented geometric normal), the BSDF's
+/// density of the sampled direction (`pdf`, 1/sr) and whether it was a
+/// delta lobe.
+#[derive(Clone, Copy, Debug)]
+struct PrevVertex {
+    p: Vec3,
+    n: Vec3,
+    pdf: f32,
+    specular: bool,
+}
+
+impl PrevVertex {
+    /// Before the first bounce: the camera, seen as a specular vertex (what
+    /// the camera ray finds takes weight 1, or the lens's MIS weight).
+    const CAMERA: PrevVertex = PrevVertex {
+        p: Vec3::ZERO,
+        n: Vec3::ZERO,
+        pdf: 1.0,
+        specular: true,
+    };
+}
+
 /// A ray that escapes the scene sees the environment light, if any:
 /// its radiance `L_e(d)` (W·m⁻²·sr⁻¹) and MIS weight (1 after a specular
 /// bounce or from the camera, else the power heuristic of the BSDF's
-/// density `prev_pdf` against light sampling's `pmf · pdf_env(d)`).
+/// density `prev.pdf` against light sampling's `pmf · pdf_env(d)`).
 #[inline]
-fn environment_emission(
-    scene: &Scene,
-    d: Vec3,
-    specular: bool,
-    prev_pdf: f32,
-) -> Option<(Vec3, f32)> {
+fn environment_emission(scene: &Scene, d: Vec3, prev: &PrevVertex) -> Option<(Vec3, f32)> {
     let li = scene.environment?;
     let Light::Environment(env) = &scene.lights[li as usize] else {
         unreachable!()
     };
     let le = env.radiance(d);
-    let w = if specular {
+    let w = if prev.specular {
         1.0
     } else {
-        power_heuristic(prev_pdf, scene.light_select.pmf(li as usize) * env.pdf(d))
+        let pmf = scene.light_sampler.pmf_infinite(li);
+        power_heuristic(prev.pdf, pmf * env.pdf(d))
     };
     Some((le, w))
 }
@@ -504,17 +527,17 @@ fn environment_emission(
 /// MIS weight of emission found by the ray at `hit`, the end of path
 /// segment `depth`: seen from the lens (`depth` 1) it is weighed against
 /// lens light sampling when that is on; after a specular bounce it is 1;
-/// else the power heuristic of the BSDF density `prev_pdf` against
-/// next-event estimation's solid-angle density (the sphere's cone, or
-/// `pmf · t² / (cos θ_l · area)`).
+/// else the power heuristic of the BSDF density `prev.pdf` against
+/// next-event estimation's solid-angle density from `prev.p`: the light
+/// tree's probability of the primitive hit times the sphere's cone
+/// density, or `t² / (cos θ_l · area)` of the primitive.
 #[inline]
 fn emission_weight(
     scene: &Scene,
     hit: &Hit,
     ray: &Ray,
     depth: i32,
-    specular: bool,
-    prev_pdf: f32,
+    prev: &PrevVertex,
     lens: Option<&LensMis<'_>>,
 ) -> f32 {
     if depth == 1 {
@@ -530,23 +553,23 @@ fn emission_weight(
             );
             power_heuristic(lm.lens_pdf, p_conn)
         })
-    } else if specular {
+    } else if prev.specular {
         1.0
     } else {
-        // Every emitting shape is a light (`Scene::new`); a shape without
-        // one is found by BSDF sampling alone.
-        let Some(li) = scene.shape_light[hit.shape as usize] else {
+        let pmf = scene.light_sampler.pmf_prim(prev.p, prev.n, hit.prim);
+        if pmf <= 0.0 {
+            // Not in the tree (no power): found by BSDF sampling alone.
             return 1.0;
-        };
-        let pmf = scene.light_select.pmf(li as usize);
-        let pdf_light = match sphere_cone(scene, hit.shape, ray.o) {
+        }
+        // `ray.o` is `prev.p` offset off its surface by a few ulps.
+        let pdf_light = match sphere_cone(scene, hit.prim, ray.o) {
             Some(cone) => pmf * cone.pdf,
             None => {
                 let cos_l = hit.ng.dot(-ray.d);
-                pmf * hit.t * hit.t / (cos_l * scene.primitives.shape_area(hit.shape))
+                pmf * hit.t * hit.t / (cos_l * scene.primitives.prim_area(hit.prim))
             }
         };
-        power_heuristic(prev_pdf, pdf_light)
+        power_heuristic(prev.pdf, pdf_light)
     }
 }
 
@@ -943,10 +966,10 @@ fn area_radiance(
     scale * scene.texture(radiance, &tc)
 }
 
-/// The cone of sphere light `shape` seen from `p`; `None` if the shape is
-/// not a single sphere or `p` is inside it (then it is sampled by area).
-fn sphere_cone(scene: &Scene, shape: u32, p: Vec3) -> Option<SphereCone> {
-    let (center, radius) = scene.primitives.shape_sphere(shape)?;
+/// The cone of sphere primitive `prim` seen from `p`; `None` if it is no
+/// sphere or `p` is inside it (then it is sampled by area).
+fn sphere_cone(scene: &Scene, prim: PrimId, p: Vec3) -> Option<SphereCone> {
+    let (center, radius) = scene.primitives.prim_sphere(prim)?;
     let dist = (center - p).length();
     if dist.is_nan() || dist <= radius * 1.0001 {
         return None;
@@ -972,7 +995,7 @@ fn sphere_cone(scene: &Scene, shape: u32, p: Vec3) -> Option<SphereCone> {
 fn sample_sphere_cone(
     scene: &Scene,
     cone: &SphereCone,
-    shape: u32,
+    prim: PrimId,
     radiance: impl Fn(&ShapeSample) -> Vec3,
     p: Vec3,
     ng: Vec3,
@@ -998,7 +1021,7 @@ fn sample_sphere_cone(
     let n = -frame
         .to_world(Vec3::new(sin_a * phi.cos(), sin_a * phi.sin(), cos_a))
         .normalize();
-    let ss = scene.primitives.sphere_point(shape, n)?;
+    let ss = scene.primitives.prim_sphere_point(prim, n)?;
     let q = ss.p;
     let to_q = q - p;
     let dq = to_q.length();
@@ -1017,8 +1040,9 @@ fn sample_sphere_cone(
     })
 }
 
-/// Picks a light by power and samples it from the point `p` with (oriented)
-/// geometric normal `ng`.
+/// Picks a light ([`crate::scene::lights::LightSampler`]: the light tree
+/// at `p`, or an infinite light) and samples it from the point `p` with
+/// (oriented) geometric normal `ng`.
 fn sample_light(
     scene: &Scene,
     p: Vec3,
@@ -1026,11 +1050,9 @@ fn sample_light(
     u_select: f32,
     u: glam::Vec2,
 ) -> Option<LightSample> {
-    let (li, pmf, _) = scene.light_select.sample_discrete(u_select);
-    if pmf <= 0.0 {
-        return None;
-    }
-    match &scene.lights[li] {
+    let pick = scene.light_sampler.sample(p, ng, u_select)?;
+    let pmf = pick.pmf;
+    match &scene.lights[pick.unit.light as usize] {
         Light::Point {
             position,
             intensity,
@@ -1081,15 +1103,14 @@ fn sample_light(
             })
         }
         Light::Area {
-            shape,
-            radiance,
-            scale,
+            radiance, scale, ..
         } => {
-            if let Some(cone) = sphere_cone(scene, *shape, p) {
+            let prim = pick.unit.prim?;
+            if let Some(cone) = sphere_cone(scene, prim, p) {
                 let le = |ss: &ShapeSample| area_radiance(scene, *radiance, *scale, ss);
-                return sample_sphere_cone(scene, &cone, *shape, le, p, ng, pmf, u);
+                return sample_sphere_cone(scene, &cone, prim, le, p, ng, pmf, u);
             }
-            let ss = scene.primitives.sample_shape(*shape, u);
+            let ss = scene.primitives.sample_prim(prim, u);
             let to = ss.p - p;
             let d2 = to.length_squared();
             if d2 <= 0.0 {

@@ -7,10 +7,12 @@ pub mod demo;
 pub mod error;
 pub mod file;
 pub mod focus;
+pub mod light_tree;
+pub mod lights;
 pub mod overrides;
 
 use crate::camera::Camera;
-use crate::geometry::shapes::Primitives;
+use crate::geometry::shapes::{PrimId, Primitives};
 use crate::sampling::distribution::Distribution1D;
 use crate::shading::light::{Light, luminance};
 use crate::shading::material::{Material, TextureId};
@@ -75,9 +77,9 @@ pub struct Scene {
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
     pub lights: Vec<Light>,
-    /// Light-selection distribution for next-event estimation (see
-    /// [`selection_weights`]).
-    pub light_select: Distribution1D,
+    /// Next-event estimation's light selection: a light tree over the
+    /// finite emitters, the infinite lights by [`selection_weights`].
+    pub light_sampler: lights::LightSampler,
     /// For each shape, the index of its area light (emissive shapes).
     pub shape_light: Vec<Option<u32>>,
     /// Lens light sampling ([`crate::render::integrator::connect_lens`]): the area
@@ -179,7 +181,7 @@ impl Scene {
             materials,
             textures,
             lights,
-            light_select: Distribution1D::new(&[]),
+            light_sampler: lights::LightSampler::default(),
             shape_light,
             lens_lights: Vec::new(),
             lens_light_of: Vec::new(),
@@ -201,7 +203,12 @@ impl Scene {
                     / refs.len() as f32
             })
             .collect();
-        scene.light_select = Distribution1D::new(&selection_weights(&importance));
+        scene.light_sampler = lights::LightSampler::new(
+            &scene.lights,
+            &selection_weights(&importance),
+            &scene.primitives,
+            &|tex, scale, prim| scene.mean_prim_radiance(tex, scale, prim),
+        );
         let mut lens_lights = Vec::new();
         let mut lens_light_of = vec![None; scene.lights.len()];
         for (i, l) in scene.lights.iter().enumerate() {
@@ -327,6 +334,28 @@ impl Scene {
             sum += luminance(scale * self.texture(radiance, &tc));
         }
         sum / 16.0
+    }
+
+    /// Luminance of an area light's radiance `scale × radiance(uv)` over
+    /// primitive `prim` (W·m⁻²·sr⁻¹): exact for a constant; for a texture
+    /// the mean of 4 stratified points (it weighs light selection only).
+    fn mean_prim_radiance(&self, radiance: TextureId, scale: Vec3, prim: PrimId) -> f32 {
+        if let Texture::Constant(c) = self.textures[radiance as usize] {
+            return luminance(scale * c);
+        }
+        let mut sum = 0.0;
+        for k in 0..4 {
+            let u = Vec2::new(0.25 + 0.5 * (k % 2) as f32, 0.25 + 0.5 * (k / 2) as f32);
+            let s = self.primitives.sample_prim(prim, u);
+            let tc = TexCoord {
+                uv: s.uv,
+                uv1: s.uv1,
+                p_world: s.p,
+                p_object: s.p_object,
+            };
+            sum += luminance(scale * self.texture(radiance, &tc));
+        }
+        sum / 4.0
     }
 
     fn light_importance(&self, l: &Light, x: Vec3) -> f32 {

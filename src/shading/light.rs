@@ -21,9 +21,11 @@ pub enum Light {
     /// A distant light: unit `direction` in which the light travels,
     /// `irradiance` (W/m²) on a surface perpendicular to it.
     Directional { direction: Vec3, irradiance: Vec3 },
-    /// An emissive shape (sampled uniformly by area, or by solid angle for
-    /// one sphere), front face only, of radiance `scale × radiance(uv)`
-    /// (W·m⁻²·sr⁻¹), the texture evaluated at the sampled point.
+    /// An emissive shape, front face only, of radiance `scale ×
+    /// radiance(uv)` (W·m⁻²·sr⁻¹), the texture evaluated at the sampled
+    /// point. Next-event estimation samples each of its primitives on its
+    /// own (the light tree, `scene::lights`): a sphere by solid angle,
+    /// a quad or a triangle uniformly by area.
     Area {
         shape: u32,
         radiance: TextureId,

@@ -405,12 +405,14 @@ impl RenderJob {
         self.settings.sampler.advice(self.settings.spp)
     }
 
-    /// Scene statistics (`--stats`): shapes, BVH, memory, load time; two
-    /// lines.
+    /// Scene statistics (`--stats`): shapes, BVH, memory; the light tree;
+    /// load time; three lines.
     pub fn scene_stats(&self) -> String {
         let s = self.scene.primitives.stats();
+        let ls = &self.scene.light_sampler;
+        let (tree_s, tree_bytes) = ls.build_cost();
         format!(
-            "scene: {} shapes, {} triangles, {} spheres, {} quads; BVH: {} nodes (4-wide), SAH cost {:.1} (binary {:.1}), built in {:.3} s; {:.1} MiB ({:.1} bytes/triangle, {:.1} read by the tracer)\nload + build: {:.3} s",
+            "scene: {} shapes, {} triangles, {} spheres, {} quads; BVH: {} nodes (4-wide), SAH cost {:.1} (binary {:.1}), built in {:.3} s; {:.1} MiB ({:.1} bytes/triangle, {:.1} read by the tracer)\nlights: {} lights, {} emitters in the light tree, built in {:.3} s ({:.1} % of the BVH's build); {:.1} MiB\nload + build: {:.3} s",
             self.scene.shapes.len(),
             s.triangles,
             s.spheres,
@@ -422,6 +424,11 @@ impl RenderJob {
             s.bytes as f64 / (1024.0 * 1024.0),
             s.bytes as f64 / s.triangles.max(1) as f64,
             s.trace_bytes as f64 / s.triangles.max(1) as f64,
+            self.scene.lights.len(),
+            ls.tree_units(),
+            tree_s,
+            100.0 * tree_s / s.build_seconds.max(1e-9),
+            tree_bytes as f64 / (1024.0 * 1024.0),
             self.load_seconds
         )
     }

@@ -116,6 +116,36 @@ pub struct Hit {
     /// Index of the scene shape this primitive belongs to (as passed to the
     /// builder).
     pub shape: u32,
+    /// The primitive hit, as [`Primitives::emitter_parts`] names it (a
+    /// triangle, sphere or quad of the scene; opaque otherwise).
+    pub prim: PrimId,
+}
+
+/// One primitive of the scene (a triangle, a sphere or a quad), opaque:
+/// from [`Hit::prim`] and [`EmitterPart::prim`], for
+/// [`Primitives::sample_prim`] and per-primitive light sampling.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub struct PrimId(u32);
+
+impl PrimId {
+    /// The raw value (dense per kind: for look-up tables).
+    pub fn raw(self) -> u32 {
+        self.0
+    }
+}
+
+/// One emitting piece of a shape for many-light sampling: a sphere, a
+/// quad or one triangle of a mesh.
+#[derive(Clone, Copy, Debug)]
+pub struct EmitterPart {
+    pub prim: PrimId,
+    /// Surface area, world units².
+    pub area: f32,
+    /// World bounds.
+    pub bounds: Aabb,
+    /// The unit front normal of a flat part (quad, triangle); `None` for
+    /// a sphere (it emits outward in every direction).
+    pub normal: Option<Vec3>,
 }
 
 /// A point sampled on a shape (uniformly by area from
@@ -732,7 +762,7 @@ impl Primitives {
         let prim = block.refs[h.slot as usize % B];
         let i = prim.index();
         let d = &self.d;
-        match prim.kind() {
+        let mut hit = match prim.kind() {
             // The vertices from the block (hot in cache; the same floats as
             // `positions`).
             PrimKind::Triangle => {
@@ -741,7 +771,9 @@ impl Primitives {
             }
             PrimKind::Sphere => d.spheres[i as usize].finish(ray, h.t, &d.inv_xforms),
             PrimKind::Quad => d.quads[i as usize].finish(h.t, h.s, h.r, &d.inv_xforms),
-        }
+        };
+        hit.prim = PrimId(prim.0);
+        hit
     }
 
     fn shape(&self, shape: u32) -> Option<&ShapeEntry> {
@@ -752,33 +784,6 @@ impl Primitives {
     /// Total surface area of a shape, world units² (0 for an unknown shape).
     pub fn shape_area(&self, shape: u32) -> f32 {
         self.shape(shape).map_or(0.0, |e| e.area)
-    }
-
-    /// Centre and radius (world units) of `shape` if it is one sphere (for
-    /// solid-angle sampling of sphere lights); `None` otherwise.
-    pub fn shape_sphere(&self, shape: u32) -> Option<(Vec3, f32)> {
-        let e = self.shape(shape)?;
-        match e.parts.as_slice() {
-            [Part::Sphere(i)] => {
-                let s = &self.d.spheres[*i as usize];
-                Some((s.center, s.radius))
-            }
-            _ => None,
-        }
-    }
-
-    /// The point `center + radius·n` of `shape` if it is one sphere (`n` a
-    /// unit vector, world space), with its uv and object-space position;
-    /// `pdf_area` is `1/area`. `None` if the shape is not one sphere.
-    pub fn sphere_point(&self, shape: u32, n: Vec3) -> Option<ShapeSample> {
-        let e = self.shape(shape)?;
-        match e.parts.as_slice() {
-            [Part::Sphere(i)] => {
-                let s = &self.d.spheres[*i as usize];
-                Some(s.point(n, 1.0 / e.area, &self.d.inv_xforms))
-            }
-            _ => None,
-        }
     }
 
     /// A point uniformly distributed by area on `shape`; `u` in [0,1)².
@@ -811,6 +816,111 @@ impl Primitives {
             Part::Sphere(i) => self.d.spheres[i as usize].sample(u, pdf_area, &self.d.inv_xforms),
             Part::Quad(i) => self.d.quads[i as usize].sample(u, pdf_area, &self.d.inv_xforms),
             Part::Mesh(mi) => self.d.sample_mesh(mi, u, pdf_area),
+        }
+    }
+
+    /// The emitting pieces of `shape` for many-light sampling: each sphere
+    /// and quad, and each triangle of its meshes (degenerate ones
+    /// included, with area 0).
+    pub fn emitter_parts(&self, shape: u32) -> Vec<EmitterPart> {
+        let Some(e) = self.shape(shape) else {
+            return Vec::new();
+        };
+        let d = &self.d;
+        let mut out = Vec::new();
+        for part in &e.parts {
+            match *part {
+                Part::Sphere(i) => {
+                    let s = &d.spheres[i as usize];
+                    out.push(EmitterPart {
+                        prim: PrimId(PrimRef::new(PrimKind::Sphere, i as usize).0),
+                        area: 4.0 * std::f32::consts::PI * s.radius * s.radius,
+                        bounds: s.bounds(),
+                        normal: None,
+                    });
+                }
+                Part::Quad(i) => {
+                    let q = &d.quads[i as usize];
+                    out.push(EmitterPart {
+                        prim: PrimId(PrimRef::new(PrimKind::Quad, i as usize).0),
+                        area: q.n.length(),
+                        bounds: q.bounds(),
+                        normal: q.n.try_normalize(),
+                    });
+                }
+                Part::Mesh(mi) => d.mesh_emitter_parts(mi, &mut out),
+            }
+        }
+        out
+    }
+
+    /// A point uniform by area on primitive `prim` (`u` in [0,1)²), with
+    /// `pdf_area = 1/area(prim)`, uv and object-space position as a hit
+    /// there would have; `pdf_area = 0` for a zero-area primitive.
+    pub fn sample_prim(&self, prim: PrimId, u: Vec2) -> ShapeSample {
+        let r = PrimRef(prim.0);
+        let i = r.index();
+        let d = &self.d;
+        let area = self.prim_area(prim);
+        if area.is_nan() || area <= 0.0 {
+            return ShapeSample {
+                p: Vec3::ZERO,
+                n: Vec3::Z,
+                pdf_area: 0.0,
+                uv: Vec2::ZERO,
+                uv1: Vec2::ZERO,
+                p_object: Vec3::ZERO,
+            };
+        }
+        match r.kind() {
+            PrimKind::Triangle => d.sample_triangle(i, u, 1.0 / area),
+            PrimKind::Sphere => d.spheres[i as usize].sample(u, 1.0 / area, &d.inv_xforms),
+            PrimKind::Quad => d.quads[i as usize].sample(u, 1.0 / area, &d.inv_xforms),
+        }
+    }
+
+    /// Surface area of primitive `prim`, world units².
+    pub fn prim_area(&self, prim: PrimId) -> f32 {
+        let r = PrimRef(prim.0);
+        let i = r.index() as usize;
+        let d = &self.d;
+        match r.kind() {
+            PrimKind::Triangle => {
+                let (p0, p1, p2) = d.tri_vertices(i);
+                0.5 * (p1 - p0).cross(p2 - p0).length()
+            }
+            PrimKind::Sphere => {
+                let s = &d.spheres[i];
+                4.0 * std::f32::consts::PI * s.radius * s.radius
+            }
+            PrimKind::Quad => d.quads[i].n.length(),
+        }
+    }
+
+    /// Centre and radius (world units) of primitive `prim` if it is a
+    /// sphere (for sampling it by solid angle).
+    pub fn prim_sphere(&self, prim: PrimId) -> Option<(Vec3, f32)> {
+        let r = PrimRef(prim.0);
+        match r.kind() {
+            PrimKind::Sphere => {
+                let s = &self.d.spheres[r.index() as usize];
+                Some((s.center, s.radius))
+            }
+            PrimKind::Triangle | PrimKind::Quad => None,
+        }
+    }
+
+    /// The point `center + radius·n` of sphere primitive `prim` (`n` a unit
+    /// vector), with `pdf_area = 1/area`; `None` for other kinds.
+    pub fn prim_sphere_point(&self, prim: PrimId, n: Vec3) -> Option<ShapeSample> {
+        let r = PrimRef(prim.0);
+        match r.kind() {
+            PrimKind::Sphere => {
+                let s = &self.d.spheres[r.index() as usize];
+                let area = 4.0 * std::f32::consts::PI * s.radius * s.radius;
+                Some(s.point(n, 1.0 / area, &self.d.inv_xforms))
+            }
+            PrimKind::Triangle | PrimKind::Quad => None,
         }
     }
 

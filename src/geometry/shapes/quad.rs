@@ -85,6 +85,7 @@ impl Quad {
             dpdv: self.v,
             p_object: inv_xforms[self.xform as usize].transform_point3(p),
             shape: self.shape,
+            prim: super::PrimId::default(),
         }
     }
 

@@ -99,6 +99,7 @@ impl Sphere {
             dpdv: Vec3::new(cos_t * cos_p, cos_t * sin_p, -sin_t) * (PI * r),
             p_object: inv_xforms[self.xform as usize].transform_point3(p),
             shape: self.shape,
+            prim: super::PrimId::default(),
         }
     }
 

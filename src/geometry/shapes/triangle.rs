@@ -367,6 +367,7 @@ impl PrimData {
             dpdv,
             p_object: self.inv_xforms[m.xform as usize].transform_point3(p),
             shape: m.shape,
+            prim: super::PrimId::default(),
         }
     }
 
@@ -378,7 +379,39 @@ impl PrimData {
     pub(super) fn sample_mesh(&self, mi: u32, u: Vec2, pdf_area: f32) -> ShapeSample {
         let m = &self.meshes[mi as usize];
         let (ti, _, ux) = m.select.sample_discrete(u.x);
-        let t = m.first_tri as usize + ti;
+        self.sample_in_triangle(m, m.first_tri as usize + ti, Vec2::new(ux, u.y), pdf_area)
+    }
+
+    /// A point uniform by area on global triangle `i` (`u` in [0,1)²),
+    /// reporting `pdf_area`.
+    pub(super) fn sample_triangle(&self, i: u32, u: Vec2, pdf_area: f32) -> ShapeSample {
+        self.sample_in_triangle(self.mesh_of(i), i as usize, u, pdf_area)
+    }
+
+    /// Each triangle of mesh part `mi` as an emitter part.
+    pub(super) fn mesh_emitter_parts(&self, mi: u32, out: &mut Vec<super::EmitterPart>) {
+        let m = &self.meshes[mi as usize];
+        let end = self
+            .meshes
+            .get(mi as usize + 1)
+            .map_or(self.tris.len(), |n| n.first_tri as usize);
+        for t in m.first_tri as usize..end {
+            let (p0, p1, p2) = self.tri_vertices(t);
+            let mut bounds = Aabb::EMPTY;
+            for p in [p0, p1, p2] {
+                bounds.grow(p);
+            }
+            out.push(super::EmitterPart {
+                prim: super::PrimId(super::PrimRef::new(super::PrimKind::Triangle, t).0),
+                area: 0.5 * (p1 - p0).cross(p2 - p0).length(),
+                bounds,
+                normal: Some(m.ng(p0, p1, p2)).filter(|n| *n != Vec3::ZERO),
+            });
+        }
+    }
+
+    fn sample_in_triangle(&self, m: &MeshPart, t: usize, u: Vec2, pdf_area: f32) -> ShapeSample {
+        let ux = u.x;
         let (p0, p1, p2) = self.tri_vertices(t);
         let (b0, b1) = square_to_triangle(Vec2::new(ux, u.y));
         let b2 = (1.0 - b0 - b1).max(0.0);

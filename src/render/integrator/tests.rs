@@ -447,7 +447,8 @@ material = "wall"
 }
 
 /// Irradiance at `x` (normal +y) from the scene's one light, two ways:
-/// next-event estimation (`sample_light`, stratified over the light)
+/// next-event estimation (`sample_light`, stratified over the light, its
+/// light-tree choice by a rank-1 sequence)
 /// and cosine-weighted rays from `x` that evaluate the emission where
 /// they hit (the path tracer's hit side). Grey light: channel r.
 fn irradiance_both_ways(text: &str) -> (f32, f32) {
@@ -460,7 +461,10 @@ fn irradiance_both_ways(text: &str) -> (f32, f32) {
     for j in 0..n {
         for i in 0..n {
             let u = glam::Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
-            if let Some(ls) = sample_light(&scene, x, ng, 0.5, u) {
+            // The light tree picks one of a mesh's triangles with
+            // `u_select`: a rank-1 sequence decorrelated from `u`.
+            let u_select = ((j * n + i) as f64 * 0.618_033_988_749_895).fract() as f32;
+            if let Some(ls) = sample_light(&scene, x, ng, u_select, u) {
                 nee += (ls.li.x * ng.dot(ls.wi).max(0.0) / ls.pdf) as f64;
             }
         }
@@ -549,5 +553,106 @@ fn textured_emitters_are_light_sampled_where_they_are_hit() {
         eprintln!("{name}: NEE {nee:.4}, hits {hit:.4}, rel. diff {rel:.4}");
         assert!(hit > 0.1, "{name}: the emitter is seen ({hit})");
         assert!(rel < 0.02, "{name}: NEE {nee} against hits {hit}");
+    }
+}
+
+/// The light tree's next-event estimation is unbiased over many lights:
+/// at three receivers (normals up, tilted, and on a transmitting-like
+/// side view), the irradiance from 120 small emissive triangles facing
+/// every way, two emissive spheres and a quad, estimated by NEE alone
+/// (stratified light choice and point), matches cosine-weighted rays
+/// that evaluate the emission they hit (2048² of them), within 1.5 %
+/// (the differences are 0.01 % and 0.06 %, and 0.5 % on the dimmest
+/// receiver, which few rays see lit). A tree whose
+/// importance bound cut off lights that do reach the point, or whose
+/// probabilities disagreed with its sampling, would miss it.
+#[test]
+fn light_tree_nee_matches_hits_over_many_lights() {
+    let mut text = String::from(
+        "[materials.e]\ntype = \"emissive\"\nradiance = 3\n\
+         [materials.f]\ntype = \"emissive\"\nradiance = [20, 20, 20]\n\
+         [[shapes]]\ntype = \"sphere\"\ncenter = [1.5, 2, 0.5]\nradius = 0.3\nmaterial = \"f\"\n\
+         [[shapes]]\ntype = \"sphere\"\ncenter = [-2, 1.2, -1]\nradius = 0.5\nmaterial = \"e\"\n\
+         [[shapes]]\ntype = \"quad\"\ncorner = [-1, 3, -1]\nedge_u = [0, 0, 2]\nedge_v = [2, 0, 0]\nmaterial = \"e\"\n",
+    );
+    // A mesh of small triangles on a shell around the receivers, each
+    // turned its own way (some face away and emit nothing toward them).
+    let mut positions = Vec::new();
+    let mut indices = Vec::new();
+    let mut seed = 12345u32;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        (seed >> 8) as f32 / (1u32 << 24) as f32
+    };
+    for k in 0..120 {
+        let (th, ph) = (
+            std::f32::consts::PI * 0.45 * rnd(),
+            2.0 * std::f32::consts::PI * rnd(),
+        );
+        let c = Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin()) * (2.0 + 2.0 * rnd());
+        let a = Vec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 0.6;
+        let b = Vec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 0.6;
+        for p in [c, c + a, c + b] {
+            positions.push(format!("[{}, {}, {}]", p.x, p.y, p.z));
+        }
+        indices.push(format!("[{}, {}, {}]", 3 * k, 3 * k + 1, 3 * k + 2));
+    }
+    text += &format!(
+        "[[shapes]]\ntype = \"mesh\"\npositions = [{}]\nindices = [{}]\nmaterial = \"e\"\n",
+        positions.join(", "),
+        indices.join(", ")
+    );
+    let scene = load_scene_text(&text)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .scene;
+    assert!(scene.light_sampler.tree_units() > 100);
+    for (x, ng) in [
+        (Vec3::ZERO, Vec3::Y),
+        (Vec3::new(0.3, 0.2, -0.4), Vec3::new(0.6, 0.8, 0.0)),
+        (Vec3::new(-0.5, 0.5, 0.5), Vec3::new(0.0, 0.0, 1.0)),
+    ] {
+        let n = 512;
+        let mut nee = 0.0f64;
+        for j in 0..n {
+            for i in 0..n {
+                let u = glam::Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+                let u_select = ((j * n + i) as f64 * 0.618_033_988_749_895).fract() as f32;
+                if let Some(ls) = sample_light(&scene, x, ng, u_select, u) {
+                    // The shadow ray: other emitters may occlude.
+                    if !scene.primitives.occluded(&ls.shadow, ls.shadow_t) {
+                        nee += (ls.li.x * ng.dot(ls.wi).max(0.0) / ls.pdf) as f64;
+                    }
+                }
+            }
+        }
+        let frame = crate::geometry::Frame::from_normal(ng);
+        let mut hits = 0.0f64;
+        let m = 2048;
+        for j in 0..m {
+            for i in 0..m {
+                let u = glam::Vec2::new((i as f32 + 0.5) / m as f32, (j as f32 + 0.5) / m as f32);
+                let d = frame.to_world(crate::sampling::warp::square_to_cosine_hemisphere(u));
+                let Some(h) = scene.primitives.intersect(&Ray { o: x, d }, f32::INFINITY) else {
+                    continue;
+                };
+                if h.ng.dot(d) < 0.0 {
+                    let m = &scene.materials[scene.shapes[h.shape as usize].material as usize];
+                    let tc = TexCoord {
+                        uv: h.uv,
+                        uv1: h.uv1,
+                        p_world: h.p,
+                        p_object: h.p_object,
+                    };
+                    let le = m.emission(|t| scene.texture(t, &tc));
+                    hits += le.map_or(0.0, |le| le.x as f64);
+                }
+            }
+        }
+        let nee = nee / (n * n) as f64;
+        let hits = std::f64::consts::PI * hits / (m * m) as f64;
+        let rel = (nee - hits).abs() / hits;
+        eprintln!("receiver {x} n {ng}: NEE {nee:.4}, hits {hits:.4}, rel. diff {rel:.4}");
+        assert!(hits > 0.05, "the lights are seen ({hits})");
+        assert!(rel < 0.015, "NEE {nee} against hits {hits}");
     }
 }
