@@ -280,6 +280,10 @@ impl NodeBounds {
     }
 }
 
+/// Marks a unit without a trail (not in the tree): bit 63 is never set
+/// in a trail, the tree having at most [`MAX_DEPTH`] levels.
+const NO_TRAIL: u64 = u64::MAX;
+
 /// Most levels a tree may have: the bit trails are 64 bits.
 const MAX_DEPTH: u32 = 63;
 
@@ -288,8 +292,8 @@ const MAX_DEPTH: u32 = 63;
 pub struct LightTree {
     nodes: Vec<Node>,
     /// Per unit: its root-to-leaf path (bit `k` set: second child at
-    /// level `k`), or `None` for a unit not in the tree (no power).
-    trails: Vec<Option<u64>>,
+    /// level `k`), or [`NO_TRAIL`] for a unit not in the tree (no power).
+    trails: Vec<u64>,
     /// The units in depth-first leaf order, and for each unit its
     /// position there.
     order: Vec<u32>,
@@ -321,7 +325,7 @@ impl LightTree {
         let codes = morton_order(&mut items);
         let mut tree = LightTree {
             nodes: Vec::with_capacity(2 * items.len()),
-            trails: vec![None; units.len()],
+            trails: vec![NO_TRAIL; units.len()],
             order: Vec::with_capacity(items.len()),
             position: vec![u32::MAX; units.len()],
             cum: vec![0.0],
@@ -331,13 +335,14 @@ impl LightTree {
             let n = items.len();
             tree.build_node(&mut items, &codes, 0, n, 0, 0);
         }
+        tree.nodes.shrink_to_fit();
         tree.build_seconds = start.elapsed().as_secs_f64();
         tree
     }
 
     /// Number of units in the tree.
     pub fn len(&self) -> usize {
-        self.trails.iter().filter(|t| t.is_some()).count()
+        self.trails.iter().filter(|&&t| t != NO_TRAIL).count()
     }
 
     /// True when no unit has power.
@@ -348,7 +353,7 @@ impl LightTree {
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
         self.nodes.capacity() * size_of::<Node>()
-            + self.trails.capacity() * size_of::<Option<u64>>()
+            + self.trails.capacity() * size_of::<u64>()
             + (self.order.capacity() + self.position.capacity()) * size_of::<u32>()
             + self.cum.capacity() * size_of::<f64>()
     }
@@ -381,7 +386,7 @@ impl LightTree {
                 if unit != items[start].0 {
                     lb = LightBounds::union(&lb, u);
                 }
-                self.trails[unit as usize] = Some(trail);
+                self.trails[unit as usize] = trail;
                 self.position[unit as usize] = self.order.len() as u32;
                 self.order.push(unit);
                 let c = self.cum[self.cum.len() - 1] + f64::from(u.phi);
@@ -466,7 +471,12 @@ impl LightTree {
     /// The probability that [`LightTree::sample`] picks `unit` at `(p,
     /// n)`; 0 for a unit not in the tree or that cannot reach `p`.
     pub fn pmf(&self, p: Vec3, n: Vec3, unit: u32) -> f32 {
-        let Some(Some(mut trail)) = self.trails.get(unit as usize).copied() else {
+        let Some(mut trail) = self
+            .trails
+            .get(unit as usize)
+            .copied()
+            .filter(|&t| t != NO_TRAIL)
+        else {
             return 0.0;
         };
         let mut i = 0usize;
