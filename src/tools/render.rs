@@ -45,7 +45,7 @@ use crate::render::output::{
     check_output_path_creatable, create_output_folder, needs_sidecar, output_files, partial_path,
     render_metadata, sidecar_path,
 };
-use crate::render::resume::{ResumeHeader, read_resume, resume_path, write_resume};
+use crate::render::resume::{ResumeHeader, resume_path, write_resume};
 use crate::render::{self, Advance, Progressive, RenderState, RenderStats, Rendered, Settings};
 use crate::sampling::sampler::SamplerKind;
 use crate::scene::Scene;
@@ -54,6 +54,9 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU32, Ordering};
 use std::time::Instant;
+
+mod resume;
+use resume::{fnv1a, header_text, load_resume, resume_header};
 
 /// Exit code of a render stopped by Ctrl-C (128 + SIGINT), whether it
 /// wrote the image so far (first Ctrl-C) or not (second).
@@ -814,110 +817,6 @@ pub fn default_output_path(scene: Option<&Path>) -> PathBuf {
     }
 }
 
-/// What a resumed render must match: the scene file's FNV-1a hash (its
-/// text; assets it loads are not hashed), the image size, seed, sampler,
-/// depth, filter, lens light sampling, AOVs, adaptive sampling, the
-/// planned total of a sampler that needs it ([`resumes_to_any_total`]),
-/// and the camera as built (its metadata: lens, focus, aperture, …).
-fn resume_header(scene_text: &[u8], scene: &Scene, s: &Settings) -> ResumeHeader {
-    let h = fnv1a(scene_text);
-    let aovs: Vec<&str> = s.aovs.iter().map(|a| a.name()).collect();
-    let mut keys = vec![
-        ("scene_hash".to_string(), format!("{h:016x}")),
-        ("width".into(), s.width.to_string()),
-        ("height".into(), s.height.to_string()),
-        ("seed".into(), s.seed.to_string()),
-        ("sampler".into(), s.sampler.name().into()),
-        ("max_depth".into(), s.max_depth.to_string()),
-        ("filter".into(), format!("{:?}", s.filter)),
-        (
-            "lens_light_sampling".into(),
-            s.lens_light_sampling.name().into(),
-        ),
-        ("aovs".into(), aovs.join(",")),
-        ("adaptive".into(), format!("{:?}", s.adaptive)),
-        (
-            WINDOW_KEY.into(),
-            s.crop.map_or_else(|| "full".into(), |w| w.to_string()),
-        ),
-    ];
-    if !resumes_to_any_total(s.sampler) && s.adaptive.is_none() {
-        keys.push(("planned_spp".into(), s.spp.to_string()));
-    }
-    for (k, v) in scene.camera.metadata() {
-        keys.push((format!("camera.{k}"), v.replace('\n', " ")));
-    }
-    ResumeHeader { keys }
-}
-
-/// The 64-bit FNV-1a hash of `bytes`.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
-/// The header's keys and values, one `key=value` line each.
-fn header_text(h: &ResumeHeader) -> String {
-    h.keys.iter().map(|(k, v)| format!("{k}={v}\n")).collect()
-}
-
-/// Reads the resume file of `output` and checks it against `header` and
-/// the requested sample count; gives the state and the samples per pixel
-/// it reached.
-fn load_resume(
-    output: &Path,
-    header: &ResumeHeader,
-    settings: &Settings,
-) -> Result<(RenderState, u32), Error> {
-    let path = resume_path(output);
-    if !path.exists() {
-        return Err(Error::Resume(format!(
-            "--resume: no resume file '{}' (an interrupted render of '{}' leaves one)",
-            path.display(),
-            output.display()
-        )));
-    }
-    let max = u64::from(settings.width) * u64::from(settings.height);
-    let (mut saved, state) =
-        read_resume(&path, max).map_err(|e| Error::Resume(format!("--resume: {e}")))?;
-    let reached = saved.get(SPP_REACHED).and_then(|v| v.parse::<u32>().ok());
-    saved.keys.retain(|(k, _)| k != SPP_REACHED);
-    let diff = saved.differences(header);
-    if !diff.is_empty() {
-        let planned = diff.iter().any(|d| d.starts_with("planned_spp"));
-        let why = if planned {
-            format!(
-                "; the {} sampler lays out its pattern for the planned total, so it resumes only to the same --spp",
-                settings.sampler.name()
-            )
-        } else {
-            String::new()
-        };
-        return Err(Error::Resume(format!(
-            "--resume: '{}' was saved by a different render: {}{why}",
-            path.display(),
-            diff.join(", ")
-        )));
-    }
-    let reached = reached.ok_or_else(|| {
-        Error::Resume(format!(
-            "--resume: '{}' has no {SPP_REACHED}",
-            path.display()
-        ))
-    })?;
-    if settings.adaptive.is_none() && settings.spp < reached {
-        return Err(Error::Resume(format!(
-            "--resume: the saved render already has {reached} spp, more than the {} asked for",
-            settings.spp
-        )));
-    }
-    Ok((state, reached))
-}
-
 /// How an interrupted render stopped.
 #[derive(Clone, Debug)]
 pub struct Interrupted {
@@ -996,135 +895,4 @@ impl fmt::Display for Summary {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn passes_double_then_step_by_an_eighth() {
-        let pass_schedule = |start, total| pass_schedule(start, total, 1);
-        assert_eq!(pass_schedule(0, 1), vec![1]);
-        assert_eq!(pass_schedule(0, 16), vec![1, 2, 4, 6, 8, 10, 12, 14, 16]);
-        let s = pass_schedule(0, 1024);
-        assert_eq!(&s[..8], &[1, 2, 4, 8, 16, 32, 64, 128]);
-        assert_eq!(&s[8..], &[256, 384, 512, 640, 768, 896, 1024]);
-        // Resumed from 100: the boundaries after it, same as from 0.
-        assert_eq!(pass_schedule(100, 1024)[0], 128);
-        assert!(pass_schedule(1024, 1024).is_empty());
-        for total in 1..300 {
-            let s = pass_schedule(0, total);
-            assert_eq!(*s.last().unwrap(), total);
-            let cap = total.div_ceil(8).max(1);
-            let mut prev = 0;
-            for &b in &s {
-                assert!(b > prev && b - prev <= cap.max(prev.min(cap)).max(1));
-                prev = b;
-            }
-        }
-    }
-
-    #[test]
-    fn passes_hold_at_least_the_minimum_step() {
-        // A short render: one pass after the first.
-        assert_eq!(pass_schedule(1, 16, 22), vec![16]);
-        // The demo at 64 spp, 85 ms a sample: steps of 11.
-        let step = min_pass_step(1, 0.085);
-        assert_eq!(step, 11);
-        assert_eq!(pass_schedule(1, 64, step), vec![12, 23, 34, 45, 56, 64]);
-        // Slow samples: the eighth-of-the-total schedule is kept.
-        assert_eq!(min_pass_step(1, 5.0), 1);
-        assert_eq!(pass_schedule(1, 16, 1), vec![2, 4, 6, 8, 10, 12, 14, 16]);
-        // Degenerate timings fall back to single samples.
-        assert_eq!(min_pass_step(1, 0.0), 1);
-        assert_eq!(min_pass_step(4, f64::NAN), 1);
-        assert_eq!(min_pass_step(1, 1e-12), u32::MAX);
-        // Every schedule still ends at the total with growing counts.
-        for step in [1, 3, 50, u32::MAX] {
-            for total in 1..200 {
-                let s = pass_schedule(0, total, step);
-                assert_eq!(*s.last().unwrap(), total);
-                assert!(s.windows(2).all(|w| w[0] < w[1]));
-            }
-        }
-    }
-
-    #[test]
-    fn progress_counts_samples_per_pixel_and_passes() {
-        let d = std::env::temp_dir().join(format!("dofray-progress-{}", std::process::id()));
-        let o = Overrides {
-            width: Some(16),
-            height: Some(8),
-            spp: Some(40),
-            threads: Some(1),
-            ..Overrides::default()
-        };
-        let out = d.join("sub/p.png");
-        let mut job = RenderJob::prepare(None, Some(out), o, None, false).unwrap();
-        assert!(d.join("sub").is_dir(), "the output's folder is created");
-        let seen = std::sync::Mutex::new(Vec::new());
-        let record = |p: &RenderProgress| seen.lock().unwrap().push(*p);
-        job.render(Some(&record), None).unwrap();
-        let seen = seen.into_inner().unwrap();
-        // One thread: reports in order, the samples never going back.
-        assert!(seen.windows(2).all(|w| w[0].spp_done <= w[1].spp_done));
-        assert!(seen.iter().all(|p| p.spp_total == 40 && !p.adaptive));
-        // The first pass (1 spp) before the others are planned.
-        assert!(seen.iter().any(|p| p.pass == 1 && p.passes.is_none()));
-        assert!(
-            seen.iter()
-                .filter(|p| p.pass == 1)
-                .all(|p| p.spp_done <= 1.0)
-        );
-        let last = seen.last().unwrap();
-        assert_eq!(
-            (last.spp_done, last.fraction, last.eta_s),
-            (40.0, 1.0, Some(0.0))
-        );
-        assert_eq!(Some(last.pass), last.passes);
-        std::fs::remove_dir_all(&d).unwrap();
-    }
-
-    #[test]
-    fn progress_reads_in_samples_and_time() {
-        let p = RenderProgress {
-            spp_done: 12.7,
-            spp_total: 4096,
-            pass: 3,
-            passes: Some(14),
-            adaptive: false,
-            fraction: 0.003,
-            eta_s: Some(7.0 * 3600.0 + 190.0),
-            elapsed_s: 80.0,
-        };
-        assert_eq!(p.to_string(), "12/4096 spp, pass 3/14, ETA 7 h 03 min");
-        let first = RenderProgress {
-            spp_done: 0.25,
-            passes: None,
-            pass: 1,
-            eta_s: None,
-            ..p
-        };
-        assert_eq!(first.to_string(), "0.2/4096 spp, pass 1, ETA -");
-        let rounds = RenderProgress {
-            spp_done: 64.0,
-            spp_total: 256,
-            adaptive: true,
-            eta_s: Some(42.4),
-            ..p
-        };
-        assert_eq!(rounds.to_string(), "up to 64/256 spp, round 3/14, ETA 42 s");
-        assert_eq!(format_duration(725.0), "12 min 05 s");
-        assert_eq!(format_duration(2.0 * 86400.0 + 5.0 * 3600.0), "2 d 05 h");
-        assert_eq!(format_duration(-1.0), "0 s");
-        assert_eq!(adaptive_targets(16, 256), vec![16, 32, 64, 128, 256]);
-        assert_eq!(adaptive_targets(16, 40), vec![16, 32, 40]);
-    }
-
-    #[test]
-    fn default_output_beside_the_scene() {
-        assert_eq!(
-            default_output_path(Some(Path::new("scenes/cup.toml"))),
-            PathBuf::from("scenes/cup.png")
-        );
-        assert_eq!(default_output_path(None), PathBuf::from("dofray-demo.png"));
-    }
-}
+mod tests;
