@@ -108,7 +108,8 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Assembles a scene and computes the light-selection distribution.
+    /// Assembles a scene and builds next-event estimation's light sampler
+    /// and lens light sampling's lights.
     /// Area lights are created here for every shape with an emissive
     /// material; `lights` holds the others.
     pub fn new(
@@ -395,7 +396,10 @@ impl Scene {
 }
 
 /// Light-selection weights from each light's estimated irradiance `Eᵢ` at
-/// the points the camera sees: `wᵢ = 0.9·Eᵢ/ΣE + 0.1/N`.
+/// the points the camera sees: `wᵢ = 0.9·Eᵢ/ΣE + 0.1/N`. Next-event
+/// estimation uses them to split its choice between the infinite lights
+/// and the light tree, and among the infinite lights
+/// ([`lights::LightSampler`]); the tree picks the finite ones per point.
 ///
 /// Selection by total power over-samples a dim environment in a large
 /// scene (its power grows with the scene's bounding sphere) and starves a
