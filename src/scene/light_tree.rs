@@ -359,11 +359,12 @@ impl LightTree {
     }
 
     /// Builds the subtree over `items[start..end]` at `depth` with
-    /// root-to-here path `trail`; returns its bounds. Over more than
-    /// [`SAH_MAX`] items it splits at the first Morton bit (`codes`, the
-    /// items' sorted codes) in which they differ, as a linear BVH does
-    /// (a cheap build for the many triangles of an emissive mesh, whose
-    /// neighbours share their orientation too); at most that many, where
+    /// root-to-here path `trail`; returns its bounds. In a tree of more
+    /// than [`SAH_MAX`] units (`codes`, the items' sorted Morton codes,
+    /// not empty) it splits at the first Morton bit in which they differ,
+    /// as a linear BVH does (a cheap build for the many triangles of an
+    /// emissive mesh, whose neighbours share their orientation too), down
+    /// to leaves of at most [`LEAF_MAX`] units; in a smaller tree, where
     /// pbrt-v4's cost `φ · M_Ω · K_r · area(box)` summed over the two
     /// halves is least, among 12 buckets per axis of the centroids' box
     /// (`M_Ω` the solid-angle measure of the normal and emission cones,
