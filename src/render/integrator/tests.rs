@@ -446,37 +446,37 @@ material = "wall"
     assert!(4.0 * v_on < v_off, "variance {v_on} vs {v_off}");
 }
 
-/// Irradiance at `x` (normal +y) from the scene's one light, two ways:
-/// next-event estimation (`sample_light`, stratified over the light, its
-/// light-tree choice by a rank-1 sequence)
-/// and cosine-weighted rays from `x` that evaluate the emission where
-/// they hit (the path tracer's hit side). Grey light: channel r.
-fn irradiance_both_ways(text: &str) -> (f32, f32) {
-    let scene = load_scene_text(text)
-        .unwrap_or_else(|e| panic!("{e}"))
-        .scene;
-    let (x, ng) = (Vec3::ZERO, Vec3::Y);
-    let n = 384;
+/// Irradiance at `x` (normal `ng`) by next-event estimation alone:
+/// `sample_light` over an `n × n` grid of light points, the light tree's
+/// choice by a rank-1 sequence decorrelated from them, each sample's
+/// shadow ray traced. Grey light: channel r.
+fn nee_irradiance(scene: &crate::scene::Scene, x: Vec3, ng: Vec3, n: usize) -> f64 {
     let mut nee = 0.0f64;
     for j in 0..n {
         for i in 0..n {
             let u = glam::Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
-            // The light tree picks one of a mesh's triangles with
-            // `u_select`: a rank-1 sequence decorrelated from `u`.
             let u_select = ((j * n + i) as f64 * 0.618_033_988_749_895).fract() as f32;
-            if let Some(ls) = sample_light(&scene, x, ng, u_select, u) {
+            if let Some(ls) = sample_light(scene, x, ng, u_select, u)
+                && !scene.primitives.occluded(&ls.shadow, ls.shadow_t)
+            {
                 nee += (ls.li.x * ng.dot(ls.wi).max(0.0) / ls.pdf) as f64;
             }
         }
     }
+    nee / (n * n) as f64
+}
+
+/// Irradiance at `x` (normal `ng`) the path tracer's hit side sees:
+/// `m × m` cosine-weighted rays that evaluate the emission of the front
+/// face they hit, texture included. Grey light: channel r.
+fn hit_irradiance(scene: &crate::scene::Scene, x: Vec3, ng: Vec3, m: usize) -> f64 {
     let frame = crate::geometry::Frame::from_normal(ng);
     let mut hits = 0.0f64;
-    for j in 0..n {
-        for i in 0..n {
-            let u = glam::Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+    for j in 0..m {
+        for i in 0..m {
+            let u = glam::Vec2::new((i as f32 + 0.5) / m as f32, (j as f32 + 0.5) / m as f32);
             let d = frame.to_world(crate::sampling::warp::square_to_cosine_hemisphere(u));
-            let ray = Ray { o: x, d };
-            let Some(h) = scene.primitives.intersect(&ray, f32::INFINITY) else {
+            let Some(h) = scene.primitives.intersect(&Ray { o: x, d }, f32::INFINITY) else {
                 continue;
             };
             if h.ng.dot(d) >= 0.0 {
@@ -488,16 +488,25 @@ fn irradiance_both_ways(text: &str) -> (f32, f32) {
                 p_world: h.p,
                 p_object: h.p_object,
             };
-            let m = &scene.materials[scene.shapes[h.shape as usize].material as usize];
-            if let Some(le) = m.emission(|t| scene.texture(t, &tc)) {
+            let mat = &scene.materials[scene.shapes[h.shape as usize].material as usize];
+            if let Some(le) = mat.emission(|t| scene.texture(t, &tc)) {
                 hits += le.x as f64;
             }
         }
     }
-    let count = (n * n) as f64;
+    std::f64::consts::PI * hits / (m * m) as f64
+}
+
+/// Irradiance at the origin (normal +y) from the scene's light, both
+/// ways: [`nee_irradiance`] and [`hit_irradiance`], 384² samples each.
+fn irradiance_both_ways(text: &str) -> (f32, f32) {
+    let scene = load_scene_text(text)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .scene;
+    let (x, ng) = (Vec3::ZERO, Vec3::Y);
     (
-        (nee / count) as f32,
-        (std::f64::consts::PI * hits / count) as f32,
+        nee_irradiance(&scene, x, ng, 384) as f32,
+        hit_irradiance(&scene, x, ng, 384) as f32,
     )
 }
 
@@ -611,45 +620,8 @@ fn light_tree_nee_matches_hits_over_many_lights() {
         (Vec3::new(0.3, 0.2, -0.4), Vec3::new(0.6, 0.8, 0.0)),
         (Vec3::new(-0.5, 0.5, 0.5), Vec3::new(0.0, 0.0, 1.0)),
     ] {
-        let n = 512;
-        let mut nee = 0.0f64;
-        for j in 0..n {
-            for i in 0..n {
-                let u = glam::Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
-                let u_select = ((j * n + i) as f64 * 0.618_033_988_749_895).fract() as f32;
-                if let Some(ls) = sample_light(&scene, x, ng, u_select, u) {
-                    // The shadow ray: other emitters may occlude.
-                    if !scene.primitives.occluded(&ls.shadow, ls.shadow_t) {
-                        nee += (ls.li.x * ng.dot(ls.wi).max(0.0) / ls.pdf) as f64;
-                    }
-                }
-            }
-        }
-        let frame = crate::geometry::Frame::from_normal(ng);
-        let mut hits = 0.0f64;
-        let m = 2048;
-        for j in 0..m {
-            for i in 0..m {
-                let u = glam::Vec2::new((i as f32 + 0.5) / m as f32, (j as f32 + 0.5) / m as f32);
-                let d = frame.to_world(crate::sampling::warp::square_to_cosine_hemisphere(u));
-                let Some(h) = scene.primitives.intersect(&Ray { o: x, d }, f32::INFINITY) else {
-                    continue;
-                };
-                if h.ng.dot(d) < 0.0 {
-                    let m = &scene.materials[scene.shapes[h.shape as usize].material as usize];
-                    let tc = TexCoord {
-                        uv: h.uv,
-                        uv1: h.uv1,
-                        p_world: h.p,
-                        p_object: h.p_object,
-                    };
-                    let le = m.emission(|t| scene.texture(t, &tc));
-                    hits += le.map_or(0.0, |le| le.x as f64);
-                }
-            }
-        }
-        let nee = nee / (n * n) as f64;
-        let hits = std::f64::consts::PI * hits / (m * m) as f64;
+        let nee = nee_irradiance(&scene, x, ng, 512);
+        let hits = hit_irradiance(&scene, x, ng, 2048);
         let rel = (nee - hits).abs() / hits;
         eprintln!("receiver {x} n {ng}: NEE {nee:.4}, hits {hits:.4}, rel. diff {rel:.4}");
         assert!(hits > 0.05, "the lights are seen ({hits})");
