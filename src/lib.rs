@@ -81,6 +81,7 @@ pub mod denoise;
 pub mod geometry;
 pub mod import;
 pub mod io;
+pub mod params;
 pub mod render;
 pub mod sampling;
 pub mod scene;

@@ -1,15 +1,16 @@
 //! The layers of ARCHITECTURE.md ("Layers") hold: a top-level module of
 //! `src/` imports (names a `crate::` path of) only modules of a lower
-//! layer, in its non-test code. The upward edges that are still there
-//! (issue 26: the parameter layer) are listed in [`KNOWN_UPWARD`]; a new
-//! one fails this test, and so does a listed one that has gone (remove it
-//! from the list: the ratchet only tightens).
+//! layer, in its non-test code. Upward edges allowed for a while are
+//! listed in [`KNOWN_UPWARD`] (none since the parameter layer, issue 26);
+//! a new one fails this test, and so does a listed one that has gone
+//! (remove it from the list: the ratchet only tightens).
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 /// Each top-level module and its layer, bottom (0) to top.
 const LAYERS: &[(&str, u32)] = &[
+    ("params", 0),
     ("io", 0),
     ("denoise", 0),
     ("sampling", 0),
@@ -24,11 +25,7 @@ const LAYERS: &[(&str, u32)] = &[
 ];
 
 /// Upward edges still present, each `(from, to)`.
-const KNOWN_UPWARD: &[(&str, &str)] = &[
-    ("camera", "scene"),
-    ("geometry", "scene"),
-    ("scene", "render"),
-];
+const KNOWN_UPWARD: &[(&str, &str)] = &[];
 
 fn layer(m: &str) -> Option<u32> {
     LAYERS.iter().find(|(n, _)| *n == m).map(|(_, l)| *l)

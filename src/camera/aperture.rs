@@ -9,7 +9,9 @@
 //! Every map is area-uniform and keeps the stratification of its input:
 //! no rejection loops.
 
+use crate::camera::desc::ApertureDesc;
 use crate::io::image::RgbImage;
+use crate::params::{Ctx, KeyPath, Kind, R};
 use crate::sampling::distribution::Distribution2D;
 use crate::sampling::warp;
 use crate::shading::light::luminance;
@@ -321,6 +323,117 @@ impl ImageAperture {
     /// [`ImageAperture::sample`].
     pub fn pixel_to_lens(&self, x: f32, y: f32) -> Vec2 {
         Vec2::new(x - self.centroid.x, self.centroid.y - y) * self.scale
+    }
+}
+
+/// The apertures `aperture = "…"` names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum NamedAperture {
+    Circle,
+    Square,
+}
+
+impl Kind for NamedAperture {
+    const NAMES: &'static [&'static str] = &["circle", "square"];
+    fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "circle" => Some(NamedAperture::Circle),
+            "square" => Some(NamedAperture::Square),
+            _ => None,
+        }
+    }
+    fn name(self) -> &'static str {
+        match self {
+            NamedAperture::Circle => "circle",
+            NamedAperture::Square => "square",
+        }
+    }
+}
+
+/// A custom aperture image to load.
+pub(crate) struct ApertureImagePlan {
+    pub(crate) file: std::path::PathBuf,
+    pub(crate) key: KeyPath,
+    /// Keep exposure 1 instead of the image's [`ImageAperture::exposure`].
+    pub(crate) keep_exposure: bool,
+}
+
+/// A validated `[camera.lens] aperture`.
+pub(crate) enum ApertureSpec {
+    /// A shape, ready.
+    Shape(Aperture),
+    /// An image, loaded with the other assets.
+    Image(ApertureImagePlan),
+}
+
+impl ApertureSpec {
+    /// `[camera.lens] aperture`: `"circle"` (default), `"square"`, a
+    /// polygon `{ blades, rotation_deg, roundness }` or `{ image,
+    /// keep_exposure }` (loaded with the other assets).
+    pub(crate) fn from_desc(cx: &Ctx, path: &KeyPath, a: Option<&ApertureDesc>) -> R<ApertureSpec> {
+        Ok(ApertureSpec::Shape(match a {
+            None => Aperture::Circle,
+            Some(ApertureDesc::Named(n)) => match cx.kind(path, n)? {
+                NamedAperture::Circle => Aperture::Circle,
+                NamedAperture::Square => Aperture::Square,
+            },
+            Some(ApertureDesc::Polygon(p)) => {
+                let keys = cx.locator.keys(path);
+                if let Some(img) = &p.image {
+                    for k in ["blades", "rotation_deg", "roundness"] {
+                        if keys.iter().any(|x| x == k) {
+                            return Err(cx.err(&path.key(k), "cannot be combined with image"));
+                        }
+                    }
+                    let plan = ApertureImagePlan {
+                        file: cx.asset_path(img),
+                        key: path.key("image"),
+                        keep_exposure: p.keep_exposure.unwrap_or(false),
+                    };
+                    // The image is loaded with the other assets.
+                    return Ok(ApertureSpec::Image(plan));
+                }
+                if keys.iter().any(|x| x == "keep_exposure") {
+                    return Err(cx.err(
+                        &path.key("keep_exposure"),
+                        "only applies to an image aperture",
+                    ));
+                }
+                let blades = *cx.required(
+                    &path.key("blades"),
+                    &p.blades,
+                    "a polygonal aperture (or give image)",
+                )?;
+                if !(3..=16).contains(&blades) {
+                    return Err(cx.err(
+                        &path.key("blades"),
+                        format!("must be between 3 and 16 (got {blades})"),
+                    ));
+                }
+                let rot = cx
+                    .finite(&path.key("rotation_deg"), p.rotation_deg)?
+                    .to_radians();
+                let k = cx.finite(&path.key("roundness"), p.roundness.unwrap_or(0.0))?;
+                if !(0.0..=1.0).contains(&k) {
+                    return Err(cx.err(
+                        &path.key("roundness"),
+                        format!("must be between 0 and 1 (got {k})"),
+                    ));
+                }
+                if k == 0.0 {
+                    Aperture::Polygon {
+                        blades: blades as u32,
+                        rotation: rot,
+                    }
+                } else {
+                    Aperture::Rounded {
+                        blades: blades as u32,
+                        rotation: rot,
+                        roundness: k,
+                    }
+                }
+            }
+        }))
     }
 }
 

@@ -3,11 +3,12 @@
 
 use crate::camera::FilmSize;
 use crate::camera::aperture::Aperture;
+use crate::camera::desc::LensDesc;
+use crate::camera::focus::FocusPlan;
 use crate::camera::thin::{ThinLens, ThinOptions};
 use crate::camera::{CameraFrame, Film};
 use crate::geometry::Ray;
-use crate::scene::build::{Ctx, FocusPlan, MAX_IMAGE_SIDE, R, show};
-use crate::scene::file::{KeyPath, LensDesc};
+use crate::params::{Ctx, KeyPath, MAX_IMAGE_SIDE, R, show};
 use glam::{Vec2, Vec3};
 
 /// The image-plane model: each ray starts on a square grid of
@@ -259,7 +260,7 @@ impl ImagePlaneLens {
                 ),
             ));
         }
-        let scale = cx.aperture_pixel_side(film, s) / film.plane_per_pixel();
+        let scale = aperture_pixel_side(cx, film, s) / film.plane_per_pixel();
         Ok(ImagePlanePlan {
             lens: Self::scaled(d, f, m, l.jitter.unwrap_or(true), film, scale),
             focus,
@@ -303,6 +304,15 @@ impl ImagePlanePlan {
             None => self.lens,
         }
     }
+}
+
+/// Image-plane units (on the plane z = 1) of one pixel of the scene's
+/// own resolution, the unit of `aperture_pixels`: a preview at another
+/// size has the same blur relative to the image.
+pub(crate) fn aperture_pixel_side(cx: &Ctx, film: &Film, s: &FilmSize) -> f32 {
+    let d = FilmSize::DEFAULT;
+    let (_, hs) = cx.scene_size((d.width, d.height));
+    film.plane_per_pixel() * (s.height as f32 / hs as f32)
 }
 
 #[cfg(test)]

@@ -19,7 +19,10 @@
 //! that plane about the hinge line (Scheimpflug; [`ThinOptions::tilt`]).
 
 pub mod aperture;
+pub mod desc;
+pub mod focus;
 pub mod image_plane;
+pub mod lens_auto;
 pub mod optics;
 pub mod pinhole;
 pub mod realistic;
@@ -33,10 +36,12 @@ pub use realistic::RealisticLens;
 pub use sensor::{FULL_FRAME_HEIGHT_MM, FULL_FRAME_WIDTH_MM, Sensor};
 pub use thin::{FocusError, ThinLens, ThinOptions};
 
+use crate::camera::aperture::ApertureImagePlan;
 use crate::camera::aperture::ImageAperture;
+use crate::camera::focus::FocusPlan;
 use crate::geometry::Ray;
-use crate::scene::build::{ApertureImagePlan, Ctx, FocusPlan, R};
-use crate::scene::file::{KeyPath, LensDesc};
+use crate::params::{Ctx, KeyPath, Kind, R};
+use desc::LensDesc;
 use glam::{Vec2, Vec3};
 use realistic::RealisticPlan;
 use thin::ThinPlan;
@@ -217,6 +222,16 @@ pub enum LensModel {
     Realistic,
 }
 
+impl Kind for LensModel {
+    const NAMES: &'static [&'static str] = LensModel::NAMES;
+    fn from_name(name: &str) -> Option<Self> {
+        LensModel::from_name(name)
+    }
+    fn name(self) -> &'static str {
+        LensModel::name(self)
+    }
+}
+
 impl LensModel {
     /// Every model, in the order of [`LensModel::NAMES`].
     pub const ALL: [LensModel; 4] = [
@@ -252,6 +267,23 @@ impl LensModel {
 
     /// The `[camera.lens]` keys the model accepts beyond the camera-wide
     /// ones (`model`, focal length, sensor, `units_per_meter`, `shift_mm`).
+    /// Whether `key` is a key of some lens model (a key of
+    /// [`LensDesc::KEYS`] that is not camera-wide: `model`, the focal
+    /// length, the sensor, `units_per_meter` and `shift_mm` are).
+    pub fn is_model_key(key: &str) -> bool {
+        Self::ALL.iter().any(|m| m.keys().contains(&key))
+    }
+
+    /// Removes from `lens` the model keys `model` does not accept; the
+    /// camera-wide keys stay ([`LensModel::is_model_key`]).
+    pub fn retain_keys_of(lens: &mut LensDesc, model: LensModel) {
+        for k in LensDesc::KEYS {
+            if Self::is_model_key(k) && !model.keys().contains(k) {
+                lens.clear(k);
+            }
+        }
+    }
+
     pub fn keys(self) -> &'static [&'static str] {
         match self {
             LensModel::Pinhole => Pinhole::KEYS,

@@ -3,12 +3,12 @@
 
 use crate::camera::FilmSize;
 use crate::camera::aperture::{Aperture, ImageAperture};
+use crate::camera::aperture::{ApertureImagePlan, ApertureSpec};
+use crate::camera::desc::{FocusCoord, LensDesc};
+use crate::camera::focus::FocusPlan;
 use crate::camera::{CameraFrame, Film, Sensor};
 use crate::geometry::Ray;
-use crate::scene::build::{
-    ApertureImagePlan, ApertureSpec, Ctx, FocusPlan, MAX_WORLD_COORD, R, show,
-};
-use crate::scene::file::{FocusCoord, KeyPath, LensDesc};
+use crate::params::{Ctx, KeyPath, MAX_WORLD_COORD, R, show};
 use glam::{Vec2, Vec3};
 
 /// Thin-lens options beyond the aperture shape. `Default` is a plain lens.
@@ -351,7 +351,7 @@ impl ThinLens {
         let aperture_radius = Self::read_radius(cx, lp, l, sensor)?;
         let (focus_distance, focus) = Self::read_focus(cx, lp, l, s, look_at_distance)?;
         let options = Self::read_options(cx, lp, l)?;
-        let aperture = cx.aperture(&lp.key("aperture"), l.aperture.as_ref())?;
+        let aperture = ApertureSpec::from_desc(cx, &lp.key("aperture"), l.aperture.as_ref())?;
         Ok(ThinPlan {
             aperture_radius,
             focus_distance,
@@ -434,7 +434,7 @@ impl ThinLens {
         if let Some(f) = &l.focus_on {
             let k = lp.key("focus_on");
             let target =
-                crate::scene::focus::target_of(f).map_err(|m| cx.err(&k.key("point"), m))?;
+                crate::camera::focus::target_of(f).map_err(|m| cx.err(&k.key("point"), m))?;
             focus = Some(FocusPlan::On(target, k));
         }
         Ok((focus_distance, focus))

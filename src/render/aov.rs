@@ -55,62 +55,9 @@ use crate::scene::Scene;
 use glam::Vec2;
 use rayon::prelude::*;
 
-/// One AOV (`[film] aovs`, `--aov`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Aov {
-    /// Planar depth (view-axis z), world units; +∞ for a miss.
-    Depth,
-    /// Radial distance from the lens centre, world units; +∞ for a miss.
-    Distance,
-    /// Signed circle of confusion, pixels.
-    Coc,
-    /// All-in-focus (pinhole) RGB.
-    Focus,
-    /// Mean world-space shading normal of the first non-specular hits
-    /// (denoiser guide).
-    Normal,
-    /// Mean reflectance of the first non-specular hits times the specular
-    /// weights, linear RGB in [0, 1] (denoiser guide).
-    Albedo,
-    /// Camera samples per pixel.
-    Spp,
-}
+pub use crate::scene::settings::Aov;
 
 impl Aov {
-    /// All AOVs, in the order of [`Aov::NAMES`].
-    pub const ALL: [Aov; 7] = [
-        Aov::Depth,
-        Aov::Distance,
-        Aov::Coc,
-        Aov::Focus,
-        Aov::Normal,
-        Aov::Albedo,
-        Aov::Spp,
-    ];
-
-    /// All names, for error messages.
-    pub const NAMES: &'static [&'static str] = &[
-        "depth", "distance", "coc", "focus", "normal", "albedo", "spp",
-    ];
-
-    /// Scene-file / CLI name, also the EXR layer name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Aov::Depth => "depth",
-            Aov::Distance => "distance",
-            Aov::Coc => "coc",
-            Aov::Focus => "focus",
-            Aov::Normal => "normal",
-            Aov::Albedo => "albedo",
-            Aov::Spp => "spp",
-        }
-    }
-
-    /// Parses a scene-file / CLI name.
-    pub fn from_name(s: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|a| a.name() == s)
-    }
-
     /// Channel names of the layer (`""`: the bare EXR channel `NAME`).
     pub fn channels(self) -> &'static [&'static str] {
         match self {

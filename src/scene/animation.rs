@@ -59,7 +59,7 @@
 //! so a frame renders the same alone or in a sequence; a scene without
 //! `[animation]` uses its seed unchanged.
 
-use crate::scene::file::{AnimationDesc, AnimationKeyDesc, KeyPath};
+use crate::scene::file::{AnimationDesc, AnimationKeyDesc, DollyZoomDesc, KeyPath};
 use crate::scene::focus::FocusTarget;
 
 /// Frames per second when `[animation] fps` is not given.
@@ -243,6 +243,13 @@ impl<V: Clone> Channel<V> {
         self.keys.is_empty()
     }
 
+    /// Appends a key: its frame, value, path and the interpolation of the
+    /// segment it starts.
+    fn push(&mut self, frame: f64, v: V, path: KeyPath, m: Interpolation) {
+        self.keys.push((frame, v, path));
+        self.methods.push(m);
+    }
+
     /// What the frame's value came from: the last key at or before
     /// `frame` (the first key before it), and the next key if the value is
     /// interpolated between the two.
@@ -314,6 +321,132 @@ fn gives_anything(k: &AnimationKeyDesc) -> bool {
 /// A problem with `[animation]`: the key path and the message.
 pub type Problem = (KeyPath, String);
 
+/// `[animation] frames`: required, 1 … [`MAX_FRAMES`].
+fn frames_of(root: &KeyPath, frames: Option<i64>) -> Result<u32, Problem> {
+    match frames {
+        None => Err((root.clone(), "needs `frames`, the number of frames".into())),
+        Some(f) if !(1..=MAX_FRAMES).contains(&f) => Err((
+            root.key("frames"),
+            format!("must be between 1 and {MAX_FRAMES} (got {f})"),
+        )),
+        Some(f) => Ok(f as u32),
+    }
+}
+
+/// `[animation] fps`: positive, at most 1e6 (default [`DEFAULT_FPS`]).
+fn fps_of(root: &KeyPath, fps: Option<f64>) -> Result<f64, Problem> {
+    match fps {
+        None => Ok(DEFAULT_FPS),
+        Some(f) if f.is_finite() && f > 0.0 && f <= 1e6 => Ok(f),
+        Some(f) => Err((
+            root.key("fps"),
+            format!("must be a positive number of frames per second, at most 1e6 (got {f})"),
+        )),
+    }
+}
+
+/// An `interpolation` name at `path`, if given.
+fn method(path: KeyPath, name: &Option<String>) -> Result<Option<Interpolation>, Problem> {
+    match name {
+        None => Ok(None),
+        Some(n) => Interpolation::from_name(n).map(Some).ok_or_else(|| {
+            (
+                path,
+                format!(
+                    "unknown value '{n}'{} (expected one of: {})",
+                    crate::params::did_you_mean(n, Interpolation::NAMES.iter().copied()),
+                    Interpolation::NAMES.join(", ")
+                ),
+            )
+        }),
+    }
+}
+
+/// Every component of `v` finite (the error names the component of an
+/// array).
+fn finite(path: KeyPath, v: &[f64]) -> Result<(), Problem> {
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(i) if v.len() > 1 => Err((
+            path.index(i),
+            format!("must be a finite number (got {})", v[i]),
+        )),
+        Some(i) => Err((path, format!("must be a finite number (got {})", v[i]))),
+    }
+}
+
+/// Key `kp`'s `frame`: required, in 0 … frames−1, after the previous
+/// key's frame `prev` (`(frame, index)`).
+fn key_frame(
+    kp: &KeyPath,
+    frame: Option<i64>,
+    frames: u32,
+    prev: Option<(i64, usize)>,
+) -> Result<i64, Problem> {
+    let frame = match frame {
+        None => return Err((kp.clone(), "needs `frame`, the frame this key sets".into())),
+        Some(f) if f < 0 || f >= i64::from(frames) => {
+            return Err((
+                kp.key("frame"),
+                format!(
+                    "is frame {f}, but the animation has frames 0 to {} (`frames = {frames}`)",
+                    frames - 1
+                ),
+            ));
+        }
+        Some(f) => f,
+    };
+    match prev {
+        Some((pf, pi)) if frame == pf => Err((
+            kp.key("frame"),
+            format!(
+                "frame {frame} is already set by animation.keys[{pi}]; each frame may have one key"
+            ),
+        )),
+        Some((pf, pi)) if frame < pf => Err((
+            kp.key("frame"),
+            format!(
+                "frame {frame} comes after animation.keys[{pi}] (frame {pf}); keys must be sorted by frame"
+            ),
+        )),
+        Some(_) | None => Ok(frame),
+    }
+}
+
+/// A channel with two spellings (`fov` / `focal_length_mm`, `f_number` /
+/// `aperture_radius`): key `kp` gives at most one of `values` (the
+/// spellings `names`, in order), and every key of the channel the same
+/// one as its first.
+fn push_spelled<K: Copy + PartialEq>(
+    slot: &mut Option<(K, Channel<f64>)>,
+    kp: &KeyPath,
+    names: [(K, &str); 2],
+    values: [Option<f64>; 2],
+    t: f64,
+    m: Interpolation,
+) -> Result<(), Problem> {
+    let [(ka, a), (kb, b)] = names;
+    let (key, name, v) = match values {
+        [Some(_), Some(_)] => {
+            return Err((kp.key(b), format!("give `{a}` or `{b}`, not both")));
+        }
+        [Some(v), None] => (ka, a, v),
+        [None, Some(v)] => (kb, b, v),
+        [None, None] => return Ok(()),
+    };
+    finite(kp.key(name), &[v])?;
+    let (owner, c) = slot.get_or_insert_with(|| (key, Channel::new()));
+    if *owner != key {
+        let first = &c.keys[0].2;
+        return Err((
+            kp.key(name),
+            format!("{first} animates the other spelling; use one of {a} / {b} in every key"),
+        ));
+    }
+    c.push(t, v, kp.key(name), m);
+    Ok(())
+}
+
 impl Animation {
     /// Validates `[animation]`: `frames` an integer in 1 …
     /// [`MAX_FRAMES`], `fps` positive, interpolation names known, key
@@ -329,59 +462,10 @@ impl Animation {
     /// here only what the interpolation needs: finite values.
     pub fn from_desc(a: &AnimationDesc) -> Result<Animation, Problem> {
         let root = KeyPath::root().key("animation");
-        let frames = match a.frames {
-            None => return Err((root.clone(), "needs `frames`, the number of frames".into())),
-            Some(f) if !(1..=MAX_FRAMES).contains(&f) => {
-                return Err((
-                    root.key("frames"),
-                    format!("must be between 1 and {MAX_FRAMES} (got {f})"),
-                ));
-            }
-            Some(f) => f as u32,
-        };
-        let fps = match a.fps {
-            None => DEFAULT_FPS,
-            Some(f) if f.is_finite() && f > 0.0 && f <= 1e6 => f,
-            Some(f) => {
-                return Err((
-                    root.key("fps"),
-                    format!(
-                        "must be a positive number of frames per second, at most 1e6 (got {f})"
-                    ),
-                ));
-            }
-        };
-        let method =
-            |path: KeyPath, name: &Option<String>| -> Result<Option<Interpolation>, Problem> {
-                match name {
-                    None => Ok(None),
-                    Some(n) => Interpolation::from_name(n).map(Some).ok_or_else(|| {
-                        (
-                            path,
-                            format!(
-                                "unknown value '{n}'{} (expected one of: {})",
-                                crate::scene::error::did_you_mean(
-                                    n,
-                                    Interpolation::NAMES.iter().copied()
-                                ),
-                                Interpolation::NAMES.join(", ")
-                            ),
-                        )
-                    }),
-                }
-            };
+        let frames = frames_of(&root, a.frames)?;
+        let fps = fps_of(&root, a.fps)?;
         let default =
             method(root.key("interpolation"), &a.interpolation)?.unwrap_or(Interpolation::DEFAULT);
-        let finite = |path: KeyPath, v: &[f64]| -> Result<(), Problem> {
-            match v.iter().position(|x| !x.is_finite()) {
-                None => Ok(()),
-                Some(i) if v.len() > 1 => Err((
-                    path.index(i),
-                    format!("must be a finite number (got {})", v[i]),
-                )),
-                Some(i) => Err((path, format!("must be a finite number (got {})", v[i]))),
-            }
-        };
         let mut anim = Animation {
             frames,
             fps,
@@ -395,179 +479,121 @@ impl Animation {
             shift_mm: Channel::new(),
             dolly_subject: None,
         };
-        fn push<V: Clone>(c: &mut Channel<V>, frame: f64, v: V, path: KeyPath, m: Interpolation) {
-            c.keys.push((frame, v, path));
-            c.methods.push(m);
-        }
         let mut prev: Option<(i64, usize)> = None;
         for (i, k) in a.keys.iter().enumerate() {
             let kp = root.key("keys").index(i);
-            let frame = match k.frame {
-                None => return Err((kp, "needs `frame`, the frame this key sets".into())),
-                Some(f) if f < 0 || f >= i64::from(frames) => {
-                    return Err((
-                        kp.key("frame"),
-                        format!(
-                            "is frame {f}, but the animation has frames 0 to {} (`frames = {frames}`)",
-                            frames - 1
-                        ),
-                    ));
-                }
-                Some(f) => f,
-            };
-            if let Some((pf, pi)) = prev {
-                if frame == pf {
-                    return Err((
-                        kp.key("frame"),
-                        format!(
-                            "frame {frame} is already set by animation.keys[{pi}]; each frame may have one key"
-                        ),
-                    ));
-                }
-                if frame < pf {
-                    return Err((
-                        kp.key("frame"),
-                        format!(
-                            "frame {frame} comes after animation.keys[{pi}] (frame {pf}); keys must be sorted by frame"
-                        ),
-                    ));
-                }
-            }
+            let frame = key_frame(&kp, k.frame, frames, prev)?;
             prev = Some((frame, i));
             if !gives_anything(k) {
                 return Err((kp, "sets no value: give at least one of position, look_at, up, fov, focal_length_mm, focus_distance, focus_on, f_number, aperture_radius, tilt_deg, shift_mm".into()));
             }
             let m = method(kp.key("interpolation"), &k.interpolation)?.unwrap_or(default);
-            let t = frame as f64;
-            for (name, v, c) in [
-                ("position", k.position, &mut anim.position),
-                ("look_at", k.look_at, &mut anim.look_at),
-                ("up", k.up, &mut anim.up),
-            ] {
-                if let Some(v) = v {
-                    finite(kp.key(name), &v)?;
-                    push(c, t, v, kp.key(name), m);
-                }
-            }
-            for (name, v, c) in [
-                ("tilt_deg", k.tilt_deg, &mut anim.tilt_deg),
-                ("shift_mm", k.shift_mm, &mut anim.shift_mm),
-            ] {
-                if let Some(v) = v {
-                    finite(kp.key(name), &v)?;
-                    push(c, t, v, kp.key(name), m);
-                }
-            }
-            let one_of = |a: (&str, Option<f64>),
-                          b: (&str, Option<f64>)|
-             -> Result<Option<(usize, f64, &'static str)>, Problem> {
-                match (a.1, b.1) {
-                    (Some(_), Some(_)) => Err((
-                        kp.key(b.0),
-                        format!("give `{}` or `{}`, not both", a.0, b.0),
-                    )),
-                    (Some(v), None) => Ok(Some((0, v, ""))),
-                    (None, Some(v)) => Ok(Some((1, v, ""))),
-                    (None, None) => Ok(None),
-                }
-            };
-            if let Some((which, v, _)) =
-                one_of(("fov", k.fov), ("focal_length_mm", k.focal_length_mm))?
-            {
-                let (key, name) = if which == 0 {
-                    (FieldKey::Fov, "fov")
-                } else {
-                    (FieldKey::FocalLengthMm, "focal_length_mm")
-                };
-                finite(kp.key(name), &[v])?;
-                let (owner, c) = anim.field.get_or_insert_with(|| (key, Channel::new()));
-                if *owner != key {
-                    let first = &c.keys[0].2;
-                    return Err((
-                        kp.key(name),
-                        format!(
-                            "{first} animates the other spelling; use one of fov / focal_length_mm in every key"
-                        ),
-                    ));
-                }
-                push(c, t, v, kp.key(name), m);
-            }
-            if let Some((which, v, _)) = one_of(
-                ("f_number", k.f_number),
-                ("aperture_radius", k.aperture_radius),
-            )? {
-                let (key, name) = if which == 0 {
-                    (ApertureKey::FNumber, "f_number")
-                } else {
-                    (ApertureKey::ApertureRadius, "aperture_radius")
-                };
-                finite(kp.key(name), &[v])?;
-                let (owner, c) = anim.aperture.get_or_insert_with(|| (key, Channel::new()));
-                if *owner != key {
-                    let first = &c.keys[0].2;
-                    return Err((
-                        kp.key(name),
-                        format!(
-                            "{first} animates the other spelling; use one of f_number / aperture_radius in every key"
-                        ),
-                    ));
-                }
-                push(c, t, v, kp.key(name), m);
-            }
-            match (&k.focus_distance, &k.focus_on) {
-                (Some(_), Some(_)) => {
-                    return Err((
-                        kp.key("focus_on"),
-                        "give `focus_distance` or `focus_on`, not both".into(),
-                    ));
-                }
-                (Some(d), None) => {
-                    finite(kp.key("focus_distance"), &[*d])?;
-                    if *d <= 0.0 {
-                        return Err((
-                            kp.key("focus_distance"),
-                            format!("must be greater than 0 (got {d})"),
-                        ));
-                    }
-                    push(
-                        &mut anim.focus,
-                        t,
-                        FocusSource::Distance(*d),
-                        kp.key("focus_distance"),
-                        m,
-                    );
-                }
-                (None, Some(f)) => {
-                    let target = crate::scene::focus::target_of(f)
-                        .map_err(|m| (kp.key("focus_on").key("point"), m))?;
-                    push(
-                        &mut anim.focus,
-                        t,
-                        FocusSource::Shape(target),
-                        kp.key("focus_on"),
-                        m,
-                    );
-                }
-                (None, None) => {}
-            }
+            anim.add_key(&kp, k, frame as f64, m)?;
         }
         if let Some(dz) = &a.dolly_zoom {
-            let p = root.key("dolly_zoom");
-            let Some(subject) = &dz.subject else {
-                return Err((
-                    p,
-                    "needs `subject`, the name of the shape whose size stays constant".into(),
-                ));
-            };
-            if let Some((_, c)) = &anim.field {
-                return Err((
-                    c.keys[0].2.clone(),
-                    "the dolly zoom sets the field of view of every frame; keys must not set fov or focal_length_mm".into(),
-                ));
-            }
-            anim.dolly_subject = Some((subject.clone(), p.key("subject")));
+            anim.dolly_subject = Some(anim.dolly_subject_of(&root.key("dolly_zoom"), dz)?);
         }
         Ok(anim)
+    }
+
+    /// Key `kp`'s values, at frame `t` with interpolation `m`, pushed onto
+    /// their channels.
+    fn add_key(
+        &mut self,
+        kp: &KeyPath,
+        k: &AnimationKeyDesc,
+        t: f64,
+        m: Interpolation,
+    ) -> Result<(), Problem> {
+        for (name, v, c) in [
+            ("position", k.position, &mut self.position),
+            ("look_at", k.look_at, &mut self.look_at),
+            ("up", k.up, &mut self.up),
+        ] {
+            if let Some(v) = v {
+                finite(kp.key(name), &v)?;
+                c.push(t, v, kp.key(name), m);
+            }
+        }
+        for (name, v, c) in [
+            ("tilt_deg", k.tilt_deg, &mut self.tilt_deg),
+            ("shift_mm", k.shift_mm, &mut self.shift_mm),
+        ] {
+            if let Some(v) = v {
+                finite(kp.key(name), &v)?;
+                c.push(t, v, kp.key(name), m);
+            }
+        }
+        let fov = [
+            (FieldKey::Fov, "fov"),
+            (FieldKey::FocalLengthMm, "focal_length_mm"),
+        ];
+        push_spelled(&mut self.field, kp, fov, [k.fov, k.focal_length_mm], t, m)?;
+        let aperture = [
+            (ApertureKey::FNumber, "f_number"),
+            (ApertureKey::ApertureRadius, "aperture_radius"),
+        ];
+        let values = [k.f_number, k.aperture_radius];
+        push_spelled(&mut self.aperture, kp, aperture, values, t, m)?;
+        self.add_focus(kp, k, t, m)
+    }
+
+    /// Key `kp`'s `focus_distance` or `focus_on`, if it gives one.
+    fn add_focus(
+        &mut self,
+        kp: &KeyPath,
+        k: &AnimationKeyDesc,
+        t: f64,
+        m: Interpolation,
+    ) -> Result<(), Problem> {
+        let source = match (&k.focus_distance, &k.focus_on) {
+            (Some(_), Some(_)) => {
+                return Err((
+                    kp.key("focus_on"),
+                    "give `focus_distance` or `focus_on`, not both".into(),
+                ));
+            }
+            (Some(d), None) => {
+                finite(kp.key("focus_distance"), &[*d])?;
+                if *d <= 0.0 {
+                    return Err((
+                        kp.key("focus_distance"),
+                        format!("must be greater than 0 (got {d})"),
+                    ));
+                }
+                (FocusSource::Distance(*d), kp.key("focus_distance"))
+            }
+            (None, Some(f)) => {
+                let target = crate::scene::focus::target_of(f)
+                    .map_err(|m| (kp.key("focus_on").key("point"), m))?;
+                (FocusSource::Shape(target), kp.key("focus_on"))
+            }
+            (None, None) => return Ok(()),
+        };
+        self.focus.push(t, source.0, source.1, m);
+        Ok(())
+    }
+
+    /// `dolly_zoom`'s subject and its key path: required, and no key may
+    /// set the field of view the dolly zoom sets.
+    fn dolly_subject_of(
+        &self,
+        p: &KeyPath,
+        dz: &DollyZoomDesc,
+    ) -> Result<(String, KeyPath), Problem> {
+        let Some(subject) = &dz.subject else {
+            return Err((
+                p.clone(),
+                "needs `subject`, the name of the shape whose size stays constant".into(),
+            ));
+        };
+        if let Some((_, c)) = &self.field {
+            return Err((
+                c.keys[0].2.clone(),
+                "the dolly zoom sets the field of view of every frame; keys must not set fov or focal_length_mm".into(),
+            ));
+        }
+        Ok((subject.clone(), p.key("subject")))
     }
 
     /// The time of `frame`, seconds: frame/fps.

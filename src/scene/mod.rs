@@ -4,12 +4,12 @@
 pub mod animation;
 pub mod build;
 pub mod demo;
-pub mod error;
 pub mod file;
 pub mod focus;
 pub mod light_tree;
 pub mod lights;
 pub mod overrides;
+pub mod settings;
 
 use crate::camera::Camera;
 use crate::geometry::shapes::{PrimId, Primitives};
@@ -58,12 +58,12 @@ pub struct LensLight {
     /// its centre's film position, over the aperture's radius
     /// (dimensionless, ≥ 0, `f32::INFINITY` when that focal point lies in
     /// the light's bounding sphere); computed once at construction by
-    /// [`crate::render::lens_auto::lens_footprint_ratio`]. Equally the
+    /// [`crate::camera::lens_auto::lens_footprint_ratio`]. Equally the
     /// light's image radius over its circle of confusion's radius on the
     /// film.
     pub footprint_ratio: f32,
     /// Whether `lens_light_sampling = "auto"` picks it: `footprint_ratio ≤`
-    /// [`crate::render::lens_auto::LENS_AUTO_MAX_RATIO`] (its image is
+    /// [`crate::camera::lens_auto::LENS_AUTO_MAX_RATIO`] (its image is
     /// small next to its blur, so most pixels of its bokeh see it through
     /// part of the aperture only).
     pub gains: bool,
@@ -107,6 +107,56 @@ pub struct Scene {
     pub world_radius: f32,
 }
 
+/// Adds an area light to `lights` for every shape with an emissive
+/// material, and returns each shape's light (`None`: not emissive). A
+/// principled material's emission is an area light too: a constant one
+/// as a constant texture added to `textures` (one per material), a
+/// textured one as its texture scaled by factor × strength.
+fn area_lights(
+    shapes: &[ShapeInfo],
+    materials: &[Material],
+    textures: &mut Vec<Texture>,
+    lights: &mut Vec<Light>,
+) -> Vec<Option<u32>> {
+    let mut shape_light = vec![None; shapes.len()];
+    let mut principled_radiance: Vec<Option<(TextureId, Vec3)>> = vec![None; materials.len()];
+    for (m, slot) in materials.iter().zip(principled_radiance.iter_mut()) {
+        if let Material::Principled(p) = m
+            && p.emits()
+        {
+            let e = p.params().emission;
+            *slot = Some(match e.texture {
+                None => {
+                    textures.push(Texture::Constant(p.emission(&|_| Vec3::ONE)));
+                    (textures.len() as TextureId - 1, Vec3::ONE)
+                }
+                Some(t) => (t, e.factor * p.params().emission_strength),
+            });
+        }
+    }
+    for (i, s) in shapes.iter().enumerate() {
+        let radiance = match &materials[s.material as usize] {
+            Material::Emissive { radiance } => Some((*radiance, Vec3::ONE)),
+            Material::Principled(_) => principled_radiance[s.material as usize],
+            Material::Diffuse { .. }
+            | Material::Conductor { .. }
+            | Material::Dielectric { .. }
+            | Material::RoughConductor { .. }
+            | Material::RoughDielectric { .. }
+            | Material::Plastic { .. } => None,
+        };
+        if let Some((radiance, scale)) = radiance {
+            shape_light[i] = Some(lights.len() as u32);
+            lights.push(Light::Area {
+                shape: i as u32,
+                radiance,
+                scale,
+            });
+        }
+    }
+    shape_light
+}
+
 impl Scene {
     /// Assembles a scene and builds next-event estimation's light sampler
     /// and lens light sampling's lights.
@@ -120,47 +170,8 @@ impl Scene {
         textures: Vec<Texture>,
         mut lights: Vec<Light>,
     ) -> Self {
-        let mut shape_light = vec![None; shapes.len()];
-        // A principled material's emission is an area light too: a
-        // constant one as a constant texture added here (one per
-        // material), a textured one as its texture scaled by factor ×
-        // strength.
         let mut textures = textures;
-        let mut principled_radiance: Vec<Option<(TextureId, Vec3)>> = vec![None; materials.len()];
-        for (m, slot) in materials.iter().zip(principled_radiance.iter_mut()) {
-            if let Material::Principled(p) = m
-                && p.emits()
-            {
-                let e = p.params().emission;
-                *slot = Some(match e.texture {
-                    None => {
-                        textures.push(Texture::Constant(p.emission(&|_| Vec3::ONE)));
-                        (textures.len() as TextureId - 1, Vec3::ONE)
-                    }
-                    Some(t) => (t, e.factor * p.params().emission_strength),
-                });
-            }
-        }
-        for (i, s) in shapes.iter().enumerate() {
-            let radiance = match &materials[s.material as usize] {
-                Material::Emissive { radiance } => Some((*radiance, Vec3::ONE)),
-                Material::Principled(_) => principled_radiance[s.material as usize],
-                Material::Diffuse { .. }
-                | Material::Conductor { .. }
-                | Material::Dielectric { .. }
-                | Material::RoughConductor { .. }
-                | Material::RoughDielectric { .. }
-                | Material::Plastic { .. } => None,
-            };
-            if let Some((radiance, scale)) = radiance {
-                shape_light[i] = Some(lights.len() as u32);
-                lights.push(Light::Area {
-                    shape: i as u32,
-                    radiance,
-                    scale,
-                });
-            }
-        }
+        let shape_light = area_lights(&shapes, &materials, &mut textures, &mut lights);
         let bounds = primitives.bounds();
         let (world_center, world_radius) = if bounds.is_empty() {
             (Vec3::ZERO, 1.0)
@@ -193,84 +204,106 @@ impl Scene {
             world_center,
             world_radius,
         };
-        let refs = scene.reference_points();
-        let importance: Vec<f32> = scene
+        scene.light_sampler = scene.next_event_sampler();
+        scene.set_lens_lights();
+        scene
+    }
+
+    /// Next-event estimation's light sampler: each light weighted by its
+    /// mean importance at the points the camera sees
+    /// ([`Scene::reference_points`], [`selection_weights`]).
+    fn next_event_sampler(&self) -> lights::LightSampler {
+        let refs = self.reference_points();
+        let importance: Vec<f32> = self
             .lights
             .iter()
             .map(|l| {
                 refs.iter()
-                    .map(|&x| scene.light_importance(l, x))
+                    .map(|&x| self.light_importance(l, x))
                     .sum::<f32>()
                     / refs.len() as f32
             })
             .collect();
-        scene.light_sampler = lights::LightSampler::new(
-            &scene.lights,
+        lights::LightSampler::new(
+            &self.lights,
             &selection_weights(&importance),
-            &scene.primitives,
-            &|tex, scale, prim| scene.mean_prim_radiance(tex, scale, prim),
+            &self.primitives,
+            &|tex, scale, prim| self.mean_prim_radiance(tex, scale, prim),
+        )
+    }
+
+    /// Lens light sampling's light for light `i`: an area light of
+    /// positive area and radiance, not wholly behind the camera; `None`
+    /// for any other.
+    fn lens_light(&self, i: usize, l: &Light) -> Option<LensLight> {
+        let Light::Area {
+            shape,
+            radiance,
+            scale,
+        } = l
+        else {
+            return None;
+        };
+        let ss = self.primitives.sample_shape(*shape, Vec2::splat(0.5));
+        let weight = match self.textures[*radiance as usize] {
+            Texture::Constant(c) => luminance(*scale * c),
+            _ => self.mean_area_radiance(*shape, *radiance, *scale),
+        };
+        let b = self.primitives.shape_bounds(*shape);
+        if b.is_empty() || ss.pdf_area <= 0.0 || !(weight.is_finite() && weight > 0.0) {
+            return None;
+        }
+        let (center, radius) = (b.center(), 0.5 * b.extent().length());
+        if self.camera.depth(center) + radius <= 0.0 {
+            return None;
+        }
+        // The light's size for the criterion: the radius of a sphere
+        // of its area, `√(area/4π)` (a sphere's own radius), or its
+        // bounding radius if smaller; a flat or thin light (a strip)
+        // counts smaller than its bounding sphere.
+        let area = self.primitives.shape_area(*shape);
+        let size = radius.min((area / (4.0 * PI)).sqrt());
+        let footprint_ratio = crate::camera::lens_auto::lens_footprint_ratio(
+            &self.camera,
+            self.camera.frame.to_camera_point(center),
+            size,
         );
+        Some(LensLight {
+            light: i as u32,
+            shape: *shape,
+            center,
+            radius,
+            center_camera: self.camera.frame.to_camera_point(center),
+            weight,
+            footprint_ratio,
+            gains: footprint_ratio <= crate::camera::lens_auto::LENS_AUTO_MAX_RATIO,
+        })
+    }
+
+    /// Lens light sampling's lights ([`Scene::lens_light`]) and their
+    /// selections: over all of them, and over those `"auto"` picks.
+    fn set_lens_lights(&mut self) {
         let mut lens_lights = Vec::new();
-        let mut lens_light_of = vec![None; scene.lights.len()];
-        for (i, l) in scene.lights.iter().enumerate() {
-            let Light::Area {
-                shape,
-                radiance,
-                scale,
-            } = l
-            else {
-                continue;
-            };
-            let ss = scene.primitives.sample_shape(*shape, Vec2::splat(0.5));
-            let weight = match scene.textures[*radiance as usize] {
-                Texture::Constant(c) => luminance(*scale * c),
-                _ => scene.mean_area_radiance(*shape, *radiance, *scale),
-            };
-            let b = scene.primitives.shape_bounds(*shape);
-            if b.is_empty() || ss.pdf_area <= 0.0 || !(weight.is_finite() && weight > 0.0) {
-                continue;
+        let mut lens_light_of = vec![None; self.lights.len()];
+        for (i, l) in self.lights.iter().enumerate() {
+            if let Some(ll) = self.lens_light(i, l) {
+                lens_light_of[i] = Some(lens_lights.len() as u32);
+                lens_lights.push(ll);
             }
-            let (center, radius) = (b.center(), 0.5 * b.extent().length());
-            if scene.camera.depth(center) + radius <= 0.0 {
-                continue;
-            }
-            // The light's size for the criterion: the radius of a sphere
-            // of its area, `√(area/4π)` (a sphere's own radius), or its
-            // bounding radius if smaller; a flat or thin light (a strip)
-            // counts smaller than its bounding sphere.
-            let area = scene.primitives.shape_area(*shape);
-            let size = radius.min((area / (4.0 * PI)).sqrt());
-            let footprint_ratio = crate::render::lens_auto::lens_footprint_ratio(
-                &scene.camera,
-                scene.camera.frame.to_camera_point(center),
-                size,
-            );
-            lens_light_of[i] = Some(lens_lights.len() as u32);
-            lens_lights.push(LensLight {
-                light: i as u32,
-                shape: *shape,
-                center,
-                radius,
-                center_camera: scene.camera.frame.to_camera_point(center),
-                weight,
-                footprint_ratio,
-                gains: footprint_ratio <= crate::render::lens_auto::LENS_AUTO_MAX_RATIO,
-            });
         }
         if !lens_lights.is_empty() {
             let w: Vec<f32> = lens_lights.iter().map(|l| l.weight).collect();
-            scene.lens_select = Some(Distribution1D::new(&w));
+            self.lens_select = Some(Distribution1D::new(&w));
         }
         if lens_lights.iter().any(|l| l.gains) {
             let w: Vec<f32> = lens_lights
                 .iter()
                 .map(|l| if l.gains { l.weight } else { 0.0 })
                 .collect();
-            scene.lens_select_auto = Some(Distribution1D::new(&w));
+            self.lens_select_auto = Some(Distribution1D::new(&w));
         }
-        scene.lens_lights = lens_lights;
-        scene.lens_light_of = lens_light_of;
-        scene
+        self.lens_lights = lens_lights;
+        self.lens_light_of = lens_light_of;
     }
 
     /// The selection of lens light sampling over all its lights

@@ -9,6 +9,7 @@
 //! of scene building, `Ctx::origin`, through which every error names where
 //! the wrong value came from.
 
+pub use crate::params::FlagKeys;
 use crate::scene::file::{
     AdaptiveDesc, DenoiseDesc, FocusCoord, FocusOnDesc, FocusTargetDesc, LensLightDesc,
     SceneDescription,
@@ -63,28 +64,6 @@ impl Flag {
     /// The full key path it sets, e.g. `camera.lens.f_number`.
     pub fn key_path(&self) -> String {
         format!("{}.{}", self.table, self.key)
-    }
-}
-
-/// Which flag gave which key: what [`Overrides::layer`] applied.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct FlagKeys(Vec<(String, &'static str)>);
-
-impl FlagKeys {
-    /// The flag that gave `key` (a key path such as `film.width`), or an
-    /// array or table holding it (`camera.lens.focus_at[0]` was given by
-    /// `--focus-at`, `render.adaptive.min_spp` by `--adaptive`); `None`
-    /// when no flag did.
-    pub fn flag_of(&self, key: &str) -> Option<&'static str> {
-        self.0
-            .iter()
-            .find(|(k, _)| {
-                key == *k
-                    || key
-                        .strip_prefix(k.as_str())
-                        .is_some_and(|rest| rest.starts_with('[') || rest.starts_with('.'))
-            })
-            .map(|(_, f)| *f)
     }
 }
 

@@ -24,10 +24,10 @@
 
 use super::source::Source;
 use super::state::{ViewState, is_progressive};
+use crate::params::SceneError;
 use crate::render::aov::Aov;
 use crate::render::{Progressive, Rendered, Settings};
 use crate::scene::build::LoadedScene;
-use crate::scene::error::SceneError;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::sync::{Arc, Condvar, Mutex};

@@ -9,7 +9,7 @@ use crate::camera::{LensModel, Sensor};
 use crate::denoise::Quality;
 use crate::sampling::sampler::SamplerKind;
 use crate::scene::Scene;
-use crate::scene::file::{ApertureDesc, DenoiseDesc, LensDesc, PolygonDesc, SceneDescription};
+use crate::scene::file::{ApertureDesc, DenoiseDesc, PolygonDesc, SceneDescription};
 use glam::DVec3;
 
 /// One third of a photographic stop as an f-number factor: `2^(1/6)`
@@ -349,7 +349,7 @@ impl ViewState {
         }
         let lens = &mut cam.lens;
         lens.model = Some(self.model.name().to_string());
-        retain_model_keys(lens, self.model);
+        LensModel::retain_keys_of(lens, self.model);
         match self.model {
             LensModel::Pinhole => {}
             LensModel::Thin => {
@@ -383,57 +383,4 @@ impl ViewState {
             }
         }
     }
-}
-
-/// Removes the `[camera.lens]` keys `model` does not accept (the camera-wide
-/// ones, `model`, focal length, sensor, `units_per_meter` and `shift_mm`,
-/// stay). The destructuring names every field, so a new key cannot be
-/// forgotten here.
-fn retain_model_keys(lens: &mut LensDesc, model: LensModel) {
-    let keys = model.keys();
-    let LensDesc {
-        model: _,
-        aperture_radius,
-        focus_distance,
-        aperture,
-        focal_length_mm: _,
-        f_number,
-        sensor_width_mm: _,
-        sensor_height_mm: _,
-        units_per_meter: _,
-        aspect,
-        cat_eye,
-        focus_at,
-        focus_on,
-        tilt_deg,
-        shift_mm: _,
-        image_plane_distance,
-        aperture_pixels,
-        jitter,
-        prescription,
-        aperture_diameter_mm,
-        dispersion,
-        radiometry,
-    } = lens;
-    fn keep<T>(keys: &[&str], name: &str, v: &mut Option<T>) {
-        if !keys.contains(&name) {
-            *v = None;
-        }
-    }
-    keep(keys, "aperture_radius", aperture_radius);
-    keep(keys, "focus_distance", focus_distance);
-    keep(keys, "aperture", aperture);
-    keep(keys, "f_number", f_number);
-    keep(keys, "aspect", aspect);
-    keep(keys, "cat_eye", cat_eye);
-    keep(keys, "focus_at", focus_at);
-    keep(keys, "focus_on", focus_on);
-    keep(keys, "tilt_deg", tilt_deg);
-    keep(keys, "image_plane_distance", image_plane_distance);
-    keep(keys, "aperture_pixels", aperture_pixels);
-    keep(keys, "jitter", jitter);
-    keep(keys, "prescription", prescription);
-    keep(keys, "aperture_diameter_mm", aperture_diameter_mm);
-    keep(keys, "dispersion", dispersion);
-    keep(keys, "radiometry", radiometry);
 }

@@ -43,10 +43,12 @@ mod tests;
 
 use crate::camera::FilmSize;
 use crate::camera::aperture::{Aperture, ImageAperture};
+use crate::camera::aperture::{ApertureImagePlan, ApertureSpec};
+use crate::camera::desc::LensDesc;
+use crate::camera::focus::FocusPlan;
 use crate::camera::{CameraFrame, Film, Sensor, ThinLens, ThinOptions};
 use crate::geometry::Ray;
-use crate::scene::build::{ApertureImagePlan, ApertureSpec, Ctx, FocusPlan, R, show};
-use crate::scene::file::{KeyPath, LensDesc};
+use crate::params::{Ctx, KeyPath, Kind, R, show};
 use glam::{DVec3, Vec2, Vec3};
 use paraxial::Paraxial;
 use prescription::{Prescription, PrescriptionError};
@@ -73,6 +75,18 @@ impl Radiometry {
             Radiometry::Normalized => "normalized",
             Radiometry::Physical => "physical",
         }
+    }
+}
+
+impl Kind for Radiometry {
+    const NAMES: &'static [&'static str] = Radiometry::NAMES;
+    fn from_name(name: &str) -> Option<Self> {
+        [Radiometry::Normalized, Radiometry::Physical]
+            .into_iter()
+            .find(|r| r.name() == name)
+    }
+    fn name(self) -> &'static str {
+        Radiometry::name(self)
     }
 }
 
@@ -477,13 +491,9 @@ impl RealisticLens {
         let dispersion = l.dispersion.unwrap_or(p.has_abbe_numbers());
         let radiometry = match &l.radiometry {
             None => Radiometry::Normalized,
-            Some(r) => match cx.choice(&lp.key("radiometry"), r, Radiometry::NAMES)? {
-                "normalized" => Radiometry::Normalized,
-                "physical" => Radiometry::Physical,
-                other => unreachable!("choice() returned '{other}'"),
-            },
+            Some(r) => cx.kind(&lp.key("radiometry"), r)?,
         };
-        let aperture = cx.aperture(&lp.key("aperture"), l.aperture.as_ref())?;
+        let aperture = ApertureSpec::from_desc(cx, &lp.key("aperture"), l.aperture.as_ref())?;
         let n_d = paraxial::indices(&p, None);
         let nominal_stop = p.surfaces[p.stop].semi_aperture_mm;
         let full = Paraxial::new(&p, &n_d, nominal_stop).ok_or_else(|| {

@@ -801,7 +801,7 @@ fn the_chief_ray_crosses_the_entrance_pupil_centre_and_returns_to_its_pixel() {
 #[test]
 fn focus_at_an_off_axis_point_of_a_tilted_plane_makes_it_sharpest() {
     use crate::camera::CameraFrame;
-    use crate::scene::build::ApertureSpec;
+    use crate::camera::aperture::ApertureSpec;
     // Scene in mm: camera at the origin looking down −z; a plane through
     // (0, 0, −1500) tilted 20° about y, so the hit depth depends on the
     // chief ray (and so on the sensor position the focus sets).

@@ -53,6 +53,7 @@
 //! and vertex attributes. [`Primitives::stats`] reports the capacity of
 //! every vector, and separately what traversal reads.
 
+pub mod desc;
 mod leaf;
 mod quad;
 mod sphere;
@@ -67,10 +68,10 @@ pub(crate) use triangle::MeshShape;
 use crate::geometry::bvh::wide::{WideBvh, WideRay};
 use crate::geometry::bvh::{self, BuildPrim};
 use crate::geometry::mesh::Mesh;
+use crate::geometry::shapes::desc::ShapeDesc;
 use crate::geometry::{Aabb, Ray, Transform};
+use crate::params::{Ctx, KeyPath, Kind, R};
 use crate::sampling::distribution::Distribution1D;
-use crate::scene::build::{Ctx, R};
-use crate::scene::file::{KeyPath, ShapeDesc};
 use glam::{Mat4, Vec2, Vec3, Vec4};
 use leaf::LeafBlock;
 use quad::Quad;
@@ -202,6 +203,16 @@ pub enum ShapeType {
     /// A glTF file: expanded by the scene builder into one mesh per
     /// primitive ([`crate::import`]), never a `ShapeSource` itself.
     Gltf,
+}
+
+impl Kind for ShapeType {
+    const NAMES: &'static [&'static str] = &ShapeType::NAMES;
+    fn from_name(name: &str) -> Option<Self> {
+        ShapeType::from_name(name)
+    }
+    fn name(self) -> &'static str {
+        ShapeType::name(self)
+    }
 }
 
 impl ShapeType {

@@ -6,9 +6,9 @@
 //! point is `corner + a·u + b·v`.
 
 use super::{Hit, Part, Placement, PrimKind, PrimitivesBuilder, ShapeSample, depth_span};
+use crate::geometry::shapes::desc::ShapeDesc;
 use crate::geometry::{Aabb, Transform};
-use crate::scene::build::{Ctx, R};
-use crate::scene::file::{KeyPath, ShapeDesc};
+use crate::params::{Ctx, KeyPath, R};
 use glam::{Mat4, Vec2, Vec3};
 
 /// A world-space parallelogram primitive.

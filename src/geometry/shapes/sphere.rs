@@ -6,9 +6,9 @@
 //! not flipped toward the ray.
 
 use super::{Hit, Part, Placement, PrimKind, PrimitivesBuilder, ShapeSample};
+use crate::geometry::shapes::desc::ShapeDesc;
 use crate::geometry::{Aabb, Ray, Transform};
-use crate::scene::build::{Ctx, R};
-use crate::scene::file::{KeyPath, ShapeDesc};
+use crate::params::{Ctx, KeyPath, R};
 use glam::{Mat4, Vec2, Vec3};
 use std::f32::consts::PI;
 

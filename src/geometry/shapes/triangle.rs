@@ -13,11 +13,11 @@ use super::{
     depth_span,
 };
 use crate::geometry::mesh::Mesh;
+use crate::geometry::shapes::desc::ShapeDesc;
 use crate::geometry::{Aabb, Ray, Transform};
+use crate::params::{Ctx, KeyPath, R};
 use crate::sampling::distribution::Distribution1D;
 use crate::sampling::warp::square_to_triangle;
-use crate::scene::build::{Ctx, R};
-use crate::scene::file::{KeyPath, ShapeDesc};
 use glam::{Vec2, Vec3, Vec4};
 use std::path::{Path, PathBuf};
 

@@ -2,28 +2,18 @@
 //! laid over `[camera]` / `[camera.lens]` of the description, before the
 //! normal validation (`load_scene_frame`). Each key written records the
 //! animation key it came from, so an error in an interpolated value names
-//! that key's line ([`Ctx::err`]).
+//! that key's line ([`Build::err`]).
 
 use super::*;
-use crate::scene::animation::{Animation, ApertureKey, FieldKey};
-use crate::scene::file::CameraDesc;
+use crate::params::AnimatedKey;
+use crate::params::FlagKeys;
+use crate::scene::animation::{Animation, ApertureKey, Channel, FieldKey};
+use crate::scene::file::{CameraDesc, LensDesc};
 use crate::scene::focus;
 
 /// Every shape of a plan, each one's view-axis depth range (world units)
-/// and the camera that saw them ([`Ctx::shape_depths`]).
+/// and the camera that saw them ([`Build::shape_depths`]).
 type ShapeDepths = (Vec<ShapeInfo>, Vec<(f32, f32)>, Camera);
-
-/// A camera key a frame's value was written to.
-#[derive(Clone, Debug)]
-pub(crate) struct AnimatedKey {
-    /// The description's key, e.g. `camera.lens.f_number`.
-    pub(crate) key: String,
-    /// The animation key the value came from (the last key at or before
-    /// the frame).
-    pub(crate) source: KeyPath,
-    /// `frame 7, interpolated between animation.keys[1] and …`.
-    pub(crate) why: String,
-}
 
 /// Which frame of which animation a scene is built for, and what the
 /// frame's values resolved to once the shapes' depths were known.
@@ -36,7 +26,7 @@ pub(crate) struct FrameRequest<'a> {
     pub(crate) dolly: Option<(FieldKey, f64)>,
 }
 
-impl Ctx {
+impl Build {
     /// Writes the frame's values into `d` and records where each came
     /// from. Channels a flag gives (`--f-number` over an animated
     /// aperture) keep the flag's value, with a note. Channels that need
@@ -44,163 +34,195 @@ impl Ctx {
     /// known; then the focus of the keys and of the file is replaced.
     pub(crate) fn apply_frame(&mut self, d: &mut SceneDescription, req: &FrameRequest) {
         let a = req.anim;
-        let k = req.frame;
-        let t = f64::from(k);
-        let mut written: Vec<AnimatedKey> = Vec::new();
         let cam = d.camera.get_or_insert_with(CameraDesc::default);
-        let flags = &self.flags;
         // A lens model given by --lens-model: the animated keys of other
         // models are ignored, as the file's own are (`lens_switch`).
-        let switched = flags
+        let switched = self
+            .flags
             .flag_of("camera.lens.model")
             .and(cam.lens.model.as_deref())
             .and_then(crate::camera::LensModel::from_name);
-        let mut notes = Vec::new();
-        let mut skip = |keys: &[&str], first: &KeyPath| -> bool {
-            for key in keys {
-                if let Some(flag) = flags.flag_of(key) {
-                    notes.push(format!(
-                        "{flag} gives {key}: the values of {first}… are ignored for this render"
-                    ));
-                    return true;
-                }
-            }
-            if let (Some(model), Some(key)) = (switched, keys[0].strip_prefix("camera.lens.")) {
-                let foreign = crate::camera::LensModel::ALL
-                    .iter()
-                    .any(|m| m.keys().contains(&key));
-                if foreign && !model.keys().contains(&key) {
-                    notes.push(format!(
-                        "--lens-model {}: the animated {key} ({first}…) does not apply to it and is ignored",
-                        model.name()
-                    ));
-                    return true;
-                }
-            }
-            false
+        let mut w = FrameWriter {
+            k: req.frame,
+            t: f64::from(req.frame),
+            flags: &self.flags,
+            switched,
+            notes: Vec::new(),
+            written: Vec::new(),
         };
-        let why = |c: (&KeyPath, Option<&KeyPath>)| match c.1 {
-            Some(next) => format!("frame {k}, interpolated between {} and {next}", c.0),
-            None => format!("frame {k}, from {}", c.0),
-        };
-        let mut record = |key: &str, src: &KeyPath, why: String| {
-            written.push(AnimatedKey {
-                key: key.to_string(),
-                source: src.clone(),
-                why,
-            });
-        };
-        for (name, c, slot) in [
-            ("camera.position", &a.position, &mut cam.position),
-            ("camera.look_at", &a.look_at, &mut cam.look_at),
-            ("camera.up", &a.up, &mut cam.up),
-        ] {
-            if c.keys.is_empty() || skip(&[name], &c.keys[0].2) {
-                continue;
-            }
-            *slot = Some(c.at(t, |v| *v));
-            let src = c.source(t);
-            record(name, src.0, why(src));
-        }
-        for (name, c, slot) in [
-            ("camera.lens.tilt_deg", &a.tilt_deg, &mut cam.lens.tilt_deg),
-            ("camera.lens.shift_mm", &a.shift_mm, &mut cam.lens.shift_mm),
-        ] {
-            if c.keys.is_empty() || skip(&[name], &c.keys[0].2) {
-                continue;
-            }
-            *slot = Some(c.at(t, |v| *v));
-            let src = c.source(t);
-            record(name, src.0, why(src));
-        }
-        const FIELD: [&str; 2] = ["camera.fov", "camera.lens.focal_length_mm"];
-        if let Some((key, c)) = &a.field
-            && !skip(&FIELD, &c.keys[0].2)
-        {
-            let v = c.at(t, |v| [*v])[0];
-            set_field(cam, *key, v);
-            let src = c.source(t);
-            record(
-                FIELD[(*key == FieldKey::FocalLengthMm) as usize],
-                src.0,
-                why(src),
-            );
-        }
-        if let (Some((key, v)), Some((_, path))) = (req.dolly, &a.dolly_subject)
-            && !skip(&FIELD, path)
-        {
-            set_field(cam, key, v);
-            record(
-                FIELD[(key == FieldKey::FocalLengthMm) as usize],
-                path,
-                format!("frame {k}, the dolly zoom's field of view"),
-            );
-        }
-        const APERTURE: [&str; 3] = [
-            "camera.lens.f_number",
-            "camera.lens.aperture_radius",
-            "camera.lens.aperture_diameter_mm",
-        ];
-        if let Some((key, c)) = &a.aperture
-            && !skip(&APERTURE, &c.keys[0].2)
-        {
-            let v = c.at(t, |v| [*v])[0];
-            let l = &mut cam.lens;
-            l.aperture_diameter_mm = None;
-            match key {
-                ApertureKey::FNumber => {
-                    l.f_number = Some(v);
-                    l.aperture_radius = None;
-                }
-                ApertureKey::ApertureRadius => {
-                    l.aperture_radius = Some(v);
-                    l.f_number = None;
-                }
-            }
-            let src = c.source(t);
-            record(
-                APERTURE[(*key == ApertureKey::ApertureRadius) as usize],
-                src.0,
-                why(src),
-            );
-        }
-        const FOCUS: [&str; 3] = [
-            "camera.lens.focus_distance",
-            "camera.lens.focus_on",
-            "camera.lens.focus_at",
-        ];
-        if !a.focus.keys.is_empty() && !skip(&FOCUS, &a.focus.keys[0].2) {
-            let value = match req.focus {
-                Some(v) => Some(v),
-                None => a.focus_at(t, |_, _| Err(())).ok().flatten(),
-            };
-            let l = &mut cam.lens;
-            l.focus_on = None;
-            l.focus_at = None;
-            // Until the depths are known, the default focus (the look-at
-            // distance) stands in.
-            l.focus_distance = value;
-            if value.is_some() {
-                let src = a.focus.source(t);
-                record(FOCUS[0], src.0, why(src));
-            }
-        }
+        w.vector("camera.position", &a.position, &mut cam.position);
+        w.vector("camera.look_at", &a.look_at, &mut cam.look_at);
+        w.vector("camera.up", &a.up, &mut cam.up);
+        w.vector("camera.lens.tilt_deg", &a.tilt_deg, &mut cam.lens.tilt_deg);
+        w.vector("camera.lens.shift_mm", &a.shift_mm, &mut cam.lens.shift_mm);
+        w.field(a, req.dolly, cam);
+        w.aperture(a, &mut cam.lens);
+        w.focus(a, req.focus, &mut cam.lens);
+        let FrameWriter { notes, written, .. } = w;
         for n in notes {
             self.note(n);
         }
         self.animated = written;
-        self.anim_frame = Some(k);
+        self.anim_frame = Some(req.frame);
+    }
+}
+
+/// A frame's values being written into `[camera]`: the keys written, each
+/// with the animation key it came from, and the notes on channels a flag
+/// or the lens switch overrides.
+struct FrameWriter<'f> {
+    /// The frame, and its time in frames.
+    k: u32,
+    t: f64,
+    flags: &'f FlagKeys,
+    /// The lens model `--lens-model` gave, if it did.
+    switched: Option<crate::camera::LensModel>,
+    notes: Vec<String>,
+    written: Vec<AnimatedKey>,
+}
+
+/// The description keys of the field of view, by [`FieldKey`].
+const FIELD: [&str; 2] = ["camera.fov", "camera.lens.focal_length_mm"];
+/// The description keys of the aperture: by [`ApertureKey`], then the one
+/// both clear.
+const APERTURE: [&str; 3] = [
+    "camera.lens.f_number",
+    "camera.lens.aperture_radius",
+    "camera.lens.aperture_diameter_mm",
+];
+/// The description keys of the focus: the one written, then the ones it
+/// clears.
+const FOCUS: [&str; 3] = [
+    "camera.lens.focus_distance",
+    "camera.lens.focus_on",
+    "camera.lens.focus_at",
+];
+
+impl FrameWriter<'_> {
+    /// Whether the channel writing `keys` (its first key `first`) is
+    /// overridden: by a flag giving one of them, or by `--lens-model`
+    /// choosing a model without its key; a note says so.
+    fn skip(&mut self, keys: &[&str], first: &KeyPath) -> bool {
+        for key in keys {
+            if let Some(flag) = self.flags.flag_of(key) {
+                self.notes.push(format!(
+                    "{flag} gives {key}: the values of {first}… are ignored for this render"
+                ));
+                return true;
+            }
+        }
+        if let (Some(model), Some(key)) = (self.switched, keys[0].strip_prefix("camera.lens.")) {
+            let foreign = crate::camera::LensModel::ALL
+                .iter()
+                .any(|m| m.keys().contains(&key));
+            if foreign && !model.keys().contains(&key) {
+                self.notes.push(format!(
+                    "--lens-model {}: the animated {key} ({first}…) does not apply to it and is ignored",
+                    model.name()
+                ));
+                return true;
+            }
+        }
+        false
     }
 
-    /// The animation key a frame's value at `path` came from, if one did
-    /// (for the key or an array holding it).
-    pub(crate) fn animated_origin(&self, path: &KeyPath) -> Option<&AnimatedKey> {
-        let p = path.to_string();
-        self.animated.iter().find(|a| {
-            p == a.key
-                || p.strip_prefix(a.key.as_str())
-                    .is_some_and(|rest| rest.starts_with('['))
-        })
+    /// Records that `key` was written from channel source `c` (the key at
+    /// or before the frame, and the next one when interpolated).
+    fn record(&mut self, key: &str, c: (&KeyPath, Option<&KeyPath>)) {
+        let k = self.k;
+        let why = match c.1 {
+            Some(next) => format!("frame {k}, interpolated between {} and {next}", c.0),
+            None => format!("frame {k}, from {}", c.0),
+        };
+        self.record_why(key, c.0, why);
+    }
+
+    fn record_why(&mut self, key: &str, src: &KeyPath, why: String) {
+        self.written.push(AnimatedKey {
+            key: key.to_string(),
+            source: src.clone(),
+            why,
+        });
+    }
+
+    /// A vector channel (position, look-at, up, tilt, shift) into `slot`.
+    fn vector<const N: usize>(
+        &mut self,
+        name: &str,
+        c: &Channel<[f64; N]>,
+        slot: &mut Option<[f64; N]>,
+    ) {
+        if c.keys.is_empty() || self.skip(&[name], &c.keys[0].2) {
+            return;
+        }
+        *slot = Some(c.at(self.t, |v| *v));
+        self.record(name, c.source(self.t));
+    }
+
+    /// The field of view: the animated one, or the dolly zoom's.
+    fn field(&mut self, a: &Animation, dolly: Option<(FieldKey, f64)>, cam: &mut CameraDesc) {
+        if let Some((key, c)) = &a.field
+            && !self.skip(&FIELD, &c.keys[0].2)
+        {
+            let v = c.at(self.t, |v| [*v])[0];
+            set_field(cam, *key, v);
+            self.record(
+                FIELD[(*key == FieldKey::FocalLengthMm) as usize],
+                c.source(self.t),
+            );
+        }
+        if let (Some((key, v)), Some((_, path))) = (dolly, &a.dolly_subject)
+            && !self.skip(&FIELD, path)
+        {
+            set_field(cam, key, v);
+            let why = format!("frame {}, the dolly zoom's field of view", self.k);
+            self.record_why(FIELD[(key == FieldKey::FocalLengthMm) as usize], path, why);
+        }
+    }
+
+    /// The aperture, as the spelling its keys use (the other cleared).
+    fn aperture(&mut self, a: &Animation, l: &mut LensDesc) {
+        let Some((key, c)) = &a.aperture else {
+            return;
+        };
+        if self.skip(&APERTURE, &c.keys[0].2) {
+            return;
+        }
+        let v = c.at(self.t, |v| [*v])[0];
+        l.aperture_diameter_mm = None;
+        match key {
+            ApertureKey::FNumber => {
+                l.f_number = Some(v);
+                l.aperture_radius = None;
+            }
+            ApertureKey::ApertureRadius => {
+                l.aperture_radius = Some(v);
+                l.f_number = None;
+            }
+        }
+        let name = APERTURE[(*key == ApertureKey::ApertureRadius) as usize];
+        self.record(name, c.source(self.t));
+    }
+
+    /// The focus distance: `focus` once resolved from the depths, else
+    /// the distance keys' value (the file's `focus_on` and `focus_at`
+    /// cleared).
+    fn focus(&mut self, a: &Animation, focus: Option<f64>, l: &mut LensDesc) {
+        if a.focus.keys.is_empty() || self.skip(&FOCUS, &a.focus.keys[0].2) {
+            return;
+        }
+        let value = match focus {
+            Some(v) => Some(v),
+            None => a.focus_at(self.t, |_, _| Err(())).ok().flatten(),
+        };
+        l.focus_on = None;
+        l.focus_at = None;
+        // Until the depths are known, the default focus (the look-at
+        // distance) stands in.
+        l.focus_distance = value;
+        if value.is_some() {
+            self.record(FOCUS[0], a.focus.source(self.t));
+        }
     }
 }
 
@@ -218,7 +240,7 @@ fn set_field(cam: &mut CameraDesc, key: FieldKey, v: f64) {
     }
 }
 
-impl Ctx {
+impl Build {
     /// The validated `[animation]` and the frame to build (`frame`, or 0),
     /// `None` for a scene without one. A frame asked of a scene without
     /// `[animation]`, or past its last frame, is an error.

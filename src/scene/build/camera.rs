@@ -1,16 +1,17 @@
 //! `[camera]` and `[camera.lens]`: frame, sensor, film and the common lens
 //! keys here; each lens model reads its own keys next to its type
 //! ([`LensPlan::from_desc`]). The camera is built whole at assembly
-//! ([`Ctx::build_camera`]), once the aperture image is loaded and the
+//! ([`Build::build_camera`]), once the aperture image is loaded and the
 //! autofocus distance known.
 
 use super::*;
 use crate::camera::aperture::ApertureImageError;
+use crate::camera::focus::FocusPlan;
 use crate::camera::realistic::RealisticPlan;
-use crate::camera::{Film, FilmSize, ImagePlaneLens, LensModel, LensPlan, ThinLens};
+use crate::camera::{Film, ImagePlaneLens, LensModel, LensPlan, ThinLens};
 use crate::scene::focus;
 
-impl Ctx {
+impl Build {
     pub(super) fn camera(&self, d: &SceneDescription, s: &Settings) -> R<CameraPlan> {
         let path = KeyPath::root().key("camera");
         let default = Default::default();
@@ -53,8 +54,8 @@ impl Ctx {
     /// image-plane lens to `"thin"`). Then the file's keys of the other
     /// model are ignored, with one note naming them, and the file's lens is
     /// converted where the new model needs what it gave
-    /// ([`Ctx::convert_lens`]). Keys of another model given by the file
-    /// itself stay errors ([`Ctx::reject_foreign_lens_keys`]).
+    /// ([`Build::convert_lens`]). Keys of another model given by the file
+    /// itself stay errors ([`Build::reject_foreign_lens_keys`]).
     fn lens_switch(
         &self,
         lp: &KeyPath,
@@ -65,10 +66,7 @@ impl Ctx {
         look_at_distance: f32,
     ) -> R<LensSwitch> {
         let model_key = lp.key("model");
-        let parse = |m: &str| -> R<LensModel> {
-            let name = self.choice(&model_key, m, LensModel::NAMES)?;
-            Ok(LensModel::from_name(name).expect("a name of LensModel::NAMES"))
-        };
+        let parse = |m: &str| -> R<LensModel> { self.kind(&model_key, m) };
         let file = &self.scene_lens;
         let model_flag = self.given_by_flag(&model_key);
         let file_model = match (&file.model, model_flag) {
@@ -145,7 +143,7 @@ impl Ctx {
             look_at_distance,
         )?;
         for k in &ignored {
-            clear_lens_key(&mut lens, k);
+            lens.clear(k);
         }
         let mut note = format!(
             "{by}: lens model \"{}\" instead of the scene's \"{}\"",
@@ -234,7 +232,8 @@ impl Ctx {
                         "a thin lens at the default f-number of a switch",
                     )
                 };
-                let pixel = self.aperture_pixel_side(film, &s.film_size());
+                let pixel =
+                    crate::camera::image_plane::aperture_pixel_side(self, film, &s.film_size());
                 let m = std::f32::consts::SQRT_2 * a * (f - d) / (f * d * pixel);
                 lens.aperture_pixels = Some(m as f64);
                 let d_note = d_note.map(|n| format!(" and {n}")).unwrap_or_default();
@@ -282,15 +281,6 @@ impl Ctx {
                 )))
             }
         }
-    }
-
-    /// Image-plane units (on the plane z = 1) of one pixel of the scene's
-    /// own resolution, the unit of `aperture_pixels`: a preview at another
-    /// size has the same blur relative to the image.
-    pub(crate) fn aperture_pixel_side(&self, film: &Film, s: &FilmSize) -> f32 {
-        let d = FilmSize::DEFAULT;
-        let (_, hs) = self.scene_size((d.width, d.height));
-        film.plane_per_pixel() * (s.height as f32 / hs as f32)
     }
 
     /// A lens with its own focal length (the realistic lens's, from its
@@ -571,76 +561,6 @@ impl Ctx {
         }
     }
 
-    /// `[camera.lens] aperture`: `"circle"` (default), `"square"`, a
-    /// polygon `{ blades, rotation_deg, roundness }` or `{ image,
-    /// keep_exposure }` (loaded with the other assets).
-    pub(crate) fn aperture(&self, path: &KeyPath, a: Option<&ApertureDesc>) -> R<ApertureSpec> {
-        Ok(ApertureSpec::Shape(match a {
-            None => Aperture::Circle,
-            Some(ApertureDesc::Named(n)) => match self.choice(path, n, &["circle", "square"])? {
-                "circle" => Aperture::Circle,
-                "square" => Aperture::Square,
-                other => unreachable!("choice() returned '{other}'"),
-            },
-            Some(ApertureDesc::Polygon(p)) => {
-                let keys = self.locator.keys(path);
-                if let Some(img) = &p.image {
-                    for k in ["blades", "rotation_deg", "roundness"] {
-                        if keys.iter().any(|x| x == k) {
-                            return Err(self.err(&path.key(k), "cannot be combined with image"));
-                        }
-                    }
-                    let plan = ApertureImagePlan {
-                        file: self.asset_path(img),
-                        key: path.key("image"),
-                        keep_exposure: p.keep_exposure.unwrap_or(false),
-                    };
-                    // The image is loaded with the other assets.
-                    return Ok(ApertureSpec::Image(plan));
-                }
-                if keys.iter().any(|x| x == "keep_exposure") {
-                    return Err(self.err(
-                        &path.key("keep_exposure"),
-                        "only applies to an image aperture",
-                    ));
-                }
-                let blades = *self.required(
-                    &path.key("blades"),
-                    &p.blades,
-                    "a polygonal aperture (or give image)",
-                )?;
-                if !(3..=16).contains(&blades) {
-                    return Err(self.err(
-                        &path.key("blades"),
-                        format!("must be between 3 and 16 (got {blades})"),
-                    ));
-                }
-                let rot = self
-                    .finite(&path.key("rotation_deg"), p.rotation_deg)?
-                    .to_radians();
-                let k = self.finite(&path.key("roundness"), p.roundness.unwrap_or(0.0))?;
-                if !(0.0..=1.0).contains(&k) {
-                    return Err(self.err(
-                        &path.key("roundness"),
-                        format!("must be between 0 and 1 (got {k})"),
-                    ));
-                }
-                if k == 0.0 {
-                    Aperture::Polygon {
-                        blades: blades as u32,
-                        rotation: rot,
-                    }
-                } else {
-                    Aperture::Rounded {
-                        blades: blades as u32,
-                        rotation: rot,
-                        roundness: k,
-                    }
-                }
-            }
-        }))
-    }
-
     /// The aperture image the lens asks for, loaded and checked
     /// ([`ImageAperture::new`]).
     pub(super) fn aperture_image(
@@ -782,7 +702,7 @@ impl Ctx {
 const SWITCH_F_NUMBER: f32 = 8.0;
 
 /// The lens model a scene renders with and the `[camera.lens]` it reads
-/// ([`Ctx::lens_switch`]).
+/// ([`Build::lens_switch`]).
 struct LensSwitch {
     model: LensModel,
     lens: scene_file::LensDesc,
@@ -794,29 +714,6 @@ struct LensSwitch {
 
 /// Clears the `[camera.lens]` key `k` (one of a model's `KEYS` or
 /// `model`).
-fn clear_lens_key(l: &mut scene_file::LensDesc, k: &str) {
-    match k {
-        "model" => l.model = None,
-        "aperture_radius" => l.aperture_radius = None,
-        "focus_distance" => l.focus_distance = None,
-        "aperture" => l.aperture = None,
-        "f_number" => l.f_number = None,
-        "aspect" => l.aspect = None,
-        "cat_eye" => l.cat_eye = None,
-        "focus_at" => l.focus_at = None,
-        "focus_on" => l.focus_on = None,
-        "tilt_deg" => l.tilt_deg = None,
-        "image_plane_distance" => l.image_plane_distance = None,
-        "aperture_pixels" => l.aperture_pixels = None,
-        "jitter" => l.jitter = None,
-        "prescription" => l.prescription = None,
-        "aperture_diameter_mm" => l.aperture_diameter_mm = None,
-        "dispersion" => l.dispersion = None,
-        "radiometry" => l.radiometry = None,
-        other => unreachable!("'{other}' is no model key of [camera.lens]"),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -931,8 +828,9 @@ mod tests {
     fn every_model_key_can_be_cleared() {
         for m in LensModel::ALL {
             for k in m.keys() {
-                clear_lens_key(&mut scene_file::LensDesc::default(), k);
+                assert!(scene_file::LensDesc::default().clear(k), "{k}");
             }
         }
+        assert!(!scene_file::LensDesc::default().clear("fov"));
     }
 }

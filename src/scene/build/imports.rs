@@ -33,7 +33,7 @@ type TextureCache = Vec<((usize, bool, UvSet, [u32; 5]), u32)>;
 /// Imported files, by resolved path.
 pub(super) type ImportAssets = HashMap<PathBuf, Arc<Imported>>;
 
-impl Ctx {
+impl Build {
     /// Every imported file once, in parallel; their warnings become the
     /// scene's notes.
     pub(super) fn load_imports(&self, plans: &[ImportPlan]) -> R<ImportAssets> {

@@ -93,7 +93,7 @@ impl LightPlan {
     }
 }
 
-impl Ctx {
+impl Build {
     /// Every `[[lights]]`, in file order.
     pub(super) fn lights(&self, d: &SceneDescription) -> R<Vec<LightPlan>> {
         let mut lights = Vec::new();

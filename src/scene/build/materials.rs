@@ -33,7 +33,7 @@ pub(super) enum MaterialKind {
     RoughDielectric,
     /// Coated diffuse: `albedo` (0.5), `roughness` (0.1), `ior` (1.5).
     Plastic,
-    /// glTF metallic–roughness: see [`Ctx::principled`].
+    /// glTF metallic–roughness: see [`Build::principled`].
     Principled,
 }
 
@@ -123,7 +123,7 @@ pub(super) struct MaterialTable {
     pub(super) ids: HashMap<String, u32>,
 }
 
-impl Ctx {
+impl Build {
     /// Every `[materials.NAME]`, validated in name order; plain colours
     /// become constant textures in `textures`.
     pub(super) fn materials(
@@ -218,10 +218,7 @@ impl Ctx {
                 )?;
                 let channel = match c.channel.as_deref() {
                     None => Channel::R,
-                    Some(ch) => {
-                        let ch = self.choice(&path.key("channel"), ch, Channel::NAMES)?;
-                        Channel::from_name(ch).expect("choice() returns one of Channel::NAMES")
-                    }
+                    Some(ch) => self.kind(&path.key("channel"), ch)?,
                 };
                 ScalarParam {
                     factor: match c.factor {
@@ -307,7 +304,7 @@ impl Ctx {
                     &path.key("preset"),
                     format!(
                         "unknown metal '{name}'{} (presets: {})",
-                        crate::scene::error::did_you_mean(name, names.iter().copied()),
+                        crate::params::did_you_mean(name, names.iter().copied()),
                         names.join(", ")
                     ),
                 ));

@@ -10,15 +10,14 @@ mod materials;
 mod settings;
 mod shapes;
 mod textures;
-mod values;
 mod warnings;
 
+pub(crate) use crate::params::{Ctx, Kind, Origin, R};
 use lights::LightPlan;
 use materials::MaterialTable;
 use textures::TexturePlan;
-use values::{Kind, Origin};
 
-use crate::camera::aperture::{Aperture, ImageAperture};
+use crate::camera::aperture::ImageAperture;
 use crate::camera::{
     Camera, CameraFrame, FULL_FRAME_HEIGHT_MM, FULL_FRAME_WIDTH_MM, Film, Lens, LensPlan, Pinhole,
     Sensor,
@@ -27,8 +26,6 @@ use crate::geometry::Transform;
 use crate::geometry::mesh;
 use crate::geometry::shapes::{MeshAssets, Primitives, PrimitivesBuilder, ShapeSource};
 use crate::io::image::{self as image_io, RgbImage};
-use crate::render::aov::Aov;
-use crate::render::{Adaptive, LensLightMode, Settings};
 use crate::sampling::filter::Filter;
 use crate::sampling::sampler::SamplerKind;
 use crate::scene::animation::frame_seed;
@@ -36,8 +33,8 @@ use crate::scene::file::{
     self as scene_file, AdaptiveDesc, ApertureDesc, ColorOrTexture, ColorValue, KeyPath, Locator,
     ScaleValue, SceneDescription,
 };
-use crate::scene::overrides::FlagKeys;
 pub use crate::scene::overrides::Overrides;
+use crate::scene::settings::{Adaptive, Aov, LensLightMode, Settings};
 use crate::scene::{Scene, ShapeInfo};
 use crate::shading::light::{EnvMap, Environment, Light, Spot};
 use crate::shading::material::Material;
@@ -48,25 +45,19 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// Largest accepted image side, pixels.
-pub const MAX_IMAGE_SIDE: i64 = 32_768;
-/// Largest accepted image, pixels (`2²⁶` ≈ 67 Mpixel).
-pub const MAX_IMAGE_PIXELS: i64 = 1 << 26;
+pub use crate::params::{MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, MAX_WORLD_COORD};
 /// Largest scene file, bytes (256 MiB).
 pub const MAX_SCENE_FILE_BYTES: u64 = 256 << 20;
 /// Largest accepted sample count per pixel.
 pub const MAX_SPP: i64 = 1 << 20;
-/// Largest distance of any geometry or camera point from the origin in any
-/// coordinate, world units.
-pub const MAX_WORLD_COORD: f32 = 1e15;
 /// Smallest vertical field of view, degrees (a 1.4 km focal length on a
 /// 24 mm film height).
 pub const MIN_FOV_DEG: f32 = 1e-3;
 /// Largest `max_depth` (path segments) other than -1 (unlimited).
 pub const MAX_DEPTH: i32 = 1024;
 
-pub use crate::scene::error::SceneError;
-pub(crate) use crate::scene::error::{did_you_mean, show};
+pub use crate::params::SceneError;
+pub(crate) use crate::params::{did_you_mean, show};
 
 /// A scene ready to render, with its settings.
 pub struct LoadedScene {
@@ -259,23 +250,19 @@ pub fn load_scene_str_frame(
             .span
             .and_then(|s| locator.key_at(s.start))
             .map(|k| k.to_string()),
-        message: crate::scene::error::plain_parse_message(&e.message),
+        message: crate::params::error::plain_parse_message(&e.message),
     })?;
     let (mut desc, flags) = overrides.layer(&file_desc);
-    let mut cx = Ctx {
-        file: file.to_path_buf(),
-        base_dir: base_dir.to_path_buf(),
-        locator,
-        flags,
-        scene_film: (file_desc.film.width, file_desc.film.height),
+    let mut cx = Build {
+        cx: Ctx {
+            scene_film: (file_desc.film.width, file_desc.film.height),
+            ..Ctx::new(file.to_path_buf(), base_dir.to_path_buf(), locator, flags)
+        },
         scene_lens: file_desc
             .camera
             .as_ref()
             .map(|c| c.lens.clone())
             .unwrap_or_default(),
-        notes: Default::default(),
-        animated: Vec::new(),
-        anim_frame: None,
     };
     cx.camera_from_gltf(&mut desc)?;
     let anim = cx.animation(&desc, frame)?;
@@ -328,52 +315,27 @@ pub fn load_scene_str_frame(
     })
 }
 
-pub(crate) struct Ctx {
-    file: PathBuf,
-    base_dir: PathBuf,
-    locator: Locator,
-    /// Which keys the command line gave ([`Ctx::origin`] asks it).
-    flags: FlagKeys,
-    /// The file's own `[film] width, height` (before the flags): the
-    /// resolution that `focus_at` pixels and `aperture_pixels` refer to.
-    scene_film: (Option<i64>, Option<i64>),
+/// One scene being built: the parameter view ([`Ctx`], which every kind
+/// reads its keys through) and what only the scene's own steps need.
+pub(crate) struct Build {
+    cx: Ctx,
     /// The file's own `[camera.lens]` (before the flags): the lens a
     /// `--lens-model` converts from.
     scene_lens: scene_file::LensDesc,
-    /// Notes on what a flag made the file's keys mean (keys ignored,
-    /// settings converted): printed as warnings.
-    notes: std::sync::Mutex<Vec<String>>,
-    /// The keys an animation frame wrote and the animation keys they came
-    /// from ([`Ctx::animated_origin`]).
-    animated: Vec<animate::AnimatedKey>,
-    /// The animation frame being built, if any: named in errors about
-    /// keys the animation did not set.
-    anim_frame: Option<u32>,
 }
 
-/// Autofocus requests, resolved once the primitives are built.
-pub(crate) enum FocusPlan {
-    /// `focus_at`: the film position (continuous pixels of the rendered
-    /// image: a pixel's centre, or a percentage of the image), and the key.
-    At(Vec2, KeyPath),
-    /// `focus_on`: the shapes and their point, and the key.
-    On(crate::scene::focus::FocusTarget, KeyPath),
+/// The scene's steps read values through the parameter view.
+impl std::ops::Deref for Build {
+    type Target = Ctx;
+    fn deref(&self) -> &Ctx {
+        &self.cx
+    }
 }
 
-/// A custom aperture image to load.
-pub(crate) struct ApertureImagePlan {
-    pub(crate) file: PathBuf,
-    pub(crate) key: KeyPath,
-    /// Keep exposure 1 instead of the image's [`ImageAperture::exposure`].
-    pub(crate) keep_exposure: bool,
-}
-
-/// A validated `[camera.lens] aperture`.
-pub(crate) enum ApertureSpec {
-    /// A shape, ready.
-    Shape(Aperture),
-    /// An image, loaded with the other assets.
-    Image(ApertureImagePlan),
+impl std::ops::DerefMut for Build {
+    fn deref_mut(&mut self) -> &mut Ctx {
+        &mut self.cx
+    }
 }
 
 /// The validated camera: frame, film and sensor, and the lens model with
@@ -412,12 +374,10 @@ struct Assets {
     imported: imports::ImportAssets,
 }
 
-pub(crate) type R<T> = Result<T, SceneError>;
-
 /// The scene, its settings and each shape's view-axis depth range.
 type Assembled = (Scene, Settings, Vec<(f32, f32)>);
 
-impl Ctx {
+impl Build {
     /// Every table checked, in the order errors are reported: settings,
     /// camera, textures, materials, shapes, lights.
     fn validate(&self, d: &SceneDescription) -> R<Plan> {

@@ -47,7 +47,7 @@ impl Kind for Tonemap {
     }
 }
 
-impl Ctx {
+impl Build {
     /// `[film]` and `[render]`, checked in the order errors are reported.
     pub(super) fn settings(&self, d: &SceneDescription) -> R<Settings> {
         let render = KeyPath::root().key("render");
@@ -200,20 +200,6 @@ impl Ctx {
             ));
         }
         Ok((width, height))
-    }
-
-    /// The scene's own image size (the file's `[film] width, height`,
-    /// before any flag; `default` for a side it does not give or gives out
-    /// of range): what `focus_at` pixels and `aperture_pixels` refer to.
-    pub(crate) fn scene_size(&self, default: (u32, u32)) -> (u32, u32) {
-        let side = |v: Option<i64>, default: u32| match v {
-            Some(v) if (1..=MAX_IMAGE_SIDE).contains(&v) => v as u32,
-            Some(_) | None => default,
-        };
-        (
-            side(self.scene_film.0, default.0),
-            side(self.scene_film.1, default.1),
-        )
     }
 
     /// `[film] filter` (default box) and, for the gaussian,

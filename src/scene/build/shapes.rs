@@ -17,7 +17,7 @@ pub(super) enum PlannedShape {
 /// its own ([`ShapeType::keys`]).
 const COMMON: [&str; 5] = ["name", "material", "translate", "rotate", "scale"];
 
-impl Ctx {
+impl Build {
     /// One `[[shapes]]` entry: its type, material and placement here, the
     /// kind's own keys by the kind ([`ShapeSource::from_desc`]).
     pub(super) fn shape(
@@ -28,8 +28,7 @@ impl Ctx {
         d: &SceneDescription,
     ) -> R<PlannedShape> {
         let kind = self.required(&path.key("type"), &s.kind, "a shape")?;
-        let kind = self.choice(&path.key("type"), kind, &ShapeType::NAMES)?;
-        let ty = ShapeType::from_name(kind).expect("choice() returns one of ShapeType::NAMES");
+        let ty: ShapeType = self.kind(&path.key("type"), kind)?;
         // An OBJ file without `material` brings its MTL materials.
         let obj_with_mtl = ty == ShapeType::Mesh
             && s.material.is_none()
@@ -122,12 +121,6 @@ impl Ctx {
                 )
             })?;
         Ok(Placement { transform, scale })
-    }
-
-    /// True if the table at `path` spells out `key` (for keys that must
-    /// not be combined).
-    pub(crate) fn has_key(&self, path: &KeyPath, key: &str) -> bool {
-        self.locator.keys(path).iter().any(|x| x == key)
     }
 }
 

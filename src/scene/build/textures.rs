@@ -189,7 +189,7 @@ impl<'d> TextureTable<'d> {
     }
 }
 
-impl Ctx {
+impl Build {
     /// Every `[textures.NAME]`, validated in name order.
     pub(super) fn textures<'d>(&self, d: &'d SceneDescription) -> R<TextureTable<'d>> {
         let root = KeyPath::root();

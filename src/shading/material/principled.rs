@@ -50,6 +50,16 @@ pub enum Channel {
     B,
 }
 
+impl crate::params::Kind for Channel {
+    const NAMES: &'static [&'static str] = Channel::NAMES;
+    fn from_name(name: &str) -> Option<Self> {
+        Channel::from_name(name)
+    }
+    fn name(self) -> &'static str {
+        Channel::name(self)
+    }
+}
+
 impl Channel {
     pub const NAMES: &'static [&'static str] = &["r", "g", "b"];
     pub const ALL: [Channel; 3] = [Channel::R, Channel::G, Channel::B];
@@ -60,6 +70,11 @@ impl Channel {
             .iter()
             .position(|n| *n == name)
             .map(|i| Self::ALL[i])
+    }
+
+    /// Its name in the scene file.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
     }
 
     #[inline]

@@ -1,5 +1,5 @@
 //! `lens_light_sampling = "auto"`: which area lights lens light sampling
-//! ([`super::integrator::connect_lens`]) is worth its cost for, decided
+//! ([`crate::render::integrator::connect_lens`]) is worth its cost for, decided
 //! once per light at scene build from the geometry
 //! ([`crate::scene::LensLight::gains`]).
 

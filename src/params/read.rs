@@ -1,33 +1,11 @@
 //! Checked readers of scene values: every error names the file, line and
 //! key (or the flag that gave the value).
 
-use super::*;
-
-/// Where a scene value came from: the one provenance query of scene
-/// building ([`Ctx::origin`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Origin {
-    /// Given on the command line by this flag.
-    Flag(&'static str),
-    /// Written in the scene file, at this 1-based (line, column) when
-    /// known, even if a flag then cleared it (`--f-number` clears
-    /// `aperture_radius`).
-    File(Option<(usize, usize)>),
-    /// Given by neither: the default applies.
-    Default,
-}
-
-/// A closed set of kinds named by a scene key (`type = "..."`): each
-/// parsed once, and every match over them exhaustive.
-pub(crate) trait Kind: Copy + Sized + 'static {
-    /// Every accepted name, aliases included, in the order error messages
-    /// list them.
-    const NAMES: &'static [&'static str];
-    /// The kind a name (or alias) stands for.
-    fn from_name(name: &str) -> Option<Self>;
-    /// The kind's own name.
-    fn name(self) -> &'static str;
-}
+use super::value::{ColorOrTexture, ColorValue};
+use super::{AnimatedKey, did_you_mean, show};
+use super::{Ctx, KeyPath, Kind, MAX_IMAGE_SIDE, MAX_WORLD_COORD, Origin, R, SceneError};
+use glam::Vec3;
+use std::path::{Path, PathBuf};
 
 impl Ctx {
     /// Where the value at `path` came from: a flag (for the key or an array
@@ -282,114 +260,35 @@ impl Ctx {
             self.base_dir.join(p)
         }
     }
-}
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn load(text: &str, o: &Overrides) -> R<LoadedScene> {
-        load_scene_str(text, Path::new("s.toml"), Path::new("."), o)
+    /// True if the table at `path` spells out `key` (for keys that must
+    /// not be combined).
+    pub(crate) fn has_key(&self, path: &KeyPath, key: &str) -> bool {
+        self.locator.keys(path).iter().any(|x| x == key)
     }
 
-    fn ctx(text: &str, o: &Overrides) -> Ctx {
-        let (_, flags) = o.layer(&scene_file::parse(text).unwrap());
-        Ctx {
-            file: PathBuf::from("s.toml"),
-            base_dir: PathBuf::from("."),
-            locator: Locator::new(text),
-            flags,
-            scene_film: (None, None),
-            scene_lens: Default::default(),
-            notes: Default::default(),
-            animated: Vec::new(),
-            anim_frame: None,
-        }
+    /// The scene's own image size (the file's `[film] width, height`,
+    /// before any flag; `default` for a side it does not give or gives out
+    /// of range): what `focus_at` pixels and `aperture_pixels` refer to.
+    pub(crate) fn scene_size(&self, default: (u32, u32)) -> (u32, u32) {
+        let side = |v: Option<i64>, default: u32| match v {
+            Some(v) if (1..=MAX_IMAGE_SIDE).contains(&v) => v as u32,
+            Some(_) | None => default,
+        };
+        (
+            side(self.scene_film.0, default.0),
+            side(self.scene_film.1, default.1),
+        )
     }
 
-    #[test]
-    fn an_error_names_the_flag_that_gave_the_value() {
-        let o = Overrides {
-            spp: Some(0),
-            ..Default::default()
-        };
-        let e = load("[render]\nspp = 4\n", &o).err().unwrap();
-        assert_eq!(
-            e.to_string(),
-            "s.toml: key 'render.spp': must be between 1 and 1048576 (got 0) (value given by --spp on the command line)"
-        );
-        // The same value in the file: its line and column.
-        let e = load("[render]\nspp = 0\n", &Overrides::default())
-            .err()
-            .unwrap();
-        assert_eq!(
-            e.to_string(),
-            "s.toml:2:1: key 'render.spp': must be between 1 and 1048576 (got 0)"
-        );
-        // An element of an array a flag gave.
-        let o = Overrides {
-            focus_at: Some([
-                scene_file::FocusCoord::Pixel(f64::NAN),
-                scene_file::FocusCoord::Pixel(1.0),
-            ]),
-            aperture_radius: Some(0.1),
-            ..Default::default()
-        };
-        let e = load("", &o).err().unwrap();
-        assert_eq!(
-            e.to_string(),
-            "s.toml: key 'camera.lens.focus_at[0]': must be a finite number (got NaN) (value given by --focus-at on the command line)"
-        );
-    }
-
-    #[test]
-    fn two_flags_in_conflict_are_both_kept_and_reported() {
-        let o = Overrides {
-            f_number: Some(2.0),
-            aperture_radius: Some(0.1),
-            ..Default::default()
-        };
-        let e = load("[camera.lens]\nf_number = 4\n", &o).err().unwrap();
-        assert_eq!(
-            e.to_string(),
-            "s.toml: key 'camera.lens.f_number': give either aperture_radius (world units) or f_number, not both (value given by --f-number on the command line)"
-        );
-    }
-
-    #[test]
-    fn origin_is_flag_file_or_default() {
-        let text = "[camera.lens]\naperture_radius = 0.1\nfocus_distance = 3\n";
-        let o = Overrides {
-            f_number: Some(2.0),
-            ..Default::default()
-        };
-        let cx = ctx(text, &o);
-        let lens = KeyPath::parse("camera.lens");
-        assert_eq!(cx.origin(&lens.key("f_number")), Origin::Flag("--f-number"));
-        assert_eq!(
-            cx.origin(&lens.key("focus_distance")),
-            Origin::File(Some((3, 1)))
-        );
-        // Cleared by --f-number, but written in the file.
-        assert_eq!(
-            cx.origin(&lens.key("aperture_radius")),
-            Origin::File(Some((2, 1)))
-        );
-        assert_eq!(cx.origin(&lens.key("focus_at")), Origin::Default);
-        assert!(cx.lens_key_given(&lens, "f_number"));
-        assert!(cx.lens_key_given(&lens, "aperture_radius"));
-        assert!(!cx.lens_key_given(&lens, "jitter"));
-    }
-
-    #[test]
-    fn a_flag_replaces_the_files_value() {
-        let o = Overrides {
-            width: Some(20),
-            height: Some(10),
-            ..Default::default()
-        };
-        let l = load("[film]\nwidth = 3\nheight = 4\n", &o).unwrap();
-        assert_eq!((l.settings.width, l.settings.height), (20, 10));
-        assert_eq!(l.description.film.width, Some(20));
+    /// The animation key a frame's value at `path` came from, if one did
+    /// (for the key or an array holding it).
+    pub(crate) fn animated_origin(&self, path: &KeyPath) -> Option<&AnimatedKey> {
+        let p = path.to_string();
+        self.animated.iter().find(|a| {
+            p == a.key
+                || p.strip_prefix(a.key.as_str())
+                    .is_some_and(|rest| rest.starts_with('['))
+        })
     }
 }
