@@ -86,6 +86,14 @@ impl Ggx {
         self.g1(w) * w.dot(m).abs() * self.d(m) / cos
     }
 
+    /// Density of the mirror reflection of `wo` about a visible normal
+    /// `m` seen from `wo`, per solid angle of the reflected direction:
+    /// `D_wo(m) / (4c)`, `c = wo·m` (1/sr).
+    #[inline]
+    pub fn pdf_reflect(&self, wo: Vec3, m: Vec3, c: f32) -> f32 {
+        self.pdf_visible(wo, m) / (4.0 * c)
+    }
+
     /// Samples a visible normal from `w` (either hemisphere: the density
     /// is that of `w` mirrored to +z), `u ∈ [0,1)²`: pbrt-v4's `Sample_wm`
     /// (Heitz 2018). The result has `m.z > 0`.
@@ -400,6 +408,52 @@ pub fn spec_albedo(g: Ggx, mu: f32, eta: f32, n: usize) -> f32 {
 #[inline]
 pub(super) fn up(v: Vec3) -> Vec3 {
     Vec3::new(v.x, v.y, v.z.abs())
+}
+
+/// The head of a two-sided BSDF's sampling: `(up(wo), s)`, `s` the sign
+/// of `wo.z`, to take a direction sampled in the upper hemisphere back
+/// to `wo`'s side ([`flip_z`]). `None` for `wo` in the surface.
+#[inline]
+pub(super) fn upper(wo: Vec3) -> Option<(Vec3, f32)> {
+    if wo.z == 0.0 {
+        return None;
+    }
+    Some((up(wo), wo.z.signum()))
+}
+
+/// `v` with its z scaled by the sign `s` (±1): back to the side of the
+/// `wo` that [`upper`] mirrored.
+#[inline]
+pub(super) fn flip_z(v: Vec3, s: f32) -> Vec3 {
+    Vec3::new(v.x, v.y, v.z * s)
+}
+
+/// The half vector of a reflection from `wo` to `wi` (both in the upper
+/// hemisphere): `(m, c)`, `m = normalize(wo + wi)`, `c = wo·m`. `None`
+/// where `wo + wi` vanishes or `c ≤ 0` (`m` seen from its back).
+#[inline]
+pub(super) fn reflection_half(wo: Vec3, wi: Vec3) -> Option<(Vec3, f32)> {
+    let m = (wo + wi).try_normalize()?;
+    let c = wo.dot(m);
+    if c <= 0.0 {
+        return None;
+    }
+    Some((m, c))
+}
+
+/// A mirror reflection about a visible normal `m` of `g` seen from `wo`
+/// (upper hemisphere), `u ∈ [0,1)²`: `(wi, c, pdf)`, `c = wo·m`, `pdf`
+/// the density of `wi` ([`Ggx::pdf_reflect`], 1/sr). `None` where `wi`
+/// falls below the surface or `c ≤ 0`.
+#[inline]
+pub(super) fn sample_reflection(g: &Ggx, wo: Vec3, u: Vec2) -> Option<(Vec3, f32, f32)> {
+    let m = g.sample_visible(wo, u);
+    let wi = reflect(wo, m);
+    let c = wo.dot(m);
+    if wi.z <= 0.0 || c <= 0.0 {
+        return None;
+    }
+    Some((wi, c, g.pdf_reflect(wo, m, c)))
 }
 
 #[cfg(test)]

@@ -235,6 +235,26 @@ pub struct BsdfSample {
     pub specular: bool,
 }
 
+impl BsdfSample {
+    /// The sample `wi` (local frame) of a BSDF without delta lobes, drawn
+    /// from one of its lobes, with `(f, pdf)` the BSDF's value and the
+    /// density of all its lobes together at `wi` (1/sr): weight
+    /// `f |cos θi| / pdf`. `None` where `pdf` is NaN or not positive, or
+    /// `wi` lies in the surface.
+    #[inline]
+    pub(super) fn from_mixture(wi: Vec3, (f, pdf): (Vec3, f32)) -> Option<Self> {
+        if pdf.is_nan() || pdf <= 0.0 || wi.z == 0.0 {
+            return None;
+        }
+        Some(Self {
+            wi,
+            weight: f * (wi.z.abs() / pdf),
+            pdf,
+            specular: false,
+        })
+    }
+}
+
 impl Bsdf<'_> {
     /// True if the BSDF has only delta lobes (no point in light sampling).
     #[inline]

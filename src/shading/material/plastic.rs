@@ -27,7 +27,9 @@
 //! cosine-weighted base.
 
 use super::BsdfSample;
-use super::microfacet::{AlbedoTable, Ggx, SMOOTH_ALPHA, fresnel_dielectric, reflect, up};
+use super::microfacet::{
+    AlbedoTable, Ggx, SMOOTH_ALPHA, flip_z, fresnel_dielectric, reflect, reflection_half, up, upper,
+};
 use crate::sampling::warp;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
@@ -56,15 +58,11 @@ pub fn coat_ggx(r: f32) -> Ggx {
 /// in the upper hemisphere: `(f, pdf)`.
 #[inline]
 pub(super) fn coat_eval(ggx: &Ggx, eta: f32, wo: Vec3, wi: Vec3) -> (f32, f32) {
-    let Some(m) = (wo + wi).try_normalize() else {
+    let Some((m, c)) = reflection_half(wo, wi) else {
         return (0.0, 0.0);
     };
-    let c = wo.dot(m);
-    if c <= 0.0 {
-        return (0.0, 0.0);
-    }
     let f = ggx.d(m) * ggx.g2(wo, wi) * fresnel_dielectric(c, eta) / (4.0 * wo.z * wi.z);
-    (f, ggx.pdf_visible(wo, m) / (4.0 * c))
+    (f, ggx.pdf_reflect(wo, m, c))
 }
 
 /// A direction of the coating's lobe (`wo` upper hemisphere).
@@ -108,26 +106,13 @@ impl Plastic<'_> {
 
     #[inline]
     pub fn sample(&self, wo: Vec3, u1: f32, u: Vec2) -> Option<BsdfSample> {
-        if wo.z == 0.0 {
-            return None;
-        }
-        let s = wo.z.signum();
-        let wo_up = up(wo);
+        let (wo_up, s) = upper(wo)?;
         let wi = if u1 < self.p_coat(wo_up.z) {
             coat_sample(&self.ggx, wo_up, u)?
         } else {
             warp::square_to_cosine_hemisphere(u)
         };
-        let wi = Vec3::new(wi.x, wi.y, wi.z * s);
-        let (f, pdf) = self.eval(wo, wi);
-        if pdf.is_nan() || pdf <= 0.0 || wi.z == 0.0 {
-            return None;
-        }
-        Some(BsdfSample {
-            wi,
-            weight: f * (wi.z.abs() / pdf),
-            pdf,
-            specular: false,
-        })
+        let wi = flip_z(wi, s);
+        BsdfSample::from_mixture(wi, self.eval(wo, wi))
     }
 }

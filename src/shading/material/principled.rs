@@ -32,8 +32,8 @@
 //! light-sampled. Seen from inside a transmissive object, the opaque lobes
 //! reflect as from outside (a two-sided approximation).
 
-use super::microfacet::up;
 use super::microfacet::{AlbedoTable, Ggx, fresnel_schlick};
+use super::microfacet::{flip_z, up, upper};
 use super::plastic::{base_eval, coat_eval, coat_ggx, coat_sample};
 use super::rough_dielectric::RoughDielectric;
 use super::{BsdfSample, TextureId};
@@ -386,30 +386,16 @@ impl PrincipledBsdf<'_> {
 
     #[inline]
     pub fn sample(&self, wo: Vec3, u1: f32, u: Vec2) -> Option<BsdfSample> {
-        if wo.z == 0.0 {
-            return None;
-        }
-        let s = wo.z.signum();
-        let o = up(wo);
+        let (o, s) = upper(wo)?;
         let l = self.lobes(o.z);
-        let flip = |v: Vec3| Vec3::new(v.x, v.y, v.z * s);
         let wi = if u1 < l.metal + l.coat {
-            flip(coat_sample(&self.ggx, o, u)?)
+            flip_z(coat_sample(&self.ggx, o, u)?, s)
         } else if u1 < l.metal + l.coat + l.base {
-            flip(warp::square_to_cosine_hemisphere(u))
+            flip_z(warp::square_to_cosine_hemisphere(u), s)
         } else {
             let u1 = ((u1 - (1.0 - l.trans)) / l.trans.max(1e-12)).clamp(0.0, 1.0 - f32::EPSILON);
             self.dielectric().sample(wo, u1, u)?.wi
         };
-        let (f, pdf) = self.eval(wo, wi);
-        if pdf.is_nan() || pdf <= 0.0 || wi.z == 0.0 {
-            return None;
-        }
-        Some(BsdfSample {
-            wi,
-            weight: f * (wi.z.abs() / pdf),
-            pdf,
-            specular: false,
-        })
+        BsdfSample::from_mixture(wi, self.eval(wo, wi))
     }
 }

@@ -8,7 +8,9 @@
 //! `wo` below the shading normal is mirrored to the upper hemisphere).
 
 use super::BsdfSample;
-use super::microfacet::{Ggx, fresnel_complex_rgb, reflect, up};
+use super::microfacet::{
+    Ggx, flip_z, fresnel_complex_rgb, reflection_half, sample_reflection, up, upper,
+};
 use glam::{Vec2, Vec3};
 
 /// Named complex iors `(name, η, k)` per RGB channel: the values of
@@ -114,15 +116,11 @@ pub(super) fn ggx_reflection_eval(
         return (Vec3::ZERO, 0.0);
     }
     let (wo, wi) = (up(wo), up(wi));
-    let Some(m) = (wo + wi).try_normalize() else {
+    let Some((m, c)) = reflection_half(wo, wi) else {
         return (Vec3::ZERO, 0.0);
     };
-    let c = wo.dot(m);
-    if c <= 0.0 {
-        return (Vec3::ZERO, 0.0);
-    }
     let f = fresnel(c) * (g.d(m) * g.g2(wo, wi) / (4.0 * wo.z * wi.z));
-    (f, g.pdf_visible(wo, m) / (4.0 * c))
+    (f, g.pdf_reflect(wo, m, c))
 }
 
 /// Samples [`ggx_reflection_eval`]'s lobe: a visible normal `m` from `wo`,
@@ -135,20 +133,13 @@ pub(super) fn ggx_reflection_sample(
     wo: Vec3,
     u: Vec2,
 ) -> Option<BsdfSample> {
-    let s = wo.z.signum();
-    let wo_up = up(wo);
-    let m = g.sample_visible(wo_up, u);
-    let wi = reflect(wo_up, m);
-    let c = wo_up.dot(m);
-    if wi.z <= 0.0 || c <= 0.0 {
-        return None;
-    }
-    let pdf = g.pdf_visible(wo_up, m) / (4.0 * c);
+    let (wo_up, s) = upper(wo)?;
+    let (wi, c, pdf) = sample_reflection(g, wo_up, u)?;
     if pdf.is_nan() || pdf <= 0.0 {
         return None;
     }
     Some(BsdfSample {
-        wi: Vec3::new(wi.x, wi.y, wi.z * s),
+        wi: flip_z(wi, s),
         weight: fresnel(c) * (g.g2(wo_up, wi) / g.g1(wo_up)),
         pdf,
         specular: false,

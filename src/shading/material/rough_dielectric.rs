@@ -19,7 +19,10 @@
 //! Below α = 1e-3 it is smooth glass (a delta): [`super::glass`] (or the
 //! smooth thin sheet).
 
-use super::microfacet::{Ggx, fresnel_dielectric, fresnel_dielectric_signed, reflect, refract, up};
+use super::microfacet::{
+    Ggx, flip_z, fresnel_dielectric, fresnel_dielectric_signed, reflect, reflection_half, refract,
+    sample_reflection, up, upper,
+};
 use super::{BsdfSample, glass};
 use glam::{Vec2, Vec3};
 
@@ -98,7 +101,7 @@ impl RoughDielectric {
         let fr = fresnel_dielectric_signed(dd, self.eta);
         if reflect {
             let f = g.d(m) * g.g2(wo, wi) * fr / (4.0 * ci * co).abs();
-            let pdf = g.pdf_visible(wo, m) / (4.0 * dd.abs()) * fr;
+            let pdf = g.pdf_reflect(wo, m, dd.abs()) * fr;
             (Vec3::splat(f), pdf)
         } else {
             let s = di + dd / etap;
@@ -140,16 +143,7 @@ impl RoughDielectric {
             }
             wt.normalize()
         };
-        let (f, pdf) = self.eval(wo, wi);
-        if pdf.is_nan() || pdf <= 0.0 {
-            return None;
-        }
-        Some(BsdfSample {
-            wi,
-            weight: f * (wi.z.abs() / pdf),
-            pdf,
-            specular: false,
-        })
+        BsdfSample::from_mixture(wi, self.eval(wo, wi))
     }
 
     fn eval_thin(&self, wo: Vec3, wi: Vec3) -> (Vec3, f32) {
@@ -158,24 +152,18 @@ impl RoughDielectric {
         }
         let same = wo.z * wi.z > 0.0;
         let (wo, wr) = (up(wo), up(wi));
-        let Some(m) = (wo + wr).try_normalize() else {
+        let Some((m, c)) = reflection_half(wo, wr) else {
             return (Vec3::ZERO, 0.0);
         };
-        let c = wo.dot(m);
-        if c <= 0.0 {
-            return (Vec3::ZERO, 0.0);
-        }
         let g = &self.ggx;
         let r = self.thin_reflectance(c);
         let p = if same { r } else { 1.0 - r };
         let f = g.d(m) * g.g2(wo, wr) / (4.0 * wo.z * wr.z) * p;
-        (Vec3::splat(f), g.pdf_visible(wo, m) / (4.0 * c) * p)
+        (Vec3::splat(f), g.pdf_reflect(wo, m, c) * p)
     }
 
     fn sample_thin(&self, wo: Vec3, u1: f32, u: Vec2) -> Option<BsdfSample> {
-        if wo.z == 0.0 {
-            return None;
-        }
+        let (wo_up, s) = upper(wo)?;
         if self.ggx.is_smooth() {
             let r = self.thin_reflectance(wo.z.abs());
             let wi = if u1 < r {
@@ -190,22 +178,15 @@ impl RoughDielectric {
                 specular: true,
             });
         }
-        let s = wo.z.signum();
-        let wo_up = up(wo);
         let g = &self.ggx;
-        let m = g.sample_visible(wo_up, u);
-        let wr = reflect(wo_up, m);
-        let c = wo_up.dot(m);
-        if wr.z <= 0.0 || c <= 0.0 {
-            return None;
-        }
+        let (wr, c, pdf_r) = sample_reflection(g, wo_up, u)?;
         let r = self.thin_reflectance(c);
         let (wi, p) = if u1 < r {
-            (Vec3::new(wr.x, wr.y, wr.z * s), r)
+            (flip_z(wr, s), r)
         } else {
-            (Vec3::new(wr.x, wr.y, -wr.z * s), 1.0 - r)
+            (flip_z(wr, -s), 1.0 - r)
         };
-        let pdf = g.pdf_visible(wo_up, m) / (4.0 * c) * p;
+        let pdf = pdf_r * p;
         if pdf.is_nan() || pdf <= 0.0 {
             return None;
         }
