@@ -199,33 +199,17 @@ pub fn parse_toml(text: &str, file: &str) -> Result<Prescription, PrescriptionEr
             semi_aperture_mm: s.semi_aperture_mm,
         });
     }
-    let stop = match stops.as_slice() {
-        [s] => *s,
-        [] => {
-            return Err(error(
-                file,
-                String::new(),
-                "no aperture stop (mark one surface with stop = true)",
-            ));
-        }
-        [_, b, ..] => {
-            return Err(error(
-                file,
-                surface_place(*b),
-                "a second aperture stop (only one surface may have stop = true)",
-            ));
-        }
-    };
-    let p = Prescription {
+    let header = Header {
         name: d.name.unwrap_or_else(|| file.to_string()),
         source: d.source.unwrap_or_default(),
         nominal_focal_length_mm: d.focal_length_mm,
         nominal_f_number: d.f_number,
-        surfaces,
-        stop,
     };
-    validate(&p, file)?;
-    Ok(p)
+    let says = StopErrors {
+        none: "no aperture stop (mark one surface with stop = true)",
+        second: "a second aperture stop (only one surface may have stop = true)",
+    };
+    assemble(file, header, surfaces, &stops, says)
 }
 
 /// Parses a pbrt `.dat` lens file: one surface per line, front to back,
@@ -235,7 +219,7 @@ pub fn parse_toml(text: &str, file: &str) -> Result<Prescription, PrescriptionEr
 pub fn parse_dat(text: &str, file: &str) -> Result<Prescription, PrescriptionError> {
     let mut surfaces = Vec::new();
     let mut stops = Vec::new();
-    let mut header = Vec::new();
+    let mut comments = Vec::new();
     for (ln, line) in text.lines().enumerate() {
         let (data, comment) = match line.find('#') {
             Some(i) => (&line[..i], Some(line[i + 1..].trim())),
@@ -245,7 +229,7 @@ pub fn parse_dat(text: &str, file: &str) -> Result<Prescription, PrescriptionErr
             && surfaces.is_empty()
             && !c.is_empty()
         {
-            header.push(c.trim_matches(['"', '\t', ' ']).to_string());
+            comments.push(c.trim_matches(['"', '\t', ' ']).to_string());
         }
         let fields: Vec<&str> = data.split_whitespace().collect();
         if fields.is_empty() {
@@ -288,28 +272,55 @@ pub fn parse_dat(text: &str, file: &str) -> Result<Prescription, PrescriptionErr
             semi_aperture_mm: diameter / 2.0,
         });
     }
-    let stop = match stops.as_slice() {
-        [s] => *s,
-        [] => {
-            return Err(error(
-                file,
-                String::new(),
-                "no aperture stop (a line with radius 0)",
-            ));
-        }
-        [_, b, ..] => {
-            return Err(error(
-                file,
-                surface_place(*b),
-                "a second aperture stop (radius 0)",
-            ));
-        }
-    };
-    let p = Prescription {
-        name: header.first().cloned().unwrap_or_else(|| file.to_string()),
-        source: header.get(1..).map(|h| h.join("; ")).unwrap_or_default(),
+    let header = Header {
+        name: comments.first().cloned().unwrap_or_else(|| file.to_string()),
+        source: comments.get(1..).map(|h| h.join("; ")).unwrap_or_default(),
         nominal_focal_length_mm: None,
         nominal_f_number: None,
+    };
+    let says = StopErrors {
+        none: "no aperture stop (a line with radius 0)",
+        second: "a second aperture stop (radius 0)",
+    };
+    assemble(file, header, surfaces, &stops, says)
+}
+
+/// What a file says of its lens besides the surfaces: the fields of
+/// [`Prescription`] of those names.
+struct Header {
+    name: String,
+    source: String,
+    nominal_focal_length_mm: Option<f64>,
+    nominal_f_number: Option<f64>,
+}
+
+/// A format's error messages for a lens with no aperture stop and for a
+/// second one (which names the surface).
+struct StopErrors {
+    none: &'static str,
+    second: &'static str,
+}
+
+/// The prescription of `surfaces` (front to back), of which those at the
+/// indices `stops` were marked as the aperture stop: exactly one must be,
+/// else the error of `says`; then [`validate`]d.
+fn assemble(
+    file: &str,
+    header: Header,
+    surfaces: Vec<Surface>,
+    stops: &[usize],
+    says: StopErrors,
+) -> Result<Prescription, PrescriptionError> {
+    let stop = match stops {
+        [s] => *s,
+        [] => return Err(error(file, String::new(), says.none)),
+        [_, b, ..] => return Err(error(file, surface_place(*b), says.second)),
+    };
+    let p = Prescription {
+        name: header.name,
+        source: header.source,
+        nominal_focal_length_mm: header.nominal_focal_length_mm,
+        nominal_f_number: header.nominal_f_number,
         surfaces,
         stop,
     };
