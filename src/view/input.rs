@@ -10,46 +10,77 @@ use super::state::{
 use crate::camera::{LensModel, Sensor};
 use glam::{DQuat, DVec3};
 
-/// The keys the viewer uses.
+/// The viewer's key map, `(input, what it does)`, in the order shown: the
+/// source of the help box ([`super::help_lines`], `?` / `H`) and of the
+/// first two columns of docs/viewer.md's key table (a unit test compares
+/// them, backticks aside).
+pub const KEY_MAP: &[(&str, &str)] = &[
+    ("left click", "focus on that pixel"),
+    ("[ / ]", "aperture one third of a stop smaller / larger"),
+    ("0", "pinhole"),
+    ("wheel or , / .", "focus nearer / farther"),
+    ("1 2 3", "pinhole, thin lens, image-plane model"),
+    ("J", "image-plane grid jitter on/off"),
+    ("S", "next sampler"),
+    ("B", "next aperture shape"),
+    (
+        "V",
+        "next view mode (beauty, depth, signed CoC, focus peaking)",
+    ),
+    ("drag", "orbit the camera around look_at"),
+    ("shift-drag, right-drag", "pan"),
+    ("ctrl-wheel", "dolly towards / away from look_at"),
+    ("R", "back to the scene's camera and lens"),
+    ("P", "save the current image"),
+    ("W", "write the current camera and lens into NAME.view.toml"),
+    ("N / shift-N", "next / previous frame of an animated scene"),
+    ("D", "denoised display on/off"),
+    ("Tab", "HUD on/off"),
+    ("?, H", "this key map"),
+    ("Esc, Q", "quit"),
+];
+
+/// The keys the viewer uses (which key is which: [`KEY_MAP`]; the
+/// window's `key_of` maps them).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Key {
-    /// `[`: aperture one third of a stop smaller.
+    /// Aperture one third of a stop smaller.
     StopDown,
-    /// `]`: aperture one third of a stop larger.
+    /// Aperture one third of a stop larger.
     StopUp,
-    /// `0`: pinhole.
+    /// Pinhole.
     Pinhole,
-    /// `,`: focus nearer.
+    /// Focus nearer.
     FocusNearer,
-    /// `.`: focus farther.
+    /// Focus farther.
     FocusFarther,
-    /// `1` `2` `3`: pinhole, thin lens, image-plane model.
+    /// Pinhole, thin lens or image-plane model.
     Model(LensModel),
-    /// `J`: image-plane grid jitter on/off.
+    /// Image-plane grid jitter on/off.
     Jitter,
-    /// `S`: next sampler.
+    /// Next sampler.
     Sampler,
-    /// `B`: next aperture shape.
+    /// Next aperture shape.
     Aperture,
-    /// `V`: next view mode.
+    /// Next view mode.
     ViewMode,
-    /// `R`: back to the scene's camera and lens.
+    /// Back to the scene's camera and lens.
     Reset,
-    /// `P`: save the image.
+    /// Save the image.
     Save,
-    /// `W`: write the camera and lens into `NAME.view.toml`.
+    /// Write the camera and lens into `NAME.view.toml`.
     WriteScene,
-    /// `Esc` / `Q`.
+    /// Quit.
     Quit,
-    /// `?` / `H`.
+    /// The key map on/off.
     Help,
-    /// `Tab`.
+    /// The HUD on/off.
     Hud,
-    /// `N`: the next frame of an animated scene.
+    /// The next frame of an animated scene.
     NextFrame,
-    /// `Shift+N`: the previous frame.
+    /// The previous frame.
     PreviousFrame,
-    /// `D`: the denoised display on/off.
+    /// The denoised display on/off.
     Denoise,
 }
 

@@ -683,24 +683,26 @@ impl Viewer {
     }
 }
 
-/// The key map (`?` / `H`).
+/// The longest help line, characters: entries of [`input::KEY_MAP`]
+/// share a line, `; ` between them, up to this.
+const HELP_LINE_CHARS: usize = 60;
+
+/// The key map (`?` / `H`): [`input::KEY_MAP`]'s entries as `input:
+/// what it does`, packed into lines of at most 60 characters
+/// (`HELP_LINE_CHARS`; an entry longer than that has a line of its own).
 pub fn help_lines() -> Vec<String> {
-    [
-        "click: focus on that pixel",
-        "[ / ]: aperture 1/3 stop smaller / larger, 0: pinhole",
-        "wheel or , / .: focus nearer / farther",
-        "1 2 3: pinhole, thin lens, image-plane model",
-        "J: image-plane jitter, S: sampler, B: aperture shape",
-        "V: view (beauty, depth, signed CoC, focus peaking)",
-        "drag: orbit, shift/right-drag: pan, ctrl-wheel: dolly",
-        "R: reset camera, P: save image, W: write NAME.view.toml",
-        "N / shift-N: next / previous frame of an animation",
-        "D: denoised display (Open Image Denoise)",
-        "Tab: HUD, ? / H: this help, Esc / Q: quit",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect()
+    let mut lines: Vec<String> = Vec::new();
+    for (key, action) in input::KEY_MAP {
+        let item = format!("{key}: {action}");
+        let fits = |l: &String| l.chars().count() + 2 + item.chars().count() <= HELP_LINE_CHARS;
+        if let Some(line) = lines.last_mut().filter(|l| fits(l)) {
+            line.push_str("; ");
+            line.push_str(&item);
+        } else {
+            lines.push(item);
+        }
+    }
+    lines
 }
 
 #[cfg(test)]

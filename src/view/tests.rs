@@ -13,6 +13,7 @@ use crate::scene::build::{LoadedScene, Overrides};
 use std::sync::Arc;
 use std::time::Duration;
 
+mod keys;
 mod pause;
 
 /// A small scene: a wall at depth 10, a sphere at depth ~5 (left), a
