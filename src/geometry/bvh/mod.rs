@@ -22,7 +22,9 @@
 //! * The structure is bit-for-bit deterministic whatever the rayon thread
 //!   count (the split decisions never depend on the schedule; min/max
 //!   reductions are exact), which keeps renders reproducible.
-//! * No dependency and no `unsafe` anywhere in the hot path.
+//! * No `unsafe` anywhere in the hot path, and one dependency there:
+//!   `arrayvec`, the traversal stack on the call stack with its slots
+//!   never initialised (`wide.rs`; measured in docs/benchmarks.md).
 //!
 //! # Build
 //!
