@@ -178,15 +178,6 @@ impl<'d> TextureTable<'d> {
         self.plans.push(TexturePlan::Ready(Texture::Constant(v)));
         Ok(self.plans.len() as u32 - 1)
     }
-
-    /// Adds a texture built in memory (an importer's decoded image:
-    /// [`Texture::Image`] over an `Arc<RgbImage>` of linear RGB, or any
-    /// other kind) and returns its id. It needs no asset loading.
-    #[allow(dead_code)] // the importers' entry point; no scene-file kind needs it
-    pub(in crate::scene) fn add(&mut self, texture: Texture) -> TextureId {
-        self.plans.push(TexturePlan::Ready(texture));
-        self.plans.len() as TextureId - 1
-    }
 }
 
 impl Ctx {
