@@ -305,51 +305,80 @@ fn resume_is_refused_when_the_settings_differ_or_the_state_is_missing() {
     assert!(util::stderr(&o).contains("no resume file"));
 }
 
+/// Runs `render`, waits for its first line on standard output (which
+/// must start with `first`), sends Ctrl-C `after` that, and returns the
+/// output. The render must still be running then (exit 130): the test
+/// fails, not skips, if it finished first.
+fn interrupt_after_line(mut render: Command, first: &str, after: Duration) -> Output {
+    let mut child = render
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
+    let line = lines.next().unwrap().unwrap();
+    assert!(line.starts_with(first), "{line}");
+    std::thread::sleep(after);
+    sigint(&child);
+    let rest: Vec<String> = lines.map(Result::unwrap).collect();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(130),
+        "the render must still be running when the signal comes: {rest:?}\n{}",
+        util::stderr(&o)
+    );
+    o
+}
+
+/// [`interrupt_after_line`] of a `dofray render` given `--stats` and not
+/// `-q`: it prints its scene's figures once Ctrl-C is handled, just
+/// before the first pass; the signal comes 0.3 s later. The render is
+/// made many seconds long, so that it cannot finish first.
+fn interrupt_while_rendering(render: Command) -> Output {
+    interrupt_after_line(render, "scene: ", Duration::from_millis(300))
+}
+
 #[test]
 fn stratified_resumes_to_its_planned_total_bit_for_bit() {
     let d = util::temp_dir("finish-strat");
     let out = d.join("s.exr");
+    // About 2.6 s on 2 threads (any machine's cores: the threads are
+    // fixed), 5.3 CPU-s; the signal comes 0.3 s into it.
     let args = |extra: &[&str]| {
         let mut v: Vec<String> = [
             "render",
             "--demo",
             "--width",
-            "48",
+            "112",
             "--height",
-            "27",
+            "63",
             "--spp",
             "1024",
             "--sampler",
             "stratified",
-            "-q",
+            "--threads",
+            "2",
         ]
         .map(String::from)
         .to_vec();
         v.extend(extra.iter().map(|s| s.to_string()));
         v
     };
-    let child = util::bin()
-        .args(args(&["-o", out.to_str().unwrap()]))
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(random_ms(300, 500));
-    sigint(&child);
-    let o = child.wait_with_output().unwrap();
-    if o.status.code() == Some(0) {
-        // Finished before the signal: nothing to resume on this machine.
-        eprintln!("render finished before the signal; skipping the resume check");
-        return;
-    }
-    assert_eq!(o.status.code(), Some(130), "{}", util::stderr(&o));
+    let interrupted = || {
+        let mut c = util::bin();
+        c.args(args(&["--stats", "-o", out.to_str().unwrap()]));
+        interrupt_while_rendering(c)
+    };
+    interrupted();
     let o = util::bin()
-        .args(args(&["--resume", "-o", out.to_str().unwrap()]))
+        .args(args(&["-q", "--resume", "-o", out.to_str().unwrap()]))
         .output()
         .unwrap();
     ok(&o);
     let full = d.join("full.exr");
     ok(&util::bin()
-        .args(args(&["-o", full.to_str().unwrap()]))
+        .args(args(&["-q", "-o", full.to_str().unwrap()]))
         .output()
         .unwrap());
     assert_eq!(
@@ -357,23 +386,15 @@ fn stratified_resumes_to_its_planned_total_bit_for_bit() {
         load_image(&full).unwrap().pixels
     );
     // A different total is refused, saying why.
-    let child = util::bin()
-        .args(args(&["-o", out.to_str().unwrap()]))
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
-    sigint(&child);
-    let o = child.wait_with_output().unwrap();
-    if o.status.code() == Some(130) {
-        let mut a = args(&["--resume", "-o", out.to_str().unwrap()]);
-        a[7] = "2048".into();
-        let o = util::bin().args(a).output().unwrap();
-        assert_eq!(o.status.code(), Some(2));
-        let e = util::stderr(&o);
-        assert!(e.contains("planned_spp (saved 1024, now 2048)"), "{e}");
-        assert!(e.contains("only to the same --spp"), "{e}");
-    }
+    interrupted();
+    let mut a = args(&["-q", "--resume", "-o", out.to_str().unwrap()]);
+    assert_eq!(a[7], "1024");
+    a[7] = "2048".into();
+    let o = util::bin().args(a).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let e = util::stderr(&o);
+    assert!(e.contains("planned_spp (saved 1024, now 2048)"), "{e}");
+    assert!(e.contains("only to the same --spp"), "{e}");
 }
 
 #[test]
@@ -475,16 +496,19 @@ fn default_output_is_beside_the_scene_and_replaced_only_when_complete() {
 fn adaptive_resumes_at_its_round_boundaries_bit_for_bit() {
     let d = util::temp_dir("finish-adaptive");
     let scene = util::repo_root().join("scenes/adaptive_defocus.toml");
+    // About 2.2 s on 2 threads (any machine's cores: the threads are
+    // fixed), 4.4 CPU-s; the signal comes 0.3 s into it.
     let render = |out: &Path, extra: &[&str]| {
         let mut c = util::bin();
         c.args([
             "render",
             scene.to_str().unwrap(),
             "--width",
-            "160",
+            "512",
             "--height",
-            "90",
-            "-q",
+            "288",
+            "--threads",
+            "2",
         ])
         .args(extra)
         .arg("-o")
@@ -492,20 +516,12 @@ fn adaptive_resumes_at_its_round_boundaries_bit_for_bit() {
         c
     };
     let out = d.join("a.png");
-    let child = render(&out, &[]).stderr(Stdio::piped()).spawn().unwrap();
-    std::thread::sleep(random_ms(300, 600));
-    sigint(&child);
-    let o = child.wait_with_output().unwrap();
-    if o.status.code() == Some(0) {
-        eprintln!("render finished before the signal; skipping the resume check");
-        return;
-    }
-    assert_eq!(o.status.code(), Some(130), "{}", util::stderr(&o));
+    interrupt_while_rendering(render(&out, &["--stats"]));
     assert!(d.join("a.png.dofray-resume").is_file());
     assert!(!out.exists() && d.join("a.partial.png").is_file());
-    ok(&render(&out, &["--resume"]).output().unwrap());
+    ok(&render(&out, &["-q", "--resume"]).output().unwrap());
     let full = d.join("full.png");
-    ok(&render(&full, &[]).output().unwrap());
+    ok(&render(&full, &["-q"]).output().unwrap());
     assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&full).unwrap());
 }
 
@@ -545,24 +561,13 @@ fn ctrl_c_in_a_sequence_leaves_no_frame_under_a_final_name_and_resume_completes_
         c
     };
     let p = pattern.to_str().unwrap();
-    let mut child = render(&["--frames", "0-2", "-o", p])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
-    let first = lines.next().unwrap().unwrap();
-    assert!(first.starts_with("frame 0 (1/3): wrote"), "{first}");
-    std::thread::sleep(Duration::from_millis(200));
-    sigint(&child);
-    let rest: Vec<String> = lines.map(Result::unwrap).collect();
-    let o = child.wait_with_output().unwrap();
-    let e = util::stderr(&o);
-    assert_eq!(
-        o.status.code(),
-        Some(130),
-        "frame 1 must still be rendering when the signal comes: {rest:?}\n{e}"
+    // Frame 1 must still be rendering when the signal comes.
+    let o = interrupt_after_line(
+        render(&["--frames", "0-2", "-o", p]),
+        "frame 0 (1/3): wrote",
+        Duration::from_millis(200),
     );
+    let e = util::stderr(&o);
     // Frame 1's image so far is only under its .partial name, beside its
     // resume state; frame 2 never started.
     assert_eq!(
