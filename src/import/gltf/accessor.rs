@@ -220,4 +220,30 @@ impl Reader<'_> {
             _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
         })
     }
+
+    /// glTF forbids an index of the largest value of its type (255,
+    /// 65535, 2³² − 1: the primitive restart values of graphics APIs) in
+    /// the indices `idx` of accessor `a` (element `el`).
+    pub(super) fn no_restart(
+        &self,
+        el: &str,
+        a: &::gltf::Accessor,
+        idx: &[u32],
+    ) -> Result<(), ImportError> {
+        let restart = match a.data_type() {
+            DataType::U8 => u32::from(u8::MAX),
+            DataType::U16 => u32::from(u16::MAX),
+            DataType::U32 | DataType::I8 | DataType::I16 | DataType::F32 => u32::MAX,
+        };
+        match idx.iter().position(|&i| i == restart) {
+            Some(k) => Err(self.err(
+                format!("{el} (accessors[{}])", a.index()),
+                format!(
+                    "index {k} is {restart}, the primitive restart value of {:?}, which glTF forbids in indices",
+                    a.data_type()
+                ),
+            )),
+            None => Ok(()),
+        }
+    }
 }

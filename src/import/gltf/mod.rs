@@ -2,7 +2,9 @@
 //! `.glb`): the `gltf` crate parses and validates the document; buffers,
 //! accessors and images are read here, with every range checked, so a
 //! malformed file is an [`ImportError`] naming the element
-//! (`meshes[3].primitives[0].indices`), never a panic.
+//! (`meshes[3].primitives[0].indices`), never a panic; the
+//! specification's structural rules are checked on the whole document
+//! (validate.rs).
 //!
 //! Read: the default scene's node hierarchy (matrix or TRS, parent ×
 //! child), triangle primitives (`TRIANGLES`; `TRIANGLE_STRIP` and
@@ -74,6 +76,7 @@ pub fn load_cameras(path: &Path) -> Result<(Vec<ImportedCamera>, Vec<String>), I
     let doc = document(path, &bytes)?;
     let mut r = Reader::new(path, &doc.document, Vec::new());
     r.walk(false)?;
+    validate::structure(path, &doc.document)?;
     Ok((r.out.cameras, r.out.warnings))
 }
 
@@ -87,6 +90,7 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Imported, ImportError> {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let mut r = Reader::new(path, &gltf.document, buffers);
         r.walk(true)?;
+        validate::structure(path, &gltf.document)?;
         Ok(r.out)
     }))
     .unwrap_or_else(|_| Err(fail(path, "", "the glTF reader failed on malformed data")))
@@ -126,55 +130,6 @@ fn read_limited(file: &Path, path: &Path, element: &str) -> Result<Vec<u8>, Impo
         ));
     }
     Ok(bytes)
-}
-
-/// The parsed and validated document (and the GLB binary chunk), with
-/// the required extensions checked.
-fn document(path: &Path, bytes: &[u8]) -> Result<::gltf::Gltf, ImportError> {
-    let is_glb_name = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
-    if is_glb_name && !bytes.starts_with(b"glTF") {
-        let head: Vec<String> = bytes.iter().take(4).map(|b| format!("{b:02x}")).collect();
-        return Err(fail(
-            path,
-            "",
-            format!(
-                "not a GLB file: bad magic (the first 4 bytes are [{}], expected 'glTF')",
-                head.join(" ")
-            ),
-        ));
-    }
-    let parsed = std::panic::catch_unwind(|| ::gltf::Gltf::from_slice(bytes))
-        .map_err(|_| fail(path, "", "the glTF reader failed on malformed data"))?;
-    let gltf = parsed.map_err(|e| match e {
-        ::gltf::Error::Validation(errs) => {
-            let (p, err) = &errs[0];
-            let more = if errs.len() > 1 {
-                format!(" (and {} more problems)", errs.len() - 1)
-            } else {
-                String::new()
-            };
-            fail(path, p.to_string(), format!("{err}{more}"))
-        }
-        ::gltf::Error::Binary(b) => fail(path, "", format!("malformed GLB: {b}")),
-        ::gltf::Error::Deserialize(j) => fail(path, "", format!("not valid glTF JSON: {j}")),
-        other => fail(path, "", other.to_string()),
-    })?;
-    for (i, ext) in gltf.document.extensions_required().enumerate() {
-        if !SUPPORTED_EXTENSIONS.contains(&ext) {
-            return Err(fail(
-                path,
-                format!("extensionsRequired[{i}]"),
-                format!(
-                    "requires the extension '{ext}', which dofray does not support (supported: {})",
-                    SUPPORTED_EXTENSIONS.join(", ")
-                ),
-            ));
-        }
-    }
-    Ok(gltf)
 }
 
 /// Every buffer's bytes: the GLB binary chunk, a data URI (base64) or a
@@ -701,6 +656,7 @@ impl<'a> Reader<'a> {
                         format!("index {k} is {i}, past the vertex count {nv}"),
                     ));
                 }
+                self.no_restart(&iel, &a, &idx)?;
                 idx
             }
         };
@@ -1048,5 +1004,7 @@ fn triangles(mode: Mode, idx: &[u32]) -> Vec<[u32; 3]> {
 }
 
 mod accessor;
+mod validate;
+use validate::document;
 #[cfg(test)]
 mod tests;
