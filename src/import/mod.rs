@@ -333,6 +333,9 @@ const FOREIGN_EXTENSIONS: &[(&[&str], &str)] = &[
     (&["3ds"], "a 3D Studio file"),
     (&["dae"], "a COLLADA file"),
     (&["stl"], "an STL file"),
+    (&["max"], "a 3ds Max file"),
+    (&["c4d"], "a Cinema 4D file"),
+    (&["ma", "mb"], "a Maya file"),
 ];
 
 /// The first bytes of such files, whatever their name.
@@ -343,30 +346,70 @@ const FOREIGN_MAGIC: &[(&[u8], &str)] = &[
     (b"Ogawa", "an Alembic file"),
 ];
 
+/// The first bytes of gzip and zstd streams: how Blender compresses a
+/// `.blend` (gzip before 3.0, zstd since), under whatever name.
+const COMPRESSED_MAGIC: &[&[u8]] = &[b"\x1f\x8b", b"\x28\xb5\x2f\xfd"];
+
+/// What a compressed file is said to be.
+const COMPRESSED: &str =
+    "a gzip- or zstd-compressed file (Blender saves compressed .blend files so)";
+
 /// How to export glTF from Blender with what dofray needs.
 const BLENDER_EXPORT_HINT: &str = "File > Export > glTF 2.0 (.glb/.gltf), with Include > Cameras and Punctual Lights checked (for glass: a thickness under the material's Volume, so that KHR_materials_volume is written; docs/import.md)";
 
 /// When `path` (whose first bytes are `head`, or `&[]`) is a file of
-/// another tool that dofray does not read (a `.blend`, `.fbx`, USD, …):
-/// what it is and how to export glTF, as the end of a sentence naming the
-/// file ("'x.blend' is …").
+/// another tool that dofray does not read (a `.blend`, also gzip- or
+/// zstd-compressed, `.fbx`, USD, Maya, …), or a glTF file under another
+/// extension (a GLB or glTF JSON named `.toml`): what it is and what to
+/// do, as the end of a sentence naming the file ("'x.blend' is …").
 pub fn not_read(path: &Path, head: &[u8]) -> Option<String> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
+    if let Some(m) = gltf_under_another_name(ext.as_deref(), head) {
+        return Some(m);
+    }
     let by_ext = FOREIGN_EXTENSIONS
         .iter()
         .find(|(exts, _)| ext.as_deref().is_some_and(|e| exts.contains(&e)));
     let by_magic = FOREIGN_MAGIC.iter().find(|(m, _)| head.starts_with(m));
-    let kind = by_magic.map(|m| m.1).or(by_ext.map(|e| e.1))?;
-    let how = if kind == "a Blender file" {
-        "export glTF from Blender"
-    } else {
-        "import it into Blender (File > Import) and export glTF"
+    let compressed = COMPRESSED_MAGIC
+        .iter()
+        .any(|m| head.starts_with(m))
+        .then_some(COMPRESSED);
+    let kind = by_magic
+        .map(|m| m.1)
+        .or(by_ext.map(|e| e.1))
+        .or(compressed)?;
+    let how = match kind {
+        "a Blender file" => "export glTF from Blender",
+        COMPRESSED => "if it is a .blend, open it in Blender and export glTF",
+        _ => "import it into Blender (File > Import) and export glTF",
     };
     Some(format!(
         "{kind}, which dofray does not read: {how} with {BLENDER_EXPORT_HINT}"
+    ))
+}
+
+/// A GLB (magic `glTF`) or glTF JSON (an object with an `"asset"`) whose
+/// extension `ext` (lowercase) is neither `.glb` nor `.gltf`: what it is
+/// and how to read it, for [`not_read`].
+fn gltf_under_another_name(ext: Option<&str>, head: &[u8]) -> Option<String> {
+    if matches!(ext, Some("glb" | "gltf")) {
+        return None;
+    }
+    let json =
+        head.trim_ascii_start().starts_with(b"{") && head.windows(7).any(|w| w == b"\"asset\"");
+    let (kind, ext) = if head.starts_with(b"glTF") {
+        ("a binary glTF (GLB) file", "glb")
+    } else if json {
+        ("a glTF (JSON) file", "gltf")
+    } else {
+        return None;
+    };
+    Some(format!(
+        "{kind} under another name: rename it to .{ext} to render it on its own, or import it into a scene file ([[shapes]] type = \"gltf\", file = \"….{ext}\")"
     ))
 }
 
@@ -433,6 +476,27 @@ mod tests {
         let fbx = not_read(Path::new("chair"), b"Kaydara FBX Binary  \0").expect("FBX");
         assert!(fbx.starts_with("an FBX file") && fbx.contains("File > Import"));
         assert!(not_read(Path::new("x.usdz"), &[]).is_some());
+        for maya in ["rig.ma", "rig.MB", "room.max", "set.c4d"] {
+            let m = not_read(Path::new(maya), &[]).expect(maya);
+            assert!(m.contains("File > Import"), "{maya}: {m}");
+        }
+        // Compressed .blend files (zstd since Blender 3.0, gzip before):
+        // the extension says Blender; under another name, the magic.
+        let zstd = b"\x28\xb5\x2f\xfd\x04\x58";
+        let m = not_read(Path::new("a.blend"), zstd).expect("zstd .blend");
+        assert!(m.starts_with("a Blender file"), "{m}");
+        for head in [&zstd[..], b"\x1f\x8b\x08\x00"] {
+            let m = not_read(Path::new("scene.toml"), head).expect("compressed");
+            assert!(m.starts_with("a gzip- or zstd-compressed file"), "{m}");
+            assert!(m.contains("File > Export > glTF 2.0"), "{m}");
+        }
+        // glTF under another name: by its magic or its JSON.
+        let glb = not_read(Path::new("scene.toml"), b"glTF\x02\0\0\0").expect("GLB");
+        assert!(glb.starts_with("a binary glTF (GLB) file") && glb.contains(".glb"));
+        let json = not_read(Path::new("scene.toml"), b" {\"asset\": {}}").expect("JSON");
+        assert!(json.starts_with("a glTF (JSON) file") && json.contains(".gltf"));
+        assert_eq!(not_read(Path::new("a.glb"), b"glTF\x02\0\0\0"), None);
+        assert_eq!(not_read(Path::new("a.gltf"), b"{\"asset\": {}}"), None);
         for ok in ["scene.toml", "a.glb", "a.obj", "a.ply", "noext"] {
             assert_eq!(not_read(Path::new(ok), b"[film]"), None, "{ok}");
         }
