@@ -927,3 +927,75 @@ fn a_blend_file_is_refused_with_how_to_export_gltf() {
     }
     assert!(!out.exists());
 }
+
+#[test]
+fn files_against_the_gltf_rules_are_refused_naming_the_element() {
+    let d = util::temp_dir("import-rules");
+    let good = Doc::default().json(false);
+    // glTF 1.0, and a bufferView past its buffer's byteLength (the data
+    // URI holds 44 bytes, the buffer declares 40).
+    let v1 = good.replacen(r#""version": "2.0""#, r#""version": "1.0""#, 1);
+    refused(
+        &write(&d, "v1.gltf", v1.as_bytes()),
+        &["v1.gltf: asset.version: is '1.0'", "glTF 2.x only"],
+    );
+    let short = good.replacen(r#""byteLength": 44"#, r#""byteLength": 40"#, 1);
+    assert_ne!(short, good);
+    refused(
+        &write(&d, "short.gltf", short.as_bytes()),
+        &["bufferViews[1]: byteOffset 36 + byteLength 6 reaches past buffers[0]'s byteLength 40"],
+    );
+    // Through a scene file too: the scene's key, then the element.
+    let scene = util::write_file(
+        &d,
+        "scene.toml",
+        "[[shapes]]\ntype = \"gltf\"\nfile = \"short.gltf\"\n",
+    );
+    refused(&scene, &["shapes[0].file", "short.gltf", "bufferViews[1]"]);
+}
+
+#[test]
+fn compressed_blend_files_and_gltf_under_other_names_say_what_they_are() {
+    let d = util::temp_dir("import-foreign");
+    // Blender 3+ saves zstd-compressed .blend files; under a .toml name
+    // the magic says compressed, under .blend the extension says Blender.
+    let zstd = b"\x28\xb5\x2f\xfd\x04\x58\x11\x00";
+    let blend = write(&d, "still_life.blend", zstd);
+    let toml = write(&d, "compressed.toml", zstd);
+    let glb = write(&d, "model.toml", &Doc::default().glb());
+    let fake_glb = write(&d, "fake.glb", b"BLENDER-v404RENDH\x00\x01");
+    write(&d, "rig.ma", b"//Maya ASCII 2024 scene\n");
+    let uses_maya = util::write_file(
+        &d,
+        "rig.toml",
+        "[[shapes]]\ntype = \"gltf\"\nfile = \"rig.ma\"\n",
+    );
+    let out = d.join("out.png");
+    for (file, needles) in [
+        (&blend, &["Blender file", "File > Export > glTF 2.0"][..]),
+        (
+            &toml,
+            &["gzip- or zstd-compressed", "File > Export > glTF 2.0"],
+        ),
+        (&glb, &["binary glTF (GLB) file", "rename it to .glb"]),
+        (&fake_glb, &["Blender file", "File > Export > glTF 2.0"]),
+        (
+            &uses_maya,
+            &["shapes[0].file", "rig.ma", "Maya file", "File > Import"],
+        ),
+    ] {
+        for cmd in ["render", "check", "info"] {
+            let mut args = vec![cmd.as_ref(), file.as_os_str()];
+            if cmd == "render" {
+                args.extend(["-o".as_ref(), out.as_os_str()]);
+            }
+            let (code, err) = run_code(&args);
+            assert_eq!(code, Some(2), "{cmd} {}: {err}", file.display());
+            for n in needles {
+                assert!(err.contains(n), "{cmd}: '{n}' not in: {err}");
+            }
+            assert!(!err.contains("UTF-8") && !err.contains("TOML"), "{err}");
+        }
+    }
+    assert!(!out.exists());
+}

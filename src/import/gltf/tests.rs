@@ -639,3 +639,6 @@ fn an_unreadable_image_is_a_warning_per_material_and_no_texture() {
         assert!(w.contains("factor alone"), "{w}");
     }
 }
+
+#[path = "validate_tests.rs"]
+mod validate_tests;

@@ -46,6 +46,7 @@ impl Ctx {
             {
                 // A Blender (or other tool's) file: how to export glTF.
                 let why = crate::import::not_read(Path::new(file), &[])
+                    .map(|m| format!("'{file}' is {m}"))
                     .unwrap_or_else(|| format!("'{file}' is not a .gltf or .glb file"));
                 return Err(self.err(&path.key("file"), why));
             }
