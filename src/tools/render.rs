@@ -37,7 +37,7 @@
 //! is loaded, before the render starts.
 
 use super::frames::{FRAME_KEY, frame_is_complete};
-use super::{DEMO_SCENE, Error, OutputRole, UsageError, lists, tiles};
+use super::{Error, OutputRole, UsageError, lists, tiles};
 use crate::denoise::{Denoiser, Quality};
 use crate::io::image::Format;
 use crate::io::image::{self as image_io, OutputImage, RgbImage};
@@ -56,7 +56,7 @@ use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU32, Ordering};
 use std::time::Instant;
 
 mod resume;
-use resume::{fnv1a, header_text, load_resume, resume_header};
+use resume::{fnv1a, header_text, load_resume, resume_header, scene_bytes};
 
 /// Exit code of a render stopped by Ctrl-C (128 + SIGINT), whether it
 /// wrote the image so far (first Ctrl-C) or not (second).
@@ -286,11 +286,7 @@ impl RenderJob {
         if !settings.aovs.is_empty() && needs_sidecar(&output) {
             check_render_output(&sidecar_path(&output), OutputRole::AovSidecar)?;
         }
-        let text = match scene {
-            Some(p) => std::fs::read(p).unwrap_or_default(),
-            None => DEMO_SCENE.as_bytes().to_vec(),
-        };
-        let mut header = resume_header(&text, &built, &settings);
+        let mut header = resume_header(&scene_bytes(scene)?, &built, &settings);
         if let Some(f) = &frame_info {
             header.keys.push(("frame".into(), f.frame.to_string()));
         }

@@ -8,6 +8,25 @@ use crate::render::{RenderState, Settings};
 use crate::scene::Scene;
 use std::path::Path;
 
+/// The bytes of the scene a resume header hashes: the scene file's (read
+/// again: the scene was built from it), the demo's text for `None`. A file
+/// that can no longer be read is bad input naming it (a render whose
+/// header hashed nothing could not tell its resume state from another
+/// scene's).
+pub(super) fn scene_bytes(scene: Option<&Path>) -> Result<Vec<u8>, Error> {
+    match scene {
+        Some(p) => std::fs::read(p).map_err(|e| {
+            Error::Scene(crate::scene::build::SceneError {
+                file: p.to_path_buf(),
+                position: None,
+                key: None,
+                message: format!("cannot read scene file: {e}"),
+            })
+        }),
+        None => Ok(crate::scene::demo::DEMO_SCENE.as_bytes().to_vec()),
+    }
+}
+
 /// What a resumed render must match: the scene file's FNV-1a hash (its
 /// text; assets it loads are not hashed), the image size, seed, sampler,
 /// depth, filter, lens light sampling, AOVs, adaptive sampling, the

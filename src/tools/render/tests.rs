@@ -128,3 +128,17 @@ fn default_output_beside_the_scene() {
     );
     assert_eq!(default_output_path(None), PathBuf::from("dofray-demo.png"));
 }
+
+#[test]
+fn a_scene_file_that_cannot_be_read_again_is_refused_naming_it() {
+    let missing = std::env::temp_dir().join(format!("dofray-gone-{}.toml", std::process::id()));
+    let e = scene_bytes(Some(&missing)).unwrap_err();
+    let text = e.to_string();
+    assert!(text.starts_with(&missing.display().to_string()), "{text}");
+    assert!(text.contains("cannot read scene file"), "{text}");
+    assert_eq!(e.exit_code(), crate::tools::EXIT_BAD_INPUT);
+    assert_eq!(
+        scene_bytes(None).unwrap(),
+        crate::tools::DEMO_SCENE.as_bytes()
+    );
+}
