@@ -16,7 +16,7 @@
 //! `1 / (1/FROM + t·(1/TO − 1/FROM))`, `t = i/(n−1)`.
 
 use dofray::scene::build::Overrides;
-use dofray::tools::render::RenderJob;
+use dofray::tools::render::{JobRequest, RenderJob};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -113,11 +113,16 @@ fn main() -> ExitCode {
             ..args.overrides.clone()
         };
         let output = args.out.join(format!("frame-{i:03}.png"));
-        let frame = RenderJob::prepare(args.scene.as_deref(), Some(output), overrides, None, false)
-            .and_then(|mut job| {
-                let run = job.render(None, None)?;
-                job.write(run)
-            });
+        let request = JobRequest {
+            scene: args.scene.clone(),
+            output: Some(output),
+            overrides,
+            ..JobRequest::default()
+        };
+        let frame = RenderJob::prepare(request).and_then(|mut job| {
+            let run = job.render(None, None)?;
+            job.write(run)
+        });
         match frame {
             Ok(summary) => println!(
                 "{}: focus {focus:.3} ({}x{}, {} spp)",

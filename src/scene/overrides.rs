@@ -99,15 +99,18 @@ pub struct WarningPolicy {
     pub strict: bool,
 }
 
-/// Declares [`Overrides`] (the clap arguments), [`FLAGS`] and
-/// [`Overrides::layer`] from one list of
-/// `doc + #[arg(..)] field: Option<T> => "--flag" sets table.key, clears k, …;`.
+/// Declares [`Overrides`] (the clap arguments), [`FLAGS`],
+/// [`Overrides::layer`] and [`ConvergeOverrides`] (the fields marked
+/// `@converge`) from one list of
+/// `doc + #[arg(..)] [@converge] field: Option<T> => "--flag" sets table.key, clears k, …;`.
 macro_rules! overrides {
     ($(
         $(#[$attr:meta])*
-        $field:ident: $ty:ty => $flag:literal sets $table:ident . $key:ident
+        $(@$group:ident)? $field:ident: $ty:ty => $flag:literal sets $table:ident . $key:ident
             $(, clears $($clear:ident)+)?;
     )*) => {
+        converge_overrides! { @acc [] $( [$($group)?] [$(#[$attr])* $field: $ty] )* }
+
         /// Values given on the command line; they replace the file's (see
         /// [`FLAGS`] for the key each sets and the keys each clears).
         #[derive(Clone, Debug, Default, PartialEq, clap::Args)]
@@ -158,6 +161,37 @@ macro_rules! overrides {
     };
 }
 
+/// Declares [`ConvergeOverrides`] and its conversion into [`Overrides`]
+/// from the fields of the `overrides!` list marked `@converge`: a
+/// tt-muncher, `[done fields] [group] [field] …`.
+macro_rules! converge_overrides {
+    (@acc [$([$(#[$attr:meta])* $field:ident: $ty:ty])*]) => {
+        /// The overrides `dofray converge` takes: the image size, the seed,
+        /// the threads and lens light sampling (its `--spp`, `--sampler`
+        /// and `--max-depth` are its own flags, and the other overrides
+        /// would change what it measures).
+        #[derive(Clone, Debug, Default, PartialEq, clap::Args)]
+        pub struct ConvergeOverrides {
+            $( $(#[$attr])* pub $field: $ty, )*
+        }
+
+        impl From<ConvergeOverrides> for Overrides {
+            fn from(o: ConvergeOverrides) -> Overrides {
+                Overrides {
+                    $( $field: o.$field, )*
+                    ..Overrides::default()
+                }
+            }
+        }
+    };
+    (@acc [$($done:tt)*] [converge] [$($field:tt)*] $($rest:tt)*) => {
+        converge_overrides! { @acc [$($done)* [$($field)*]] $($rest)* }
+    };
+    (@acc [$($done:tt)*] [] [$($field:tt)*] $($rest:tt)*) => {
+        converge_overrides! { @acc [$($done)*] $($rest)* }
+    };
+}
+
 overrides! {
     /// Rays (camera samples) per pixel; replaces the scene's adaptive
     /// sampling (with a note).
@@ -174,11 +208,11 @@ overrides! {
     /// Image width, pixels; alone, the height follows the scene's aspect
     /// ratio.
     #[arg(long)]
-    width: Option<i64> => "--width" sets film.width;
+    @converge width: Option<i64> => "--width" sets film.width;
     /// Image height, pixels; alone, the width follows the scene's aspect
     /// ratio.
     #[arg(long)]
-    height: Option<i64> => "--height" sets film.height;
+    @converge height: Option<i64> => "--height" sets film.height;
     /// Pixel filter: box, gaussian.
     #[arg(long)]
     filter: Option<String> => "--filter" sets film.filter;
@@ -192,10 +226,10 @@ overrides! {
     filter_radius: Option<f64> => "--filter-radius" sets film.filter_radius;
     /// Random seed.
     #[arg(long)]
-    seed: Option<i64> => "--seed" sets render.seed;
+    @converge seed: Option<i64> => "--seed" sets render.seed;
     /// Worker threads (default: all cores).
     #[arg(long)]
-    threads: Option<i64> => "--threads" sets render.threads;
+    @converge threads: Option<i64> => "--threads" sets render.threads;
     /// Sampler: independent, stratified, uniform, sobol, zsobol.
     #[arg(long)]
     sampler: Option<String> => "--sampler" sets render.sampler;
@@ -232,7 +266,7 @@ overrides! {
     /// next to their blur (auto, default), to all (true), or lens sampling
     /// alone (false).
     #[arg(long, value_name = "auto|true|false")]
-    lens_light_sampling: Option<LensLightDesc> => "--lens-light-sampling" sets render.lens_light_sampling;
+    @converge lens_light_sampling: Option<LensLightDesc> => "--lens-light-sampling" sets render.lens_light_sampling;
     /// Firefly control, off by default: the largest radiance
     /// (W·m⁻²·sr⁻¹, > 0) a sample's indirect light may bring, each sample
     /// scaled down to it keeping its hue (Cycles' "Clamp Indirect";

@@ -4,7 +4,17 @@
 use crate::scene::build::{self as scene_build, Overrides, SceneError};
 use crate::scene::overrides::WarningPolicy;
 use std::fmt::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The arguments of `dofray check`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct CheckArgs {
+    /// The scene: a scene file (TOML), or a .glb, .gltf or .obj model
+    /// (docs/import.md).
+    pub scene: PathBuf,
+    #[command(flatten)]
+    pub warnings: WarningPolicy,
+}
 
 /// Builds the scene file `path` and returns its summary: film and
 /// sampling, the camera's metadata, the counts of shapes, materials,

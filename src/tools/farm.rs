@@ -38,35 +38,121 @@ use partition::{Sinfo, TimeLimit};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// What `dofray farm` was asked for.
-#[derive(Clone, Debug)]
+/// What `dofray farm` was asked for: its arguments, but for what it does
+/// with the plan ([`FarmCommand`]).
+#[derive(Clone, Debug, clap::Args)]
 pub struct FarmArgs {
-    /// The scene file.
+    /// The scene file (TOML); its settings are the renders' (no flags are
+    /// passed on).
     pub scene: PathBuf,
-    /// Frames `A-B` (inclusive) or one frame `K`; `None` = every frame
-    /// of the scene's `[animation]` (frame 0 of a still).
+    // `None`: every frame of the scene's `[animation]` (frame 0 of a still).
+    /// Frames A-B (inclusive) or K [default: 0].
+    #[arg(long, value_name = "A-B")]
     pub frames: Option<String>,
-    /// Tiles per frame (≥ 1).
+    /// Tiles per frame (--tile I/N of each task, the grid closest to square
+    /// tiles).
+    #[arg(long, default_value_t = 1)]
     pub tiles: u32,
-    /// The output folder (created if missing).
+    /// The folder for the scripts, tiles/, frames/ and logs/ (a shared
+    /// filesystem on a cluster).
+    #[arg(long)]
     pub out: PathBuf,
-    /// CPUs per task (`--cpus-per-task`, and the renders' `--threads`);
-    /// `None` = [`DEFAULT_CPUS`], lowered to the partition's largest node.
+    // `None`: `DEFAULT_CPUS`, lowered to the partition's largest node.
+    /// CPUs per task (--cpus-per-task; the renders' --threads) [default:
+    /// 4, or fewer when no node of the partition has 4 (sinfo)]; more
+    /// than a node has is refused by --submit.
+    #[arg(long)]
     pub cpus: Option<u32>,
-    /// Memory per task, MiB; `None` = the estimate ([`Plan::mem_mib`]).
+    // `None`: the estimate (`Plan::mem_mib`).
+    /// Memory per task, MiB [default: estimated from the scene, see
+    /// docs/farm.md].
+    #[arg(long = "mem", value_name = "MIB")]
     pub mem_mib: Option<u64>,
-    /// Passed through as `#SBATCH --partition`, `--account`, `--time`.
+    /// Slurm partition (#SBATCH --partition).
+    #[arg(long)]
     pub partition: Option<String>,
+    /// Slurm account (#SBATCH --account).
+    #[arg(long)]
     pub account: Option<String>,
+    /// Time limit per task (#SBATCH --time), e.g. 02:00:00 or 1-00:00:00;
+    /// more than the partition's limit is refused by --submit.
+    #[arg(long)]
     pub time: Option<String>,
-    /// The dofray binary the tasks run; `None` = this executable.
+    /// The dofray binary the tasks run [default: this executable].
+    #[arg(long, value_name = "PATH")]
     pub dofray: Option<PathBuf>,
-    /// Merged frames as PNG instead of EXR.
+    /// Merge the frames to PNG instead of EXR.
+    #[arg(long)]
     pub png: bool,
-    /// Denoise the merged frames (`dofray merge --denoise` in the merge
-    /// job; the tiles render with `--denoise`, which gives them the guides
-    /// and denoises no region on its own).
+    /// Denoise each merged frame (`dofray merge --denoise`; the tiles
+    /// carry the guides, and no tile is denoised on its own).
+    #[arg(long)]
     pub denoise: bool,
+}
+
+/// The arguments of `dofray farm`: the request, and what to do with the
+/// plan.
+#[derive(Clone, Debug, clap::Args)]
+pub struct FarmCommand {
+    #[command(flatten)]
+    pub args: FarmArgs,
+    /// Submit with sbatch (DIR/submit.sh) and print the job ids.
+    #[arg(long, conflicts_with = "dry_run")]
+    pub submit: bool,
+    /// Print the render commands, then the merge commands, one per line
+    /// (for GNU parallel or xargs); write nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+/// What `dofray farm` reports on the way; the binary prints it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Event<'a> {
+    /// A line for standard output.
+    Out(&'a str),
+    /// Text for standard output, as is (its lines end in a newline).
+    Text(&'a str),
+    /// A line for standard error.
+    Err(&'a str),
+}
+
+/// `dofray farm`: plans the run, fits it to the partition, then prints
+/// the commands (`--dry-run`), or writes the scripts and says what they
+/// hold (and, with `--submit`, submits them and prints the job ids).
+pub fn run(cmd: FarmCommand, on: &mut dyn FnMut(Event)) -> Result<(), Error> {
+    let mode = match (cmd.submit, cmd.dry_run) {
+        (true, _) => Mode::Submit,
+        (false, true) => Mode::DryRun,
+        (false, false) => Mode::Write,
+    };
+    let mut plan = plan(cmd.args)?;
+    for line in plan.fit_to_partition(mode, partition::query())? {
+        on(Event::Err(&line));
+    }
+    if mode == Mode::DryRun {
+        on(Event::Text(&plan.dry_run()));
+        return Ok(());
+    }
+    for p in plan.write()? {
+        on(Event::Out(&format!("wrote {}", p.display())));
+    }
+    on(Event::Out(&format!(
+        "{} tasks ({} frames x {} tiles), {} CPUs and {} MiB each ({})",
+        plan.tasks(),
+        plan.frames(),
+        plan.args.tiles,
+        plan.cpus,
+        plan.mem_mib,
+        plan.mem_note
+    )));
+    match mode {
+        Mode::Submit => on(Event::Text(&plan.submit()?)),
+        Mode::Write | Mode::DryRun => on(Event::Out(&format!(
+            "submit with: bash {}",
+            plan.out.join("submit.sh").display()
+        ))),
+    }
+    Ok(())
 }
 
 /// A farm run, planned.

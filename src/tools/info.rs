@@ -4,7 +4,52 @@
 use super::{Error, UsageError, frames};
 use crate::camera::optics;
 use crate::scene::build::{self as scene_build, Overrides};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The arguments of `dofray info`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct InfoArgs {
+    /// The scene: a scene file (TOML), or a .glb, .gltf or .obj model
+    /// (docs/import.md).
+    #[arg(required_unless_present_any = ["lenses", "denoiser"])]
+    pub scene: Option<PathBuf>,
+    /// List the built-in lens prescriptions (for `model = "realistic"`)
+    /// with their paraxial focal length, f-number and source.
+    #[arg(long, conflicts_with = "scene")]
+    pub lenses: bool,
+    /// Which Open Image Denoise library `--denoise` uses: the search path,
+    /// the library and version found, the device (docs/denoising.md).
+    #[arg(long, conflicts_with_all = ["scene", "lenses"])]
+    pub denoiser: bool,
+    /// Acceptable circle of confusion, pixels.
+    #[arg(long, default_value_t = 1.0)]
+    pub coc_px: f64,
+    /// Report frame K of the scene's [animation] (default: frame 0).
+    #[arg(long, value_name = "K", conflicts_with = "frames")]
+    pub frame: Option<u32>,
+    /// Print a table of every frame of the scene's [animation]: time (s),
+    /// focus distance, f-number, focal length (mm), field of view.
+    #[arg(long)]
+    pub frames: bool,
+    #[command(flatten)]
+    pub overrides: Overrides,
+}
+
+/// `dofray info`: the text to print: the denoiser (`--denoiser`), the lens
+/// list (`--lenses`), the frames table (`--frames`) or the report of a
+/// frame of the scene.
+pub fn run(args: &InfoArgs) -> Result<String, Error> {
+    if args.denoiser {
+        return denoiser();
+    }
+    match &args.scene {
+        Some(scene) if !args.lenses && args.frames => frames_table(scene, &args.overrides),
+        Some(scene) if !args.lenses => {
+            report_frame(scene, args.coc_px, &args.overrides, args.frame)
+        }
+        Some(_) | None => Ok(lenses()),
+    }
+}
 
 /// The report of the scene file `path` for an acceptable circle of
 /// confusion of `coc_px` pixels (> 0), with `overrides` applied.

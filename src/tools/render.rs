@@ -55,7 +55,10 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU32, Ordering};
 use std::time::Instant;
 
+pub mod command;
 mod resume;
+mod sequence;
+pub use command::{Event, OnEvent, Outcome, RenderArgs, run};
 use resume::{fnv1a, header_text, load_resume, resume_header, scene_bytes};
 
 /// Exit code of a render stopped by Ctrl-C (128 + SIGINT), whether it
@@ -200,43 +203,57 @@ pub struct Run {
     spp: u32,
 }
 
-impl RenderJob {
-    /// Checks the output path (`output`, or by default `SCENE.png` beside
-    /// the scene file, `dofray-demo.png` in the current folder for the
-    /// demo), applies `--aov` (`aov`, a comma-separated list) over
-    /// `overrides`, loads `scene` (the demo when `None`) and checks the
-    /// path of the AOV sidecar a non-EXR output with layers needs. With
-    /// `resume`, reads the resume file of `output` and checks that it
-    /// belongs to this render (bad input otherwise, naming what differs).
-    pub fn prepare(
-        scene: Option<&Path>,
-        output: Option<PathBuf>,
-        overrides: Overrides,
-        aov: Option<&str>,
-        resume: bool,
-    ) -> Result<RenderJob, Error> {
-        Self::prepare_frame(scene, output, overrides, aov, resume, None, None)
-    }
+/// What [`RenderJob::prepare`] is asked for: the flags of `dofray render`
+/// that shape one image. [`Default`] is the built-in demo to its default
+/// output, without flags.
+#[derive(Clone, Debug, Default)]
+pub struct JobRequest {
+    /// The scene file; `None`: the built-in demo.
+    pub scene: Option<PathBuf>,
+    /// The output (`-o`); `None`: [`default_output_path`].
+    pub output: Option<PathBuf>,
+    /// The flags laid over the scene's values.
+    pub overrides: Overrides,
+    /// `--aov`: comma-separated AOV names (`""` for none), replacing the
+    /// scene's `[film] aovs`; `None`: the scene's.
+    pub aov: Option<String>,
+    /// `--resume`: go on from the output's resume file.
+    pub resume: bool,
+    /// The frame of an animated scene; `None`: frame 0 of an animated
+    /// scene, the still image otherwise.
+    pub frame: Option<u32>,
+    /// `--crop` or `--tile`; `None`: the whole image.
+    pub region: Option<tiles::Region>,
+}
 
-    /// [`RenderJob::prepare`] for frame `frame` of an animated scene
-    /// (`None`: frame 0 of an animated scene, the still image otherwise).
-    /// The frame's identity (its number and the hash of its resume
-    /// header) goes into the image's metadata ([`FRAME_KEY`]), and the
-    /// frame number into the resume header.
-    pub fn prepare_frame(
-        scene: Option<&Path>,
-        output: Option<PathBuf>,
-        mut overrides: Overrides,
-        aov: Option<&str>,
-        resume: bool,
-        frame: Option<u32>,
-        region: Option<&tiles::Region>,
-    ) -> Result<RenderJob, Error> {
+impl RenderJob {
+    /// Checks the output path (`-o`, or by default `SCENE.png` beside the
+    /// scene file, `dofray-demo.png` in the current folder for the demo),
+    /// applies `--aov` over the overrides, loads the scene (the demo when
+    /// `None`) and checks the path of the AOV sidecar a non-EXR output
+    /// with layers needs. With `resume`, reads the resume file of the
+    /// output and checks that it belongs to this render (bad input
+    /// otherwise, naming what differs).
+    ///
+    /// For a frame of an animated scene, the frame's identity (its number
+    /// and the hash of its resume header) goes into the image's metadata
+    /// ([`FRAME_KEY`]), and the frame number into the resume header.
+    pub fn prepare(request: JobRequest) -> Result<RenderJob, Error> {
+        let JobRequest {
+            scene,
+            output,
+            mut overrides,
+            aov,
+            resume,
+            frame,
+            region,
+        } = request;
+        let (scene, region) = (scene.as_deref(), region.as_ref());
         let default_output = output.is_none();
         let output = output.unwrap_or_else(|| default_output_path(scene));
         check_render_output(&output, OutputRole::Image)?;
         let t_load = Instant::now();
-        if let Some(l) = aov {
+        if let Some(l) = &aov {
             let items = lists::list_items(l).map_err(UsageError::AovList)?;
             overrides.aovs = Some(items.iter().map(|s| s.to_string()).collect());
         }

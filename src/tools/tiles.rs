@@ -253,6 +253,37 @@ impl Tile {
     }
 }
 
+/// The arguments of `dofray merge`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct MergeArgs {
+    /// The tile EXRs (dofray render --crop / --tile), in any order.
+    #[arg(required = true)]
+    pub tiles: Vec<PathBuf>,
+    /// The full image (.exr, or .png tone-mapped as the tiles' scene says).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Denoise the merged image (tiles are never denoised one by one): the
+    /// tiles must carry the albedo and normal layers (render them with
+    /// --denoise or --aov albedo,normal). `--denoise` is quality high, or
+    /// `--denoise=balanced|fast`.
+    #[arg(long, value_name = "QUALITY", num_args = 0..=1, require_equals = true,
+          default_missing_value = "high", value_parser = parse_quality)]
+    pub denoise: Option<Quality>,
+    /// Print nothing but errors.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// A denoise quality name (`high`, `balanced`, `fast`), for clap.
+fn parse_quality(s: &str) -> Result<Quality, String> {
+    Quality::from_name(s).ok_or_else(|| {
+        format!(
+            "unknown quality '{s}' (expected one of: {})",
+            Quality::NAMES.join(", ")
+        )
+    })
+}
+
 /// `dofray merge TILES... -o OUTPUT`: see the module docs. Bad input
 /// (exit code 2, nothing written) when a tile cannot be read, is not a
 /// dofray crop, or the tiles disagree, overlap or leave pixels uncovered;

@@ -5,7 +5,22 @@
 
 use super::Error;
 use crate::scene::build::Overrides;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// The arguments of `dofray view`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct ViewArgs {
+    /// The scene: a scene file (TOML), or a .glb, .gltf or .obj model
+    /// (docs/import.md).
+    #[arg(required_unless_present = "demo", conflicts_with = "demo")]
+    pub scene: Option<PathBuf>,
+    /// View the built-in depth-of-field demo scene.
+    #[arg(long)]
+    pub demo: bool,
+    /// The scene's overrides; --spp is the target sample count.
+    #[command(flatten)]
+    pub overrides: Overrides,
+}
 
 /// Runs the viewer until the user quits.
 #[cfg(feature = "viewer")]

@@ -34,7 +34,7 @@ use clap::Parser;
 use dofray::io::image::srgb::linear_to_srgb;
 use dofray::io::image::{RgbImage, load_image, read_text_metadata};
 use dofray::scene::build::Overrides;
-use dofray::tools::render::RenderJob;
+use dofray::tools::render::{JobRequest, RenderJob};
 use std::path::{Path, PathBuf};
 
 use crate::util;
@@ -110,8 +110,13 @@ fn render_small(
     // `aperture_pixels` is in pixels of the scene's own size, so the
     // small render has the same blur relative to the picture as is.
     let out = dir.join(name);
-    let mut job = RenderJob::prepare(scene.as_deref(), Some(out.clone()), o, None, false)
-        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    let request = JobRequest {
+        scene: scene.clone(),
+        output: Some(out.clone()),
+        overrides: o,
+        ..JobRequest::default()
+    };
+    let mut job = RenderJob::prepare(request).unwrap_or_else(|e| panic!("{name}: {e}"));
     let run = job.render(None, None).unwrap();
     job.write(run).unwrap();
     let metadata = read_text_metadata(&out).unwrap_or_default();

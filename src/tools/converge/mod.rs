@@ -25,7 +25,7 @@
 
 mod plan;
 
-pub use plan::{ConvergeError, Event, Plan, Request};
+pub use plan::{ConvergeArgs, ConvergeError, Event, Plan, Request, run};
 
 use crate::io::plot::{LogLogPlot, Series};
 use crate::render::{self, RenderError, Rendered, Settings};

@@ -16,10 +16,92 @@ use crate::render::{LensLightMode, RenderError, Settings};
 use crate::sampling::sampler::SamplerKind;
 use crate::scene::Scene;
 use crate::scene::build::{self as scene_build, LoadedScene};
+use crate::scene::overrides::ConvergeOverrides;
 use crate::tools::error::check_output;
 use crate::tools::{EXIT_BAD_INPUT, EXIT_FAILURE, Error, OutputRole, UsageError, lists};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
+
+/// The arguments of `dofray converge`. The overrides it flattens keep the
+/// help they had here, which says what they mean to it.
+#[derive(Clone, Debug, clap::Args)]
+#[command(
+    mut_arg("width", |a| a.help("Image width, pixels (default: the scene's)")),
+    mut_arg("height", |a| a.help("Image height, pixels (default: the scene's)")),
+    mut_arg("seed", |a| a.help("Random seed of the measured renders")),
+    mut_arg("lens_light_sampling", |a| a.help(
+        "Override the scene's lens light sampling: auto, true or false (docs/camera.md)"
+    )),
+)]
+pub struct ConvergeArgs {
+    /// The scene: a scene file (TOML), or a .glb, .gltf or .obj model
+    /// (docs/import.md).
+    #[arg(required_unless_present = "demo", conflicts_with = "demo")]
+    pub scene: Option<PathBuf>,
+    /// Use the built-in demo scene.
+    #[arg(long)]
+    pub demo: bool,
+    /// Reference image (EXR/PFM, linear) of the same size. Without it a
+    /// reference is rendered with the sobol sampler at --reference-spp and
+    /// written next to the plot.
+    #[arg(long)]
+    pub reference: Option<PathBuf>,
+    /// Sample counts, comma-separated.
+    #[arg(long, default_value = "1,2,4,8,16,32,64,128,256")]
+    pub spp: String,
+    /// Samplers, comma-separated [default: independent,stratified,sobol,zsobol;
+    /// with the image-plane lens, its own: stratified, or uniform without jitter].
+    #[arg(long)]
+    pub sampler: Option<String>,
+    /// Output plot (PNG). Default: SCENE-converge.png.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Samples per pixel of a self-rendered reference.
+    #[arg(long, default_value_t = super::DEFAULT_REFERENCE_SPP)]
+    pub reference_spp: u32,
+    // The scene's overrides that converge takes: --width, --height,
+    // --seed (of the measured renders), --threads, --lens-light-sampling.
+    #[command(flatten)]
+    pub overrides: ConvergeOverrides,
+    /// Renders per (sampler, spp) with seeds seed, seed+1, ...; errors are
+    /// averaged over them.
+    #[arg(long, default_value_t = 1)]
+    pub runs: u32,
+    /// Override the scene's max_depth (1 = emitters only: a pure pixel + lens
+    /// integral, no light-transport noise).
+    #[arg(long, allow_negative_numbers = true)]
+    pub max_depth: Option<i32>,
+    /// The error the plot shows: relmse, trimmed (relMSE without the worst
+    /// 0.1% of pixels) or rmse.
+    #[arg(long, default_value = "relmse")]
+    pub plot_metric: String,
+}
+
+impl ConvergeArgs {
+    /// The request these flags make.
+    pub fn request(&self) -> Request {
+        Request {
+            name: crate::tools::scene_name(self.scene.as_deref()),
+            reference: self.reference.clone(),
+            spp: self.spp.clone(),
+            sampler: self.sampler.clone(),
+            plot: self.plot.clone(),
+            reference_spp: self.reference_spp,
+            runs: self.runs,
+            max_depth: self.max_depth,
+            plot_metric: self.plot_metric.clone(),
+        }
+    }
+}
+
+/// `dofray converge`: the flags checked ([`Plan::new`]), the scene loaded
+/// with its overrides, the plan run ([`Plan::run`]) reporting to `events`.
+pub fn run(args: &ConvergeArgs, events: &mut dyn FnMut(Event)) -> Result<(), Error> {
+    let plan = Plan::new(&args.request())?;
+    let overrides = args.overrides.clone().into();
+    let loaded = crate::tools::load_scene(args.scene.as_deref(), &overrides)?;
+    plan.run(loaded, events)
+}
 
 /// The flags of `dofray converge`, as given on the command line.
 #[derive(Clone, Debug)]

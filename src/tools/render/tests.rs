@@ -59,7 +59,12 @@ fn progress_counts_samples_per_pixel_and_passes() {
         ..Overrides::default()
     };
     let out = d.join("sub/p.png");
-    let mut job = RenderJob::prepare(None, Some(out), o, None, false).unwrap();
+    let mut job = RenderJob::prepare(JobRequest {
+        output: Some(out),
+        overrides: o,
+        ..JobRequest::default()
+    })
+    .unwrap();
     assert!(d.join("sub").is_dir(), "the output's folder is created");
     let seen = std::sync::Mutex::new(Vec::new());
     let record = |p: &RenderProgress| seen.lock().unwrap().push(*p);
