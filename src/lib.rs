@@ -7,7 +7,8 @@
 //! says how it scatters and emits, [`sampling`] supplies the numbers,
 //! [`render`] runs the integrator over the image, [`io`] reads and writes
 //! images, and [`tools`] holds the commands themselves (`render`, `check`,
-//! `info`, `converge`) as library code that the binary calls.
+//! `info`, `converge`, `view`, `merge`, `farm`) as library code that the
+//! binary calls.
 //!
 //! # Example: load, refocus, render, write
 //!

@@ -1,7 +1,9 @@
 //! The commands built on the library, as library code: `dofray render`,
-//! `check`, `info` and `converge` each validate their input, load the scene,
-//! run and return what to print, or an [`Error`] that carries its exit code.
-//! The binary (src/main.rs) only parses arguments and prints.
+//! `check`, `info`, `converge`, `view`, `merge` and `farm` each declare
+//! their arguments (clap, flattening the scene's shared overrides),
+//! validate their input, load the scene, run and return what to print (or
+//! report it as events on the way), or an [`Error`] that carries its exit
+//! code. The binary (src/main.rs) only parses arguments and prints.
 
 pub mod check;
 pub mod converge;
