@@ -59,7 +59,7 @@ pub mod command;
 mod resume;
 mod sequence;
 pub use command::{Event, OnEvent, Outcome, RenderArgs, run};
-use resume::{fnv1a, header_text, load_resume, resume_header, scene_bytes};
+use resume::{frame_identity, load_resume, resume_header, scene_bytes};
 
 /// Exit code of a render stopped by Ctrl-C (128 + SIGINT), whether it
 /// wrote the image so far (first Ctrl-C) or not (second).
@@ -257,10 +257,12 @@ impl RenderJob {
             let items = lists::list_items(l).map_err(UsageError::AovList)?;
             overrides.aovs = Some(items.iter().map(|s| s.to_string()).collect());
         }
-        if region.is_some() && Format::from_path(&output) != Some(Format::Exr) {
-            let flag = match region {
-                Some(tiles::Region::Crop(_)) => "--crop",
-                _ => "--tile",
+        if let Some(r) = region
+            && Format::from_path(&output) != Some(Format::Exr)
+        {
+            let flag = match r {
+                tiles::Region::Crop(_) => "--crop",
+                tiles::Region::Tile(_) => "--tile",
             };
             return Err(UsageError::Region(format!(
                 "{flag} writes an EXR whose data window is the region (for dofray merge); -o '{}' must end in .exr",
@@ -284,22 +286,7 @@ impl RenderJob {
             tile_metadata = tiles::tile_metadata(&settings, window, tile, &hash);
         }
         let load_seconds = t_load.elapsed().as_secs_f64();
-        // The library is found before any render time is spent.
-        let denoiser = match settings.denoise {
-            Some(_) if settings.width.min(settings.height) < crate::denoise::MIN_SIDE => {
-                return Err(crate::denoise::DenoiseError::TooSmall {
-                    width: settings.width,
-                    height: settings.height,
-                }
-                .into());
-            }
-            Some(q) if region.is_none() => Some((Denoiser::shared()?, q)),
-            Some(_) => {
-                warnings.push("a region (--crop, --tile) is not denoised on its own (its edges would show as seams): `dofray merge --denoise` denoises the merged image".into());
-                None
-            }
-            None => None,
-        };
+        let denoiser = find_denoiser(&settings, region.is_some(), &mut warnings)?;
         if !settings.aovs.is_empty() && needs_sidecar(&output) {
             check_render_output(&sidecar_path(&output), OutputRole::AovSidecar)?;
         }
@@ -307,20 +294,7 @@ impl RenderJob {
         if let Some(f) = &frame_info {
             header.keys.push(("frame".into(), f.frame.to_string()));
         }
-        // The whole frame's identity, the window left out: the same in each
-        // of its tiles, so the merged frame carries the identity of a
-        // render of the whole frame.
-        let mut whole = header.clone();
-        whole.keys.retain(|(k, _)| k != WINDOW_KEY);
-        // A frame's file is complete only at the sample count asked for,
-        // also for a sampler whose resume header leaves it out (`sobol`
-        // resumes to any total, but an image of fewer samples is not this
-        // frame).
-        whole
-            .keys
-            .push(("spp".into(), settings.max_spp().to_string()));
-        let identity = frame_info
-            .map(|f| format!("{} {:016x}", f.frame, fnv1a(header_text(&whole).as_bytes())));
+        let identity = frame_info.map(|f| frame_identity(&header, &settings, f));
         let mut job = RenderJob {
             scene: built,
             settings,
@@ -639,6 +613,31 @@ impl RenderJob {
         }
         Ok(())
     }
+}
+
+/// The denoiser `--denoise` asks for, found before any render time is
+/// spent; bad input for an image too small. A region is not denoised
+/// (with a warning, pushed to `warnings`): `dofray merge --denoise` is.
+fn find_denoiser(
+    settings: &Settings,
+    region: bool,
+    warnings: &mut Vec<String>,
+) -> Result<Option<(&'static Denoiser, Quality)>, Error> {
+    Ok(match settings.denoise {
+        Some(_) if settings.width.min(settings.height) < crate::denoise::MIN_SIDE => {
+            return Err(crate::denoise::DenoiseError::TooSmall {
+                width: settings.width,
+                height: settings.height,
+            }
+            .into());
+        }
+        Some(q) if !region => Some((Denoiser::shared()?, q)),
+        Some(_) => {
+            warnings.push("a region (--crop, --tile) is not denoised on its own (its edges would show as seams): `dofray merge --denoise` denoises the merged image".into());
+            None
+        }
+        None => None,
+    })
 }
 
 /// Checks, before rendering, that `path` can be written as the output

@@ -6,6 +6,7 @@ use super::{SPP_REACHED, WINDOW_KEY, resumes_to_any_total};
 use crate::render::resume::{ResumeHeader, read_resume, resume_path};
 use crate::render::{RenderState, Settings};
 use crate::scene::Scene;
+use crate::scene::build::FrameInfo;
 use std::path::Path;
 
 /// The bytes of the scene a resume header hashes: the scene file's (read
@@ -25,6 +26,24 @@ pub(super) fn scene_bytes(scene: Option<&Path>) -> Result<Vec<u8>, Error> {
         }),
         None => Ok(crate::scene::demo::DEMO_SCENE.as_bytes().to_vec()),
     }
+}
+
+/// The identity of frame `frame` ([`super::FRAME_KEY`]): its number and
+/// the hash of its resume `header` without the window (the same in each of
+/// its tiles, so the merged frame carries the identity of a render of the
+/// whole frame) and with the sample count asked for (a frame's file is
+/// complete only at it, also for a sampler whose header leaves it out:
+/// `sobol` resumes to any total, but an image of fewer samples is not this
+/// frame).
+pub(super) fn frame_identity(header: &ResumeHeader, s: &Settings, frame: FrameInfo) -> String {
+    let mut whole = header.clone();
+    whole.keys.retain(|(k, _)| k != WINDOW_KEY);
+    whole.keys.push(("spp".into(), s.max_spp().to_string()));
+    format!(
+        "{} {:016x}",
+        frame.frame,
+        fnv1a(header_text(&whole).as_bytes())
+    )
 }
 
 /// What a resumed render must match: the scene file's FNV-1a hash (its
