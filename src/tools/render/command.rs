@@ -1,6 +1,6 @@
 //! The `dofray render` command: its arguments ([`RenderArgs`], declared
 //! once, for clap), and [`run`], which renders the still image, the frames
-//! of an animation ([`super::sequence`]) or a contact sheet, reporting
+//! of an animation (`render/sequence.rs`) or a contact sheet, reporting
 //! what the binary prints as [`Event`]s.
 
 use super::{JobRequest, RenderJob, RenderProgress, Run, cancel_on_ctrl_c};

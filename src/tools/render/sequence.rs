@@ -191,7 +191,7 @@ impl FrameTally {
                 "; ETA {} for {left} more",
                 format_duration(mean * left as f64)
             ),
-            _ => String::new(),
+            Some(_) | None => String::new(),
         }
     }
 
@@ -276,4 +276,40 @@ pub(super) fn contact_sheet(
         )));
     }
     Ok(false)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_tally_counts_frames_and_projects_the_rest() {
+        let mut t = FrameTally::new(4);
+        t.skipped.push(0);
+        t.finished(1, FramePlan::Complete, 2.0);
+        t.finished(2, FramePlan::Render, 4.0);
+        // 3 s a frame so far.
+        assert_eq!(t.rest(2), "; ETA 3 s for 1 more");
+        assert_eq!(t.rest(3), "");
+        let p = RenderProgress {
+            spp_done: 2.0,
+            spp_total: 4,
+            pass: 2,
+            passes: Some(3),
+            adaptive: false,
+            fraction: 0.5,
+            eta_s: Some(1.0),
+            elapsed_s: 1.0,
+        };
+        assert_eq!(t.overall(&p, 2), "; 2/4 frames done, all frames ETA 4 s");
+        let r = t.report(true);
+        assert!(
+            r.starts_with("4 frames: 2 rendered, 1 complete already, in "),
+            "{r}"
+        );
+        assert!(
+            r.ends_with("\n--resume: skipped (complete): 0; completed from their resume state: 1; rendered from the start: 2"),
+            "{r}"
+        );
+    }
 }
