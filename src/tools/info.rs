@@ -8,6 +8,9 @@ use std::path::{Path, PathBuf};
 
 /// The arguments of `dofray info`.
 #[derive(Clone, Debug, clap::Args)]
+// The field docs are the help text, where `[animation]` and `[film]` are
+// the scene's tables, not links.
+#[allow(rustdoc::broken_intra_doc_links)]
 pub struct InfoArgs {
     /// The scene: a scene file (TOML), or a .glb, .gltf or .obj model
     /// (docs/import.md).

@@ -12,6 +12,9 @@ use std::sync::atomic::AtomicBool;
 
 /// The arguments of `dofray render`.
 #[derive(Clone, Debug, clap::Args)]
+// The field docs are the help text, where `[animation]` and `[film]` are
+// the scene's tables, not links.
+#[allow(rustdoc::broken_intra_doc_links)]
 pub struct RenderArgs {
     /// The scene: a scene file (TOML), or a .glb, .gltf or .obj model
     /// rendered on its own (its glTF camera and lights, or a camera that
