@@ -37,7 +37,7 @@
 //! is loaded, before the render starts.
 
 use super::frames::{FRAME_KEY, frame_is_complete};
-use super::{DEMO_SCENE, Error, OutputRole, UsageError, lists, tiles};
+use super::{Error, OutputRole, UsageError, lists, tiles};
 use crate::denoise::{Denoiser, Quality};
 use crate::io::image::Format;
 use crate::io::image::{self as image_io, OutputImage, RgbImage};
@@ -55,8 +55,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU32, Ordering};
 use std::time::Instant;
 
+pub mod command;
 mod resume;
-use resume::{fnv1a, header_text, load_resume, resume_header};
+mod sequence;
+pub use command::{Event, OnEvent, Outcome, RenderArgs, run};
+use resume::{frame_identity, load_resume, resume_header, scene_bytes};
 
 /// Exit code of a render stopped by Ctrl-C (128 + SIGINT), whether it
 /// wrote the image so far (first Ctrl-C) or not (second).
@@ -200,50 +203,66 @@ pub struct Run {
     spp: u32,
 }
 
-impl RenderJob {
-    /// Checks the output path (`output`, or by default `SCENE.png` beside
-    /// the scene file, `dofray-demo.png` in the current folder for the
-    /// demo), applies `--aov` (`aov`, a comma-separated list) over
-    /// `overrides`, loads `scene` (the demo when `None`) and checks the
-    /// path of the AOV sidecar a non-EXR output with layers needs. With
-    /// `resume`, reads the resume file of `output` and checks that it
-    /// belongs to this render (bad input otherwise, naming what differs).
-    pub fn prepare(
-        scene: Option<&Path>,
-        output: Option<PathBuf>,
-        overrides: Overrides,
-        aov: Option<&str>,
-        resume: bool,
-    ) -> Result<RenderJob, Error> {
-        Self::prepare_frame(scene, output, overrides, aov, resume, None, None)
-    }
+/// What [`RenderJob::prepare`] is asked for: the flags of `dofray render`
+/// that shape one image. [`Default`] is the built-in demo to its default
+/// output, without flags.
+#[derive(Clone, Debug, Default)]
+pub struct JobRequest {
+    /// The scene file; `None`: the built-in demo.
+    pub scene: Option<PathBuf>,
+    /// The output (`-o`); `None`: [`default_output_path`].
+    pub output: Option<PathBuf>,
+    /// The flags laid over the scene's values.
+    pub overrides: Overrides,
+    /// `--aov`: comma-separated AOV names (`""` for none), replacing the
+    /// scene's `[film] aovs`; `None`: the scene's.
+    pub aov: Option<String>,
+    /// `--resume`: go on from the output's resume file.
+    pub resume: bool,
+    /// The frame of an animated scene; `None`: frame 0 of an animated
+    /// scene, the still image otherwise.
+    pub frame: Option<u32>,
+    /// `--crop` or `--tile`; `None`: the whole image.
+    pub region: Option<tiles::Region>,
+}
 
-    /// [`RenderJob::prepare`] for frame `frame` of an animated scene
-    /// (`None`: frame 0 of an animated scene, the still image otherwise).
-    /// The frame's identity (its number and the hash of its resume
-    /// header) goes into the image's metadata ([`FRAME_KEY`]), and the
-    /// frame number into the resume header.
-    pub fn prepare_frame(
-        scene: Option<&Path>,
-        output: Option<PathBuf>,
-        mut overrides: Overrides,
-        aov: Option<&str>,
-        resume: bool,
-        frame: Option<u32>,
-        region: Option<&tiles::Region>,
-    ) -> Result<RenderJob, Error> {
+impl RenderJob {
+    /// Checks the output path (`-o`, or by default `SCENE.png` beside the
+    /// scene file, `dofray-demo.png` in the current folder for the demo),
+    /// applies `--aov` over the overrides, loads the scene (the demo when
+    /// `None`) and checks the path of the AOV sidecar a non-EXR output
+    /// with layers needs. With `resume`, reads the resume file of the
+    /// output and checks that it belongs to this render (bad input
+    /// otherwise, naming what differs).
+    ///
+    /// For a frame of an animated scene, the frame's identity (its number
+    /// and the hash of its resume header) goes into the image's metadata
+    /// ([`FRAME_KEY`]), and the frame number into the resume header.
+    pub fn prepare(request: JobRequest) -> Result<RenderJob, Error> {
+        let JobRequest {
+            scene,
+            output,
+            mut overrides,
+            aov,
+            resume,
+            frame,
+            region,
+        } = request;
+        let (scene, region) = (scene.as_deref(), region.as_ref());
         let default_output = output.is_none();
         let output = output.unwrap_or_else(|| default_output_path(scene));
         check_render_output(&output, OutputRole::Image)?;
         let t_load = Instant::now();
-        if let Some(l) = aov {
+        if let Some(l) = &aov {
             let items = lists::list_items(l).map_err(UsageError::AovList)?;
             overrides.aovs = Some(items.iter().map(|s| s.to_string()).collect());
         }
-        if region.is_some() && Format::from_path(&output) != Some(Format::Exr) {
-            let flag = match region {
-                Some(tiles::Region::Crop(_)) => "--crop",
-                _ => "--tile",
+        if let Some(r) = region
+            && Format::from_path(&output) != Some(Format::Exr)
+        {
+            let flag = match r {
+                tiles::Region::Crop(_) => "--crop",
+                tiles::Region::Tile(_) => "--tile",
             };
             return Err(UsageError::Region(format!(
                 "{flag} writes an EXR whose data window is the region (for dofray merge); -o '{}' must end in .exr",
@@ -267,47 +286,15 @@ impl RenderJob {
             tile_metadata = tiles::tile_metadata(&settings, window, tile, &hash);
         }
         let load_seconds = t_load.elapsed().as_secs_f64();
-        // The library is found before any render time is spent.
-        let denoiser = match settings.denoise {
-            Some(_) if settings.width.min(settings.height) < crate::denoise::MIN_SIDE => {
-                return Err(crate::denoise::DenoiseError::TooSmall {
-                    width: settings.width,
-                    height: settings.height,
-                }
-                .into());
-            }
-            Some(q) if region.is_none() => Some((Denoiser::shared()?, q)),
-            Some(_) => {
-                warnings.push("a region (--crop, --tile) is not denoised on its own (its edges would show as seams): `dofray merge --denoise` denoises the merged image".into());
-                None
-            }
-            None => None,
-        };
+        let denoiser = find_denoiser(&settings, region.is_some(), &mut warnings)?;
         if !settings.aovs.is_empty() && needs_sidecar(&output) {
             check_render_output(&sidecar_path(&output), OutputRole::AovSidecar)?;
         }
-        let text = match scene {
-            Some(p) => std::fs::read(p).unwrap_or_default(),
-            None => DEMO_SCENE.as_bytes().to_vec(),
-        };
-        let mut header = resume_header(&text, &built, &settings);
+        let mut header = resume_header(&scene_bytes(scene)?, &built, &settings);
         if let Some(f) = &frame_info {
             header.keys.push(("frame".into(), f.frame.to_string()));
         }
-        // The whole frame's identity, the window left out: the same in each
-        // of its tiles, so the merged frame carries the identity of a
-        // render of the whole frame.
-        let mut whole = header.clone();
-        whole.keys.retain(|(k, _)| k != WINDOW_KEY);
-        // A frame's file is complete only at the sample count asked for,
-        // also for a sampler whose resume header leaves it out (`sobol`
-        // resumes to any total, but an image of fewer samples is not this
-        // frame).
-        whole
-            .keys
-            .push(("spp".into(), settings.max_spp().to_string()));
-        let identity = frame_info
-            .map(|f| format!("{} {:016x}", f.frame, fnv1a(header_text(&whole).as_bytes())));
+        let identity = frame_info.map(|f| frame_identity(&header, &settings, f));
         let mut job = RenderJob {
             scene: built,
             settings,
@@ -626,6 +613,31 @@ impl RenderJob {
         }
         Ok(())
     }
+}
+
+/// The denoiser `--denoise` asks for, found before any render time is
+/// spent; bad input for an image too small. A region is not denoised
+/// (with a warning, pushed to `warnings`): `dofray merge --denoise` is.
+fn find_denoiser(
+    settings: &Settings,
+    region: bool,
+    warnings: &mut Vec<String>,
+) -> Result<Option<(&'static Denoiser, Quality)>, Error> {
+    Ok(match settings.denoise {
+        Some(_) if settings.width.min(settings.height) < crate::denoise::MIN_SIDE => {
+            return Err(crate::denoise::DenoiseError::TooSmall {
+                width: settings.width,
+                height: settings.height,
+            }
+            .into());
+        }
+        Some(q) if !region => Some((Denoiser::shared()?, q)),
+        Some(_) => {
+            warnings.push("a region (--crop, --tile) is not denoised on its own (its edges would show as seams): `dofray merge --denoise` denoises the merged image".into());
+            None
+        }
+        None => None,
+    })
 }
 
 /// Checks, before rendering, that `path` can be written as the output

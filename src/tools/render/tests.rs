@@ -59,7 +59,12 @@ fn progress_counts_samples_per_pixel_and_passes() {
         ..Overrides::default()
     };
     let out = d.join("sub/p.png");
-    let mut job = RenderJob::prepare(None, Some(out), o, None, false).unwrap();
+    let mut job = RenderJob::prepare(JobRequest {
+        output: Some(out),
+        overrides: o,
+        ..JobRequest::default()
+    })
+    .unwrap();
     assert!(d.join("sub").is_dir(), "the output's folder is created");
     let seen = std::sync::Mutex::new(Vec::new());
     let record = |p: &RenderProgress| seen.lock().unwrap().push(*p);
@@ -127,4 +132,18 @@ fn default_output_beside_the_scene() {
         PathBuf::from("scenes/cup.png")
     );
     assert_eq!(default_output_path(None), PathBuf::from("dofray-demo.png"));
+}
+
+#[test]
+fn a_scene_file_that_cannot_be_read_again_is_refused_naming_it() {
+    let missing = std::env::temp_dir().join(format!("dofray-gone-{}.toml", std::process::id()));
+    let e = scene_bytes(Some(&missing)).unwrap_err();
+    let text = e.to_string();
+    assert!(text.starts_with(&missing.display().to_string()), "{text}");
+    assert!(text.contains("cannot read scene file"), "{text}");
+    assert_eq!(e.exit_code(), crate::tools::EXIT_BAD_INPUT);
+    assert_eq!(
+        scene_bytes(None).unwrap(),
+        crate::tools::DEMO_SCENE.as_bytes()
+    );
 }
