@@ -10,7 +10,7 @@ use crate::geometry::shapes::{Hit, PrimId, ShapeSample};
 use crate::geometry::{Ray, offset_ray_origin, spawn_ray_to};
 use crate::sampling::sampler::SampleStream;
 use crate::scene::Scene;
-use crate::shading::light::Light;
+use crate::shading::light::{Light, Spot};
 use crate::shading::material::{Bsdf, Material};
 use crate::shading::texture::TexCoord;
 use glam::Vec3;
@@ -777,23 +777,7 @@ fn sample_light(
                 shadow_t,
             })
         }
-        Light::Spot(spot) => {
-            let (shadow, shadow_t) = spawn_ray_to(p, ng, spot.position);
-            let to = p - spot.position;
-            let d2 = to.length_squared();
-            let i = spot.intensity_toward(to / d2.sqrt());
-            if i == Vec3::ZERO || d2 <= 0.0 {
-                return None;
-            }
-            Some(LightSample {
-                wi: shadow.d,
-                li: i / d2,
-                pdf: pmf,
-                delta: true,
-                shadow,
-                shadow_t,
-            })
-        }
+        Light::Spot(spot) => sample_spot(spot, p, ng, pmf),
         Light::Directional {
             direction,
             irradiance,
@@ -814,31 +798,8 @@ fn sample_light(
         Light::Area {
             radiance, scale, ..
         } => {
-            let prim = pick.unit.prim?;
-            if let Some(cone) = sphere_cone(scene, prim, p) {
-                let le = |ss: &ShapeSample| area_radiance(scene, *radiance, *scale, ss);
-                return sample_sphere_cone(scene, &cone, prim, le, p, ng, pmf, u);
-            }
-            let ss = scene.primitives.sample_prim(prim, u);
-            let to = ss.p - p;
-            let d2 = to.length_squared();
-            if d2 <= 0.0 {
-                return None;
-            }
-            let wi = to / d2.sqrt();
-            let cos_l = ss.n.dot(-wi);
-            if cos_l <= 0.0 {
-                return None;
-            }
-            let (shadow, shadow_t) = spawn_ray_to(p, ng, ss.p);
-            Some(LightSample {
-                wi,
-                li: area_radiance(scene, *radiance, *scale, &ss),
-                pdf: pmf * ss.pdf_area * d2 / cos_l,
-                delta: false,
-                shadow,
-                shadow_t,
-            })
+            let le = |ss: &ShapeSample| area_radiance(scene, *radiance, *scale, ss);
+            sample_area(scene, pick.unit.prim?, le, p, ng, pmf, u)
         }
         Light::Environment(env) => {
             let (wi, pdf) = env.sample(u);
@@ -858,6 +819,67 @@ fn sample_light(
             })
         }
     }
+}
+
+/// A spot light seen from `p` (geometric normal `ng`), picked with
+/// probability `pmf`: its intensity toward `p` over the squared
+/// distance; `None` outside its cone.
+#[inline]
+fn sample_spot(spot: &Spot, p: Vec3, ng: Vec3, pmf: f32) -> Option<LightSample> {
+    let (shadow, shadow_t) = spawn_ray_to(p, ng, spot.position);
+    let to = p - spot.position;
+    let d2 = to.length_squared();
+    let i = spot.intensity_toward(to / d2.sqrt());
+    if i == Vec3::ZERO || d2 <= 0.0 {
+        return None;
+    }
+    Some(LightSample {
+        wi: shadow.d,
+        li: i / d2,
+        pdf: pmf,
+        delta: true,
+        shadow,
+        shadow_t,
+    })
+}
+
+/// A point of primitive `prim` of an area light (radiance `le`) seen
+/// from `p`, picked with probability `pmf`: by the cone it subtends for
+/// a sphere, else by area, the density converted to solid angle,
+/// `pmf · pdf_area · d² / cos θ_l`.
+#[inline]
+fn sample_area(
+    scene: &Scene,
+    prim: PrimId,
+    le: impl Fn(&ShapeSample) -> Vec3,
+    p: Vec3,
+    ng: Vec3,
+    pmf: f32,
+    u: glam::Vec2,
+) -> Option<LightSample> {
+    if let Some(cone) = sphere_cone(scene, prim, p) {
+        return sample_sphere_cone(scene, &cone, prim, le, p, ng, pmf, u);
+    }
+    let ss = scene.primitives.sample_prim(prim, u);
+    let to = ss.p - p;
+    let d2 = to.length_squared();
+    if d2 <= 0.0 {
+        return None;
+    }
+    let wi = to / d2.sqrt();
+    let cos_l = ss.n.dot(-wi);
+    if cos_l <= 0.0 {
+        return None;
+    }
+    let (shadow, shadow_t) = spawn_ray_to(p, ng, ss.p);
+    Some(LightSample {
+        wi,
+        li: le(&ss),
+        pdf: pmf * ss.pdf_area * d2 / cos_l,
+        delta: false,
+        shadow,
+        shadow_t,
+    })
 }
 
 mod lens;

@@ -211,106 +211,8 @@ pub fn handle(
     event: Event,
     focus_at: &dyn Fn(u32, u32) -> Result<f64, String>,
 ) -> Effect {
-    let open_lens = |s: &mut ViewState| {
-        if s.model == LensModel::Pinhole {
-            s.model = if initial.model == LensModel::Pinhole {
-                LensModel::Thin
-            } else {
-                initial.model
-            };
-            if initial.model == LensModel::Pinhole {
-                s.aperture_radius = sensor.aperture_radius_for(DEFAULT_F_NUMBER as f32) as f64;
-            }
-            false
-        } else {
-            true
-        }
-    };
     match event {
-        Event::Key(k) => match k {
-            Key::StopDown | Key::StopUp => {
-                if open_lens(state) {
-                    // One third of a stop: N × 2^(±1/6), r = f/(2N).
-                    if k == Key::StopDown {
-                        state.aperture_radius /= THIRD_STOP;
-                    } else {
-                        state.aperture_radius *= THIRD_STOP;
-                    }
-                }
-                Effect::Restart
-            }
-            Key::Pinhole => change(state, |s| s.model = LensModel::Pinhole),
-            Key::FocusNearer => change(state, |s| s.focus_distance /= FOCUS_STEP),
-            Key::FocusFarther => change(state, |s| s.focus_distance *= FOCUS_STEP),
-            Key::Model(m) => change(state, |s| {
-                if m != LensModel::Pinhole && s.model == LensModel::Pinhole {
-                    open_lens(s);
-                }
-                s.model = m
-            }),
-            Key::Jitter => {
-                if state.model != LensModel::ImagePlane {
-                    return Effect::Refused(
-                        "J: jitter applies to the image-plane model (3)".into(),
-                    );
-                }
-                state.jitter = !state.jitter;
-                Effect::Restart
-            }
-            Key::Sampler => {
-                if state.model == LensModel::ImagePlane {
-                    return Effect::Refused(
-                        "S: the image-plane model's sampler follows J (stratified with jitter, uniform without)"
-                            .into(),
-                    );
-                }
-                change(state, |s| s.sampler = cycle(&SAMPLERS, s.sampler))
-            }
-            Key::Aperture => {
-                if state.model != LensModel::Thin {
-                    return Effect::Refused(
-                        "B: aperture shapes apply to the thin lens (2); the image-plane model's is square"
-                            .into(),
-                    );
-                }
-                state.aperture = Some(match state.aperture {
-                    None => ApertureChoice::ALL[0],
-                    Some(a) => cycle(&ApertureChoice::ALL, a),
-                });
-                Effect::Restart
-            }
-            Key::ViewMode => {
-                state.view_mode = state.view_mode.next();
-                Effect::Redraw
-            }
-            Key::Reset => {
-                *state = state.with_display_of(initial);
-                Effect::Restart
-            }
-            // Display only: the passes carry the guides either way
-            // ([`super::schedule::GUIDE_AOVS`]). On, at the scene's quality
-            // (`[render] denoise`), else the viewer's.
-            Key::Denoise => {
-                state.denoise = match state.denoise {
-                    Some(_) => None,
-                    None => Some(initial.denoise.unwrap_or(VIEW_QUALITY)),
-                };
-                Effect::Redraw
-            }
-            Key::Save => Effect::Save,
-            Key::WriteScene => Effect::WriteScene,
-            Key::Quit => Effect::Quit,
-            Key::Help => {
-                state.help = !state.help;
-                Effect::Redraw
-            }
-            Key::Hud => {
-                state.hud = !state.hud;
-                Effect::Redraw
-            }
-            Key::NextFrame => Effect::StepFrame(1),
-            Key::PreviousFrame => Effect::StepFrame(-1),
-        },
+        Event::Key(k) => key(state, initial, sensor, k),
         Event::Click { x, y } => {
             if x < 0.0 || y < 0.0 {
                 return Effect::Nothing;
@@ -332,30 +234,149 @@ pub fn handle(
             if dx == 0.0 && dy == 0.0 {
                 return Effect::Nothing;
             }
-            change(state, |s| {
-                let p = &mut s.placement;
-                let off = p.position - p.look_at;
-                let up = p.up.normalize_or(DVec3::Y);
-                let forward = (-off).normalize_or(DVec3::NEG_Z);
-                let right = forward.cross(up).normalize_or(DVec3::X);
-                let cam_up = right.cross(forward);
-                if pan {
-                    let d = (right * -dx + cam_up * dy) * PAN_PER_PX * off.length();
-                    p.position += d;
-                    p.look_at += d;
-                } else {
-                    let yaw = DQuat::from_axis_angle(up, -dx * ORBIT_RAD_PER_PX);
-                    let mut o = yaw * off;
-                    // Pitch about the camera's right axis, stopping short of
-                    // the poles (where `up` and the view axis would meet).
-                    let pitched = DQuat::from_axis_angle(yaw * right, -dy * ORBIT_RAD_PER_PX) * o;
-                    if pitched.normalize().dot(up).abs() < 0.99 {
-                        o = pitched;
-                    }
-                    p.position = p.look_at + o;
-                }
-            })
+            change(state, |s| drag(s, dx, dy, pan))
         }
+    }
+}
+
+/// A key press ([`KEY_MAP`]).
+fn key(state: &mut ViewState, initial: &ViewState, sensor: &Sensor, k: Key) -> Effect {
+    match k {
+        Key::StopDown | Key::StopUp => {
+            if open_lens(state, initial, sensor) {
+                // One third of a stop: N × 2^(±1/6), r = f/(2N).
+                if k == Key::StopDown {
+                    state.aperture_radius /= THIRD_STOP;
+                } else {
+                    state.aperture_radius *= THIRD_STOP;
+                }
+            }
+            Effect::Restart
+        }
+        Key::Pinhole => change(state, |s| s.model = LensModel::Pinhole),
+        Key::FocusNearer => change(state, |s| s.focus_distance /= FOCUS_STEP),
+        Key::FocusFarther => change(state, |s| s.focus_distance *= FOCUS_STEP),
+        Key::Model(m) => change(state, |s| {
+            if m != LensModel::Pinhole && s.model == LensModel::Pinhole {
+                open_lens(s, initial, sensor);
+            }
+            s.model = m
+        }),
+        Key::Jitter => jitter(state),
+        Key::Sampler => sampler(state),
+        Key::Aperture => aperture(state),
+        Key::ViewMode => {
+            state.view_mode = state.view_mode.next();
+            Effect::Redraw
+        }
+        Key::Reset => {
+            *state = state.with_display_of(initial);
+            Effect::Restart
+        }
+        // Display only: the passes carry the guides either way
+        // ([`super::schedule::GUIDE_AOVS`]). On, at the scene's quality
+        // (`[render] denoise`), else the viewer's.
+        Key::Denoise => {
+            state.denoise = match state.denoise {
+                Some(_) => None,
+                None => Some(initial.denoise.unwrap_or(VIEW_QUALITY)),
+            };
+            Effect::Redraw
+        }
+        Key::Save => Effect::Save,
+        Key::WriteScene => Effect::WriteScene,
+        Key::Quit => Effect::Quit,
+        Key::Help => {
+            state.help = !state.help;
+            Effect::Redraw
+        }
+        Key::Hud => {
+            state.hud = !state.hud;
+            Effect::Redraw
+        }
+        Key::NextFrame => Effect::StepFrame(1),
+        Key::PreviousFrame => Effect::StepFrame(-1),
+    }
+}
+
+/// Opens a pinhole to a lens: the scene's own model, or a thin lens at
+/// f/[`DEFAULT_F_NUMBER`] for a pinhole scene. `true` if the lens was
+/// open already.
+fn open_lens(s: &mut ViewState, initial: &ViewState, sensor: &Sensor) -> bool {
+    if s.model == LensModel::Pinhole {
+        s.model = if initial.model == LensModel::Pinhole {
+            LensModel::Thin
+        } else {
+            initial.model
+        };
+        if initial.model == LensModel::Pinhole {
+            s.aperture_radius = sensor.aperture_radius_for(DEFAULT_F_NUMBER as f32) as f64;
+        }
+        false
+    } else {
+        true
+    }
+}
+
+/// `J`: the image-plane model's grid, jittered or not.
+fn jitter(state: &mut ViewState) -> Effect {
+    if state.model != LensModel::ImagePlane {
+        return Effect::Refused("J: jitter applies to the image-plane model (3)".into());
+    }
+    state.jitter = !state.jitter;
+    Effect::Restart
+}
+
+/// `S`: the next sampler (not for the image-plane model, whose grid is
+/// its sampler).
+fn sampler(state: &mut ViewState) -> Effect {
+    if state.model == LensModel::ImagePlane {
+        return Effect::Refused(
+            "S: the image-plane model's sampler follows J (stratified with jitter, uniform without)"
+                .into(),
+        );
+    }
+    change(state, |s| s.sampler = cycle(&SAMPLERS, s.sampler))
+}
+
+/// `B`: the thin lens's next aperture shape.
+fn aperture(state: &mut ViewState) -> Effect {
+    if state.model != LensModel::Thin {
+        return Effect::Refused(
+            "B: aperture shapes apply to the thin lens (2); the image-plane model's is square"
+                .into(),
+        );
+    }
+    state.aperture = Some(match state.aperture {
+        None => ApertureChoice::ALL[0],
+        Some(a) => cycle(&ApertureChoice::ALL, a),
+    });
+    Effect::Restart
+}
+
+/// A drag of `(dx, dy)` pixels: orbit about the look-at point, or pan
+/// (`pan`) in the image plane, in proportion to the distance.
+fn drag(s: &mut ViewState, dx: f64, dy: f64, pan: bool) {
+    let p = &mut s.placement;
+    let off = p.position - p.look_at;
+    let up = p.up.normalize_or(DVec3::Y);
+    let forward = (-off).normalize_or(DVec3::NEG_Z);
+    let right = forward.cross(up).normalize_or(DVec3::X);
+    let cam_up = right.cross(forward);
+    if pan {
+        let d = (right * -dx + cam_up * dy) * PAN_PER_PX * off.length();
+        p.position += d;
+        p.look_at += d;
+    } else {
+        let yaw = DQuat::from_axis_angle(up, -dx * ORBIT_RAD_PER_PX);
+        let mut o = yaw * off;
+        // Pitch about the camera's right axis, stopping short of
+        // the poles (where `up` and the view axis would meet).
+        let pitched = DQuat::from_axis_angle(yaw * right, -dy * ORBIT_RAD_PER_PX) * o;
+        if pitched.normalize().dot(up).abs() < 0.99 {
+            o = pitched;
+        }
+        p.position = p.look_at + o;
     }
 }
 

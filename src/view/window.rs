@@ -117,6 +117,88 @@ fn key_of(k: MKey, shift: bool) -> Option<Key> {
     })
 }
 
+/// One frame's input: the key presses, then the pointer's buttons,
+/// wheel and drag, in order. The cursor's pixel is kept in
+/// `viewer.cursor` (`dirty` when it moved).
+fn frame_events(
+    window: &Window,
+    presses: &RefCell<Vec<MKey>>,
+    pointer: Option<&Pointer>,
+    mouse: &mut Mouse,
+    viewer: &mut Viewer,
+    dirty: &mut bool,
+) -> Vec<Event> {
+    let shift = window.is_key_down(MKey::LeftShift) || window.is_key_down(MKey::RightShift);
+    let ctrl = window.is_key_down(MKey::LeftCtrl) || window.is_key_down(MKey::RightCtrl);
+    let mut events = Vec::new();
+    for k in presses.borrow_mut().drain(..) {
+        if let Some(key) = key_of(k, shift) {
+            events.push(Event::Key(key));
+        }
+    }
+    let pos = window.get_mouse_pos(MouseMode::Discard);
+    if let Some(p) = pos {
+        let c = (p.0.max(0.0) as u32, p.1.max(0.0) as u32);
+        if viewer.cursor != Some(c) {
+            viewer.cursor = Some(c);
+            *dirty = true;
+        }
+    }
+    pointer_events(window, pointer, mouse, pos, (shift, ctrl), &mut events);
+    if let Some(p) = pos {
+        mouse.moved(p, &mut events);
+    }
+    events
+}
+
+/// The pointer's buttons and wheel since the last frame: every press and
+/// release from the X11 pointer window when there is one, else minifb's
+/// state at this update. `keys` are (shift, ctrl) held.
+fn pointer_events(
+    window: &Window,
+    pointer: Option<&Pointer>,
+    mouse: &mut Mouse,
+    pos: Option<(f32, f32)>,
+    keys: (bool, bool),
+    events: &mut Vec<Event>,
+) {
+    let (shift, ctrl) = keys;
+    match pointer {
+        // Every press and release, in order (a click shorter than a
+        // frame included), then the drag to where the pointer is now.
+        Some(ptr) => {
+            for b in ptr.drain() {
+                match b.button {
+                    1 | 3 => mouse.button(b.down, b.button == 3 || b.shift, (b.x, b.y), events),
+                    4 | 5 if b.down => events.push(Event::Wheel {
+                        steps: if b.button == 4 { 1.0 } else { -1.0 },
+                        ctrl: b.ctrl,
+                    }),
+                    _ => {}
+                }
+            }
+        }
+        // minifb's state at this update.
+        None => {
+            let left = window.get_mouse_down(MouseButton::Left);
+            let right = window.get_mouse_down(MouseButton::Right);
+            if let Some(p) = pos
+                && (left || right) != mouse.held()
+            {
+                mouse.button(left || right, right || shift, p, events);
+            }
+            if let Some((_, dy)) = window.get_scroll_wheel()
+                && dy != 0.0
+            {
+                events.push(Event::Wheel {
+                    steps: dy.signum() as f64,
+                    ctrl,
+                });
+            }
+        }
+    }
+}
+
 /// Runs the window until the user quits or closes it.
 pub fn run(mut viewer: Viewer) -> Result<(), WindowError> {
     let (w, h) = viewer.size();
@@ -144,61 +226,14 @@ pub fn run(mut viewer: Viewer) -> Result<(), WindowError> {
             std::thread::sleep(HIDDEN_POLL);
             continue;
         }
-        let shift = window.is_key_down(MKey::LeftShift) || window.is_key_down(MKey::RightShift);
-        let ctrl = window.is_key_down(MKey::LeftCtrl) || window.is_key_down(MKey::RightCtrl);
-        let mut events = Vec::new();
-        for k in presses.borrow_mut().drain(..) {
-            if let Some(key) = key_of(k, shift) {
-                events.push(Event::Key(key));
-            }
-        }
-        let pos = window.get_mouse_pos(MouseMode::Discard);
-        if let Some(p) = pos {
-            let c = (p.0.max(0.0) as u32, p.1.max(0.0) as u32);
-            if viewer.cursor != Some(c) {
-                viewer.cursor = Some(c);
-                dirty = true;
-            }
-        }
-        match &pointer {
-            // Every press and release, in order (a click shorter than a
-            // frame included), then the drag to where the pointer is now.
-            Some(ptr) => {
-                for b in ptr.drain() {
-                    match b.button {
-                        1 | 3 => {
-                            mouse.button(b.down, b.button == 3 || b.shift, (b.x, b.y), &mut events)
-                        }
-                        4 | 5 if b.down => events.push(Event::Wheel {
-                            steps: if b.button == 4 { 1.0 } else { -1.0 },
-                            ctrl: b.ctrl,
-                        }),
-                        _ => {}
-                    }
-                }
-            }
-            // minifb's state at this update.
-            None => {
-                let left = window.get_mouse_down(MouseButton::Left);
-                let right = window.get_mouse_down(MouseButton::Right);
-                if let Some(p) = pos
-                    && (left || right) != mouse.held()
-                {
-                    mouse.button(left || right, right || shift, p, &mut events);
-                }
-                if let Some((_, dy)) = window.get_scroll_wheel()
-                    && dy != 0.0
-                {
-                    events.push(Event::Wheel {
-                        steps: dy.signum() as f64,
-                        ctrl,
-                    });
-                }
-            }
-        }
-        if let Some(p) = pos {
-            mouse.moved(p, &mut events);
-        }
+        let events = frame_events(
+            &window,
+            &presses,
+            pointer.as_ref(),
+            &mut mouse,
+            &mut viewer,
+            &mut dirty,
+        );
         for e in events {
             match viewer.event(e) {
                 Effect::Quit => return Ok(()),

@@ -65,73 +65,22 @@ impl Build {
         s: &Settings,
         look_at_distance: f32,
     ) -> R<LensSwitch> {
-        let model_key = lp.key("model");
-        let parse = |m: &str| -> R<LensModel> { self.kind(&model_key, m) };
-        let file = &self.scene_lens;
-        let model_flag = self.given_by_flag(&model_key);
-        let file_model = match (&file.model, model_flag) {
-            (Some(m), false) => parse(m)?,
-            // A model the flag replaces may be misspelt: the flag decides.
-            (Some(m), true) => parse(m).unwrap_or(LensModel::infer(file)),
-            (None, _) => LensModel::infer(file),
-        };
-        // The model-specific keys the flags give.
-        let flag_keys: Vec<(&'static str, &'static str)> = LensModel::ALL
-            .iter()
-            .flat_map(|m| m.keys())
-            .filter_map(|&k| self.flag_of(&lp.key(k)).map(|f| (k, f)))
-            .collect();
-        let (model, by) = if model_flag {
-            let m = parse(l.model.as_deref().unwrap_or_default())?;
-            (m, (m != file_model).then_some("--lens-model"))
-        } else {
-            let accepting: Vec<LensModel> = LensModel::ALL
-                .into_iter()
-                .filter(|m| flag_keys.iter().all(|(k, _)| m.keys().contains(k)))
-                .collect();
-            match (&flag_keys[..], &accepting[..]) {
-                ([], _) => (file_model, None),
-                (_, _) if accepting.contains(&file_model) => (file_model, None),
-                ([(_, flag), ..], [only]) => (*only, Some(*flag)),
-                // Several take them (the thin and the realistic lens both
-                // have an f-number): the thin lens, which needs nothing
-                // else (the realistic one needs a prescription).
-                ([(_, flag), ..], several) if several.contains(&LensModel::Thin) => {
-                    (LensModel::Thin, Some(*flag))
-                }
-                // No model or several take every flag: validation says
-                // which key does not apply.
-                (_, _) => (file_model, None),
-            }
-        };
+        let model_flag = self.given_by_flag(&lp.key("model"));
+        let file_model = self.file_lens_model(lp, model_flag)?;
+        let (model, by) = self.switched_model(lp, l, file_model, model_flag)?;
         let mut lens = l.clone();
-        let mut ignored = Vec::new();
         let Some(by) = by else {
             return Ok(LensSwitch {
                 model,
                 lens,
-                ignored,
+                ignored: Vec::new(),
                 by,
             });
         };
         if !model_flag {
             lens.model = Some(model.name().to_string());
-            if self.in_file(&model_key) {
-                ignored.push("model");
-            }
         }
-        for owner in LensModel::ALL {
-            for &k in owner.keys() {
-                let key = lp.key(k);
-                if !model.keys().contains(&k)
-                    && self.in_file(&key)
-                    && !self.given_by_flag(&key)
-                    && !ignored.contains(&k)
-                {
-                    ignored.push(k);
-                }
-            }
-        }
+        let ignored = self.ignored_lens_keys(lp, model, model_flag);
         let converted = self.convert_lens(
             lp,
             file_model,
@@ -167,6 +116,87 @@ impl Build {
             ignored,
             by: Some(by),
         })
+    }
+
+    /// The file's own lens model: its `model`, or inferred from its keys.
+    /// A model `--lens-model` replaces (`model_flag`) may be misspelt: the
+    /// flag decides.
+    fn file_lens_model(&self, lp: &KeyPath, model_flag: bool) -> R<LensModel> {
+        let model_key = lp.key("model");
+        let file = &self.scene_lens;
+        Ok(match (&file.model, model_flag) {
+            (Some(m), false) => self.kind(&model_key, m)?,
+            (Some(m), true) => self.kind(&model_key, m).unwrap_or(LensModel::infer(file)),
+            (None, _) => LensModel::infer(file),
+        })
+    }
+
+    /// The model to build and the flag that switched to it (`None`: the
+    /// file's model `file_model` stands): `--lens-model`, or the one model
+    /// that takes every model-specific key the flags give.
+    fn switched_model(
+        &self,
+        lp: &KeyPath,
+        l: &scene_file::LensDesc,
+        file_model: LensModel,
+        model_flag: bool,
+    ) -> R<(LensModel, Option<&'static str>)> {
+        if model_flag {
+            let m = self.kind(&lp.key("model"), l.model.as_deref().unwrap_or_default())?;
+            return Ok((m, (m != file_model).then_some("--lens-model")));
+        }
+        // The model-specific keys the flags give.
+        let flag_keys: Vec<(&'static str, &'static str)> = LensModel::ALL
+            .iter()
+            .flat_map(|m| m.keys())
+            .filter_map(|&k| self.flag_of(&lp.key(k)).map(|f| (k, f)))
+            .collect();
+        let accepting: Vec<LensModel> = LensModel::ALL
+            .into_iter()
+            .filter(|m| flag_keys.iter().all(|(k, _)| m.keys().contains(k)))
+            .collect();
+        Ok(match (&flag_keys[..], &accepting[..]) {
+            ([], _) => (file_model, None),
+            (_, _) if accepting.contains(&file_model) => (file_model, None),
+            ([(_, flag), ..], [only]) => (*only, Some(*flag)),
+            // Several take them (the thin and the realistic lens both
+            // have an f-number): the thin lens, which needs nothing
+            // else (the realistic one needs a prescription).
+            ([(_, flag), ..], several) if several.contains(&LensModel::Thin) => {
+                (LensModel::Thin, Some(*flag))
+            }
+            // No model or several take every flag: validation says
+            // which key does not apply.
+            (_, _) => (file_model, None),
+        })
+    }
+
+    /// The file's `[camera.lens]` keys a switch to `model` ignores: its
+    /// `model` (unless `--lens-model` gave one), and the keys of other
+    /// models that no flag gives.
+    fn ignored_lens_keys(
+        &self,
+        lp: &KeyPath,
+        model: LensModel,
+        model_flag: bool,
+    ) -> Vec<&'static str> {
+        let mut ignored = Vec::new();
+        if !model_flag && self.in_file(&lp.key("model")) {
+            ignored.push("model");
+        }
+        for owner in LensModel::ALL {
+            for &k in owner.keys() {
+                let key = lp.key(k);
+                if !model.keys().contains(&k)
+                    && self.in_file(&key)
+                    && !self.given_by_flag(&key)
+                    && !ignored.contains(&k)
+                {
+                    ignored.push(k);
+                }
+            }
+        }
+        ignored
     }
 
     /// Converts the file's lens `from` into the settings of model `to`
@@ -712,8 +742,6 @@ struct LensSwitch {
     by: Option<&'static str>,
 }
 
-/// Clears the `[camera.lens]` key `k` (one of a model's `KEYS` or
-/// `model`).
 #[cfg(test)]
 mod tests {
     use super::*;
