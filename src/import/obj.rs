@@ -140,22 +140,34 @@ fn texture_file(dir: &Path, statement: &str) -> Option<PathBuf> {
     statement.split_whitespace().last().map(|f| dir.join(f))
 }
 
-/// One MTL material (see the module docs for the mapping).
-fn convert(
-    path: &Path,
-    dir: &Path,
-    m: &tobj::Material,
-    out: &mut Imported,
-    images: &mut HashMap<PathBuf, Result<usize, String>>,
-) -> ImportedMaterial {
-    let el = format!("material '{}'", m.name);
-    let warn = |out: &mut Imported, msg: String| {
-        out.warnings
-            .push(format!("'{}': {el}: {msg}", path.display()))
-    };
-    let mut texture = |out: &mut Imported, key: &str, statement: Option<&String>| {
-        let file = texture_file(dir, statement?)?;
-        let slot = images.entry(file.clone()).or_insert_with(|| {
+/// What converting one MTL material reads and writes: the OBJ file (for
+/// warnings), its folder (textures are relative to it), the material,
+/// the import being built and the images loaded so far (once per file).
+struct MtlContext<'a> {
+    path: &'a Path,
+    dir: &'a Path,
+    m: &'a tobj::Material,
+    out: &'a mut Imported,
+    images: &'a mut HashMap<PathBuf, Result<usize, String>>,
+}
+
+impl MtlContext<'_> {
+    /// A warning naming the OBJ file and the material.
+    fn warn(&mut self, msg: String) {
+        self.out.warnings.push(format!(
+            "'{}': material '{}': {msg}",
+            self.path.display(),
+            self.m.name
+        ));
+    }
+
+    /// The texture of MTL statement `key` (`statement`, its text), on uv
+    /// set 0; `None` without one, or when its file cannot be read or
+    /// decoded (a warning, [`super::texture_warning`]).
+    fn texture(&mut self, key: &str, statement: Option<&String>) -> Option<TextureRef> {
+        let file = texture_file(self.dir, statement?)?;
+        let out = &mut *self.out;
+        let slot = self.images.entry(file.clone()).or_insert_with(|| {
             load_image(&file)
                 .map(|img| {
                     out.images.push(Arc::new(img));
@@ -170,31 +182,50 @@ fn convert(
                 transform: UvTransform::default(),
             }),
             Err(why) => {
-                let w = super::texture_warning(path, &m.name, key, why);
-                out.warnings.push(w);
+                let w = super::texture_warning(self.path, &self.m.name, key, why);
+                self.out.warnings.push(w);
                 None
             }
         }
-    };
-    let c3 = |v: Option<[f32; 3]>| v.map(Vec3::from_array);
-    let finite01 = |v: Vec3| {
-        if v.is_finite() {
-            v.clamp(Vec3::ZERO, Vec3::ONE)
-        } else {
-            Vec3::ZERO
+    }
+
+    /// `Ni` → ior: 1.5 without it, and for a value below 1 (a warning).
+    fn ior(&mut self) -> f32 {
+        match self.m.optical_density {
+            Some(n) if n.is_finite() && n >= 1.0 => n,
+            Some(n) => {
+                self.warn(format!("Ni {n} is below 1: ior 1.5 is used"));
+                1.5
+            }
+            None => 1.5,
         }
-    };
-    let illum = m.illumination_model.unwrap_or(2);
-    let kd = finite01(c3(m.diffuse).unwrap_or(Vec3::splat(0.8)));
-    let ks = finite01(c3(m.specular).unwrap_or(Vec3::ZERO));
-    let base_color_texture = texture(out, "map_Kd", m.diffuse_texture.as_ref());
-    let mirror = matches!(illum, 3 | 5 | 8);
-    let roughness = match m.shininess {
+    }
+}
+
+/// An MTL colour, clamped to [0, 1] per channel; black if not finite.
+fn finite01(v: Vec3) -> Vec3 {
+    if v.is_finite() {
+        v.clamp(Vec3::ZERO, Vec3::ONE)
+    } else {
+        Vec3::ZERO
+    }
+}
+
+/// `Ns` (Blinn–Phong exponent) → dofray's perceptual roughness
+/// `√α`, `α = √(2/(Ns + 2))`; 1 (no highlight) without `Ns`, or without
+/// a specular colour `ks` on a material that is not a mirror.
+fn roughness(shininess: Option<f32>, ks: Vec3, mirror: bool) -> f32 {
+    match shininess {
         Some(ns) if ns.is_finite() && ns >= 0.0 && (ks.max_element() > 0.0 || mirror) => {
             (2.0 / (ns + 2.0)).sqrt().sqrt()
         }
         _ => 1.0,
-    };
+    }
+}
+
+/// `d` (dissolve), else `Tr` (= 1 − d), → transmission `1 − d`, in
+/// [0, 1]; without either, 1 for `illum` 6 or 7, else 0.
+fn transmission(m: &tobj::Material, illum: u8) -> f32 {
     let dissolve = m
         .dissolve
         .or_else(|| {
@@ -205,29 +236,55 @@ fn convert(
         })
         .filter(|d| d.is_finite())
         .map(|d| d.clamp(0.0, 1.0));
-    let transmission = match dissolve {
+    match dissolve {
         Some(d) => 1.0 - d,
         None if matches!(illum, 6 | 7) => 1.0,
         None => 0.0,
-    };
-    let ior = match m.optical_density {
-        Some(n) if n.is_finite() && n >= 1.0 => n,
-        Some(n) => {
-            warn(out, format!("Ni {n} is below 1: ior 1.5 is used"));
-            1.5
-        }
-        None => 1.5,
-    };
-    let emission = c3(m.emissive)
+    }
+}
+
+/// `Ke` → emitted radiance (W·m⁻²·sr⁻¹), non-negative; black if absent
+/// or not finite.
+fn emission(m: &tobj::Material) -> Vec3 {
+    m.emissive
+        .map(Vec3::from_array)
         .filter(|e| e.is_finite())
         .unwrap_or(Vec3::ZERO)
-        .max(Vec3::ZERO);
-    let emission_texture = texture(out, "map_Ke", m.unknown_param.get("map_Ke"));
+        .max(Vec3::ZERO)
+}
+
+/// One MTL material (see the module docs for the mapping); its textures
+/// are read in the order `map_Kd`, `map_Ke`, `map_Bump` (`Ni`'s warning
+/// between the first two).
+fn convert(
+    path: &Path,
+    dir: &Path,
+    m: &tobj::Material,
+    out: &mut Imported,
+    images: &mut HashMap<PathBuf, Result<usize, String>>,
+) -> ImportedMaterial {
+    let mut cx = MtlContext {
+        path,
+        dir,
+        m,
+        out,
+        images,
+    };
+    let illum = m.illumination_model.unwrap_or(2);
+    let kd = finite01(m.diffuse.map(Vec3::from_array).unwrap_or(Vec3::splat(0.8)));
+    let ks = finite01(m.specular.map(Vec3::from_array).unwrap_or(Vec3::ZERO));
+    let base_color_texture = cx.texture("map_Kd", m.diffuse_texture.as_ref());
+    let mirror = matches!(illum, 3 | 5 | 8);
+    let roughness = roughness(m.shininess, ks, mirror);
+    let transmission = transmission(m, illum);
+    let ior = cx.ior();
+    let emission = emission(m);
+    let emission_texture = cx.texture("map_Ke", m.unknown_param.get("map_Ke"));
     let normal = m
         .normal_texture
         .as_ref()
         .or_else(|| m.unknown_param.get("norm"));
-    let normal_texture = texture(out, "map_Bump", normal).map(|t| (t, 1.0));
+    let normal_texture = cx.texture("map_Bump", normal).map(|t| (t, 1.0));
     ImportedMaterial {
         name: m.name.clone(),
         base_color: if mirror {

@@ -35,14 +35,14 @@
 //! share a mesh are flattened into copies (no instancing).
 
 use super::{
-    ImportError, Imported, ImportedCamera, ImportedLight, ImportedMaterial, ImportedPart,
-    LUMENS_PER_WATT, TextureRef, UvTransform, unique_name,
+    ImportError, Imported, ImportedCamera, ImportedLight, ImportedPart, LUMENS_PER_WATT,
+    unique_name,
 };
 use crate::geometry::mesh::Mesh;
 use crate::io::image::decode_image_bytes;
 use ::gltf::mesh::Mode;
 use base64::Engine;
-use glam::{Mat3, Mat4, Vec2, Vec3};
+use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -200,14 +200,6 @@ fn uri_file(path: &Path, uri: &str) -> PathBuf {
 /// `scheme://`).
 fn is_file_uri(uri: &str) -> bool {
     !uri.starts_with("data:") && !uri.contains("://")
-}
-
-/// The warning of a transmitting material without `KHR_materials_volume`
-/// (glTF's thin walls: no refraction), with Blender's fix.
-fn thin_walled_warning(name: &str) -> String {
-    format!(
-        "material '{name}': transmission without KHR_materials_volume renders thin-walled (a soap bubble: no refraction); for solid glass give the material a thickness in Blender (Material > Volume / Thickness, docs/import.md) so that the exporter writes KHR_materials_volume"
-    )
 }
 
 /// `%20` → space, and so on (invalid escapes are kept as written).
@@ -569,20 +561,46 @@ impl<'a> Reader<'a> {
         Ok(())
     }
 
-    /// One primitive's mesh, object space.
+    /// One primitive's mesh, object space: positions, then normals, uv
+    /// sets 0 and 1, tangents and the triangles, each checked in that
+    /// order.
     fn primitive(&mut self, el: &str, prim: &::gltf::Primitive) -> Result<Mesh, ImportError> {
         let mode = prim.mode();
+        self.check_mode(el, mode)?;
+        let positions = self.positions(el, prim)?;
+        let nv = positions.len();
+        let normals = self.normals(el, prim, nv)?;
+        let uvs = self.uv_set(el, prim, 0, nv)?;
+        let uvs1 = self.uv_set(el, prim, 1, nv)?;
+        let tangents = self.tangents(el, prim, nv, !normals.is_empty())?;
+        let indices = self.triangle_list(el, prim, mode, nv)?;
+        Ok(Mesh {
+            positions,
+            normals,
+            uvs,
+            uvs1,
+            tangents,
+            indices,
+            frame_uv1: false,
+        })
+    }
+
+    /// Refuses a primitive of points or lines: only triangle modes are
+    /// rendered.
+    fn check_mode(&self, el: &str, mode: Mode) -> Result<(), ImportError> {
         match mode {
-            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan => {}
-            Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => {
-                return Err(self.err(
-                    format!("{el}.mode"),
-                    format!(
-                        "is {mode:?}: only triangles are rendered (TRIANGLES, or TRIANGLE_STRIP / TRIANGLE_FAN, converted)"
-                    ),
-                ));
-            }
+            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan => Ok(()),
+            Mode::Points | Mode::Lines | Mode::LineLoop | Mode::LineStrip => Err(self.err(
+                format!("{el}.mode"),
+                format!(
+                    "is {mode:?}: only triangles are rendered (TRIANGLES, or TRIANGLE_STRIP / TRIANGLE_FAN, converted)"
+                ),
+            )),
         }
+    }
+
+    /// `POSITION` (required), object space, every vertex finite.
+    fn positions(&self, el: &str, prim: &::gltf::Primitive) -> Result<Vec<Vec3>, ImportError> {
         let pos = prim.get(&::gltf::Semantic::Positions).ok_or_else(|| {
             self.err(
                 format!("{el}.attributes"),
@@ -598,53 +616,78 @@ impl<'a> Reader<'a> {
         if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
             return Err(self.err(&pel, format!("vertex {i} is not finite (NaN or infinite)")));
         }
-        let nv = positions.len();
-        let normals = match prim.get(&::gltf::Semantic::Normals) {
-            None => Vec::new(),
-            Some(a) => {
-                let nel = format!("{el}.attributes.NORMAL");
-                let n = self.floats::<3>(&nel, &a, false)?;
-                self.same_count(&nel, n.len(), nv)?;
-                let n: Vec<Vec3> = n.into_iter().map(Vec3::from_array).collect();
-                if let Some(i) = n.iter().position(|v| !v.is_finite()) {
-                    return Err(self.err(&nel, format!("normal {i} is not finite")));
-                }
-                n
-            }
+        Ok(positions)
+    }
+
+    /// `NORMAL`, one per vertex (`nv`), every one finite (empty when
+    /// absent).
+    fn normals(
+        &self,
+        el: &str,
+        prim: &::gltf::Primitive,
+        nv: usize,
+    ) -> Result<Vec<Vec3>, ImportError> {
+        let Some(a) = prim.get(&::gltf::Semantic::Normals) else {
+            return Ok(Vec::new());
         };
-        let uvs = self.uv_set(el, prim, 0, nv)?;
-        let uvs1 = self.uv_set(el, prim, 1, nv)?;
-        let tangents = match prim.get(&::gltf::Semantic::Tangents) {
-            None => Vec::new(),
-            Some(a) => {
-                let tel = format!("{el}.attributes.TANGENT");
-                let t = self.floats::<4>(&tel, &a, false)?;
-                self.same_count(&tel, t.len(), nv)?;
-                if let Some(i) = t.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
-                    return Err(self.err(&tel, format!("tangent {i} is not finite")));
-                }
-                if normals.is_empty() {
-                    // glTF: without normals, flat normals are computed and
-                    // the tangents are ignored.
-                    self.warn(
-                        &tel,
-                        "is ignored: the primitive has no NORMAL (glTF: flat normals, tangents ignored)",
-                    );
-                    Vec::new()
-                } else {
-                    // w is the handedness, ±1: its sign is kept.
-                    t.into_iter()
-                        .map(|[x, y, z, w]| {
-                            Vec3::new(x, y, z).normalize_or_zero().extend(if w < 0.0 {
-                                -1.0
-                            } else {
-                                1.0
-                            })
-                        })
-                        .collect()
-                }
-            }
+        let nel = format!("{el}.attributes.NORMAL");
+        let n = self.floats::<3>(&nel, &a, false)?;
+        self.same_count(&nel, n.len(), nv)?;
+        let n: Vec<Vec3> = n.into_iter().map(Vec3::from_array).collect();
+        if let Some(i) = n.iter().position(|v| !v.is_finite()) {
+            return Err(self.err(&nel, format!("normal {i} is not finite")));
+        }
+        Ok(n)
+    }
+
+    /// `TANGENT` (xyz normalized, `w` the handedness ±1), one per vertex
+    /// (`nv`), every one finite; empty when absent, and ignored (a
+    /// warning) without normals, as glTF says.
+    fn tangents(
+        &mut self,
+        el: &str,
+        prim: &::gltf::Primitive,
+        nv: usize,
+        has_normals: bool,
+    ) -> Result<Vec<Vec4>, ImportError> {
+        let Some(a) = prim.get(&::gltf::Semantic::Tangents) else {
+            return Ok(Vec::new());
         };
+        let tel = format!("{el}.attributes.TANGENT");
+        let t = self.floats::<4>(&tel, &a, false)?;
+        self.same_count(&tel, t.len(), nv)?;
+        if let Some(i) = t.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
+            return Err(self.err(&tel, format!("tangent {i} is not finite")));
+        }
+        if !has_normals {
+            // glTF: without normals, flat normals are computed and the
+            // tangents are ignored.
+            self.warn(
+                &tel,
+                "is ignored: the primitive has no NORMAL (glTF: flat normals, tangents ignored)",
+            );
+            return Ok(Vec::new());
+        }
+        // w is the handedness, ±1: its sign is kept.
+        Ok(t.into_iter()
+            .map(|[x, y, z, w]| {
+                Vec3::new(x, y, z)
+                    .normalize_or_zero()
+                    .extend(if w < 0.0 { -1.0 } else { 1.0 })
+            })
+            .collect())
+    }
+
+    /// The primitive's triangles (see [`triangles`]): its indices, each
+    /// below the vertex count `nv` and without primitive restart, or
+    /// `0..nv` without them; at least one triangle.
+    fn triangle_list(
+        &self,
+        el: &str,
+        prim: &::gltf::Primitive,
+        mode: Mode,
+        nv: usize,
+    ) -> Result<Vec<[u32; 3]>, ImportError> {
         let flat: Vec<u32> = match prim.indices() {
             None => (0..nv as u32).collect(),
             Some(a) => {
@@ -664,15 +707,7 @@ impl<'a> Reader<'a> {
         if indices.is_empty() {
             return Err(self.err(el, "has no triangle"));
         }
-        Ok(Mesh {
-            positions,
-            normals,
-            uvs,
-            uvs1,
-            tangents,
-            indices,
-            frame_uv1: false,
-        })
+        Ok(indices)
     }
 
     /// `TEXCOORD_<set>` of a primitive, in dofray's uv convention (empty
@@ -705,220 +740,6 @@ impl<'a> Reader<'a> {
             return Err(self.err(el, format!("has {n} elements, POSITION has {nv}")));
         }
         Ok(())
-    }
-
-    /// The material at glTF index `m` (`None`: the default material),
-    /// converted once.
-    fn material(&mut self, m: ::gltf::Material<'a>) -> Result<usize, ImportError> {
-        if let Some(&k) = self.materials.get(&m.index()) {
-            return Ok(k);
-        }
-        let mat = match m.index() {
-            None => ImportedMaterial::gltf_default(),
-            Some(i) => self.convert_material(i, &m)?,
-        };
-        let k = self.out.materials.len();
-        self.out.materials.push(mat);
-        self.materials.insert(m.index(), k);
-        Ok(k)
-    }
-
-    fn convert_material(
-        &mut self,
-        i: usize,
-        m: &::gltf::Material<'a>,
-    ) -> Result<ImportedMaterial, ImportError> {
-        let el = format!("materials[{i}]");
-        let name = m.name().map(str::to_string).unwrap_or_else(|| el.clone());
-        let pbr = m.pbr_metallic_roughness();
-        let [r, g, b, a] = pbr.base_color_factor();
-        let unit = |v: f32, key: &str| -> Result<f32, ImportError> {
-            if (0.0..=1.0).contains(&v) {
-                Ok(v)
-            } else {
-                Err(self.err(
-                    format!("{el}.{key}"),
-                    format!("must be in [0, 1] (got {v})"),
-                ))
-            }
-        };
-        let base_color = Vec3::new(
-            unit(r, "pbrMetallicRoughness.baseColorFactor")?,
-            unit(g, "pbrMetallicRoughness.baseColorFactor")?,
-            unit(b, "pbrMetallicRoughness.baseColorFactor")?,
-        );
-        let alpha = unit(a, "pbrMetallicRoughness.baseColorFactor")?;
-        let metallic = unit(pbr.metallic_factor(), "pbrMetallicRoughness.metallicFactor")?;
-        let roughness = unit(
-            pbr.roughness_factor(),
-            "pbrMetallicRoughness.roughnessFactor",
-        )?;
-        let strength = m.emissive_strength().unwrap_or(1.0);
-        if !(strength.is_finite() && strength >= 0.0) {
-            return Err(self.err(
-                format!("{el}.extensions.KHR_materials_emissive_strength.emissiveStrength"),
-                format!("must be non-negative (got {strength})"),
-            ));
-        }
-        let ef = Vec3::from_array(m.emissive_factor());
-        if !(ef.min_element() >= 0.0 && ef.max_element() <= 1.0) {
-            return Err(self.err(
-                format!("{el}.emissiveFactor"),
-                format!("must be in [0, 1] (got {ef})"),
-            ));
-        }
-        let (transmission, transmission_texture) = match m.transmission() {
-            None => (0.0, None),
-            Some(t) => (
-                unit(
-                    t.transmission_factor(),
-                    "extensions.KHR_materials_transmission.transmissionFactor",
-                )?,
-                self.texture_info(
-                    &name,
-                    &format!("{el}.extensions.KHR_materials_transmission.transmissionTexture"),
-                    t.transmission_texture(),
-                )?,
-            ),
-        };
-        let ior = m.ior().unwrap_or(1.5);
-        if !(ior.is_finite() && (ior == 0.0 || ior >= 1.0)) {
-            return Err(self.err(
-                format!("{el}.extensions.KHR_materials_ior.ior"),
-                format!("must be 0 or at least 1 (got {ior})"),
-            ));
-        }
-        // glTF transmission is thin-walled unless KHR_materials_volume
-        // gives the object a thickness (attenuation is not rendered).
-        let thin = match m.volume() {
-            Some(v) => {
-                if v.attenuation_distance().is_finite() {
-                    self.warn(
-                        &format!("{el}.extensions.KHR_materials_volume"),
-                        "attenuationDistance / attenuationColor are ignored: the volume is clear",
-                    );
-                }
-                v.thickness_factor().is_nan() || v.thickness_factor() <= 0.0
-            }
-            None => true,
-        };
-        let normal_texture = match m.normal_texture() {
-            None => None,
-            Some(n) => {
-                let nel = format!("{el}.normalTexture");
-                let t = self.texture(&name, &nel, n.texture(), n.tex_coord(), None)?;
-                t.map(|t| (t, n.scale()))
-            }
-        };
-        if a < 1.0 || m.alpha_mode() != ::gltf::material::AlphaMode::Opaque {
-            self.warn(
-                &el,
-                format!(
-                    "'{}': alpha (mode {:?}, base alpha {a}) is ignored: dofray renders it opaque",
-                    m.name().unwrap_or(""),
-                    m.alpha_mode()
-                ),
-            );
-        }
-        if thin && (transmission > 0.0 || transmission_texture.is_some()) {
-            self.warn(&el, thin_walled_warning(&name));
-        }
-        Ok(ImportedMaterial {
-            base_color,
-            alpha,
-            base_color_texture: self.texture_info(
-                &name,
-                &format!("{el}.pbrMetallicRoughness.baseColorTexture"),
-                pbr.base_color_texture(),
-            )?,
-            metallic,
-            roughness,
-            metallic_roughness_texture: self.texture_info(
-                &name,
-                &format!("{el}.pbrMetallicRoughness.metallicRoughnessTexture"),
-                pbr.metallic_roughness_texture(),
-            )?,
-            normal_texture,
-            emission: ef * strength,
-            emission_texture: self.texture_info(
-                &name,
-                &format!("{el}.emissiveTexture"),
-                m.emissive_texture(),
-            )?,
-            transmission,
-            transmission_texture,
-            thin,
-            // KHR_materials_ior: 0 means "no refraction" (a thin surface):
-            // kept as 1.
-            ior: if ior == 0.0 { 1.0 } else { ior },
-            name,
-        })
-    }
-
-    /// The texture of a material's slot `el`; `None` without one, or when
-    /// its image cannot be read (a warning, [`super::texture_warning`]).
-    fn texture_info(
-        &mut self,
-        material: &str,
-        el: &str,
-        info: Option<::gltf::texture::Info<'a>>,
-    ) -> Result<Option<TextureRef>, ImportError> {
-        let Some(info) = info else { return Ok(None) };
-        let tt = info.texture_transform();
-        let (transform, set) = match tt {
-            None => (UvTransform::default(), info.tex_coord()),
-            Some(t) => (
-                UvTransform {
-                    offset: Vec2::from_array(t.offset()),
-                    rotation: t.rotation(),
-                    scale: Vec2::from_array(t.scale()),
-                },
-                t.tex_coord().unwrap_or(info.tex_coord()),
-            ),
-        };
-        if !(transform.offset.is_finite()
-            && transform.rotation.is_finite()
-            && transform.scale.is_finite())
-        {
-            return Err(self.err(
-                format!("{el}.extensions.KHR_texture_transform"),
-                "offset, rotation and scale must be finite",
-            ));
-        }
-        self.texture(material, el, info.texture(), set, Some(transform))
-    }
-
-    /// See [`Self::texture_info`].
-    fn texture(
-        &mut self,
-        material: &str,
-        el: &str,
-        tex: ::gltf::Texture<'a>,
-        set: u32,
-        transform: Option<UvTransform>,
-    ) -> Result<Option<TextureRef>, ImportError> {
-        let set = if set > 1 {
-            self.warn(
-                el,
-                format!("uses TEXCOORD_{set}: dofray meshes carry TEXCOORD_0 and TEXCOORD_1 only; TEXCOORD_0 is used instead"),
-            );
-            0
-        } else {
-            set
-        };
-        let image = match self.image(&tex.source())? {
-            Ok(image) => image,
-            Err(why) => {
-                let w = super::texture_warning(self.path, material, el, &why);
-                self.out.warnings.push(w);
-                return Ok(None);
-            }
-        };
-        Ok(Some(TextureRef {
-            image,
-            uv_set: set,
-            transform: transform.unwrap_or_default(),
-        }))
     }
 
     /// Decodes glTF image `img` once (PNG or JPEG): its index in
@@ -1004,6 +825,7 @@ fn triangles(mode: Mode, idx: &[u32]) -> Vec<[u32; 3]> {
 }
 
 mod accessor;
+mod material;
 mod validate;
 use validate::document;
 #[cfg(test)]
