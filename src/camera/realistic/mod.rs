@@ -313,11 +313,12 @@ impl RealisticLens {
         )
     }
 
-    /// The paraxial report of `dofray info` (lines after the model name).
+    /// The paraxial report of `dofray info` (lines after the model name):
+    /// the prescription's name, then one `key  value` line per figure
+    /// (see [`report_line`]): first-order figures, pupils and stop, focus
+    /// and framing, then the trace settings.
     pub fn describe(&self) -> String {
-        let c = &self.core;
-        let p = &c.paraxial;
-        let pr = &c.prescription;
+        let pr = &self.core.prescription;
         let mut o = format!(
             "realistic: {} ({} surfaces{})",
             pr.name,
@@ -328,35 +329,53 @@ impl RealisticLens {
                 format!("; {}", pr.source)
             }
         );
+        self.describe_first_order(&mut o);
+        self.describe_pupils(&mut o);
+        self.describe_focus(&mut o);
+        self.describe_settings(&mut o);
+        o
+    }
+
+    /// The ABCD figures at the d line (587.6 nm): effective focal length,
+    /// back focal distance (from the rear vertex), lens length (front to
+    /// rear vertex) and the principal planes (behind the front vertex),
+    /// all mm.
+    fn describe_first_order(&self, o: &mut String) {
+        let p = &self.core.paraxial;
         let f = p.efl_mm;
-        let s_mm = c.focus_distance as f64 / c.mm_to_world;
-        let w = |o: &mut String, k: &str, v: String| {
-            let _ = write!(o, "\n    {k:<34}{v}");
-        };
-        w(&mut o, "paraxial (ABCD, d line 587.6 nm):", String::new());
-        w(&mut o, "effective focal length", format!("{f:.3} mm"));
-        w(
-            &mut o,
+        report_line(o, "paraxial (ABCD, d line 587.6 nm):", String::new());
+        report_line(o, "effective focal length", format!("{f:.3} mm"));
+        report_line(
+            o,
             "back focal distance",
             format!("{:.3} mm (from the rear vertex)", p.bfd_mm),
         );
-        w(
-            &mut o,
+        report_line(
+            o,
             "lens length",
             format!("{:.3} mm (front to rear vertex)", p.length_mm),
         );
-        w(
-            &mut o,
+        report_line(
+            o,
             "front principal plane",
             format!("{:.3} mm behind the front vertex", p.front_principal_mm),
         );
-        w(
-            &mut o,
+        report_line(
+            o,
             "rear principal plane",
             format!("{:.3} mm behind the front vertex", p.rear_principal_mm),
         );
-        w(
-            &mut o,
+    }
+
+    /// The entrance and exit pupils (position behind the front vertex and
+    /// diameter `2·radius`, mm), the stop's diameter as set and as the
+    /// prescription gives it (mm), and the f-number at infinity
+    /// `N = EFL / entrance pupil diameter`.
+    fn describe_pupils(&self, o: &mut String) {
+        let p = &self.core.paraxial;
+        let pr = &self.core.prescription;
+        report_line(
+            o,
             "entrance pupil",
             format!(
                 "{:.3} mm behind the front vertex, diameter {:.3} mm",
@@ -364,8 +383,8 @@ impl RealisticLens {
                 2.0 * p.entrance_pupil_radius_mm
             ),
         );
-        w(
-            &mut o,
+        report_line(
+            o,
             "exit pupil",
             format!(
                 "{:.3} mm behind the front vertex, diameter {:.3} mm",
@@ -373,8 +392,8 @@ impl RealisticLens {
                 2.0 * p.exit_pupil_radius_mm
             ),
         );
-        w(
-            &mut o,
+        report_line(
+            o,
             "stop diameter",
             format!(
                 "{:.3} mm (prescription: {:.3} mm)",
@@ -382,13 +401,20 @@ impl RealisticLens {
                 2.0 * pr.surfaces[pr.stop].semi_aperture_mm
             ),
         );
-        w(
-            &mut o,
-            "f-number (infinity)",
-            format!("f/{:.3}", p.f_number()),
-        );
-        w(
-            &mut o,
+        report_line(o, "f-number (infinity)", format!("f/{:.3}", p.f_number()));
+    }
+
+    /// The working f-number at the focus distance `s` (mm from the front
+    /// vertex: `focus_distance / mm_to_world`), the paraxial field of view
+    /// of the film at infinity (degrees, [`Self::paraxial_fov_deg`]) and
+    /// the sensor's distance behind the rear vertex (mm: traced best focus,
+    /// paraxial, and the back focal distance at infinity).
+    fn describe_focus(&self, o: &mut String) {
+        let c = &self.core;
+        let p = &c.paraxial;
+        let s_mm = c.focus_distance as f64 / c.mm_to_world;
+        report_line(
+            o,
             "working f-number at focus",
             format!(
                 "f/{:.3} (focus {:.2} mm from the front vertex)",
@@ -397,16 +423,16 @@ impl RealisticLens {
             ),
         );
         let fov = self.paraxial_fov_deg(2.0 * c.film_half_mm[0], 2.0 * c.film_half_mm[1]);
-        w(
-            &mut o,
+        report_line(
+            o,
             "field of view (paraxial, infinity)",
             format!(
                 "{:.2} x {:.2} deg, {:.2} deg diagonal",
                 fov[0], fov[1], fov[2]
             ),
         );
-        w(
-            &mut o,
+        report_line(
+            o,
             "sensor distance",
             format!(
                 "{:.3} mm behind the rear vertex (traced best focus; paraxial {:.3} mm; at infinity {:.3} mm)",
@@ -415,22 +441,28 @@ impl RealisticLens {
                 p.bfd_mm
             ),
         );
+    }
+
+    /// Dispersion (the channel wavelengths, nm, or the d line), the
+    /// radiometry and the share of camera rays the lens blocks (percent,
+    /// estimated over the frame).
+    fn describe_settings(&self, o: &mut String) {
+        let c = &self.core;
         let disp = if c.dispersion {
             "on (R 630 / G 587.6 / B 465 nm)"
         } else {
             "off (d line)"
         };
-        w(&mut o, "dispersion", disp.to_string());
-        w(&mut o, "radiometry", c.radiometry.name().to_string());
-        w(
-            &mut o,
+        report_line(o, "dispersion", disp.to_string());
+        report_line(o, "radiometry", c.radiometry.name().to_string());
+        report_line(
+            o,
             "blocked rays",
             format!(
                 "{:.1} % of camera rays (estimated over the frame)",
                 100.0 * c.blocked_fraction
             ),
         );
-        o
     }
 
     /// Paraxial field of view of a `w_mm × h_mm` film, degrees:
@@ -463,6 +495,9 @@ impl RealisticLens {
     /// Reads `model = "realistic"` from `[camera.lens]` (path `lp`); `sensor`
     /// and `film` are the camera-wide ones (their focal length is replaced
     /// by the prescription's, see [`RealisticPlan::focal_length_mm`]).
+    /// Errors come in the order the steps run: the thin-lens keys, the
+    /// prescription, radiometry, aperture shape, the lens's focal length,
+    /// the stop, the focus, then the core's own (at the focus key).
     pub(crate) fn from_desc(
         cx: &Ctx,
         lp: &KeyPath,
@@ -473,18 +508,7 @@ impl RealisticLens {
         look_at_distance: f32,
     ) -> R<RealisticPlan> {
         let camera = KeyPath::root().key("camera");
-        if l.focal_length_mm.is_some() {
-            return Err(cx.err(
-                &lp.key("focal_length_mm"),
-                "does not apply to model = \"realistic\" (its focal length comes from the prescription)",
-            ));
-        }
-        if cx.lens_key_given(&camera, "fov") {
-            return Err(cx.err(
-                &camera.key("fov"),
-                "does not apply to model = \"realistic\" (the field of view follows from the prescription's focal length and the sensor)",
-            ));
-        }
+        reject_thin_keys(cx, lp, l, &camera)?;
         let pk = lp.key("prescription");
         let name = cx.required(&pk, &l.prescription, "a realistic lens")?;
         let p = load_prescription(cx, name).map_err(|e| cx.err(&pk, e.to_string()))?;
@@ -494,54 +518,9 @@ impl RealisticLens {
             Some(r) => cx.kind(&lp.key("radiometry"), r)?,
         };
         let aperture = ApertureSpec::from_desc(cx, &lp.key("aperture"), l.aperture.as_ref())?;
-        let n_d = paraxial::indices(&p, None);
         let nominal_stop = p.surfaces[p.stop].semi_aperture_mm;
-        let full = Paraxial::new(&p, &n_d, nominal_stop).ok_or_else(|| {
-            cx.err(
-                &pk,
-                format!("{}: the lens is afocal (no focal length)", p.name),
-            )
-        })?;
-        if full.efl_mm.is_nan() || full.efl_mm <= 0.0 {
-            return Err(cx.err(
-                &pk,
-                format!(
-                    "{}: the effective focal length is {:.3} mm; only positive (image-forming) lenses are supported",
-                    p.name, full.efl_mm
-                ),
-            ));
-        }
-        let stop_r = match (l.f_number, l.aperture_diameter_mm) {
-            (Some(_), Some(_)) => {
-                return Err(cx.err(
-                    &lp.key("aperture_diameter_mm"),
-                    "give either f_number or aperture_diameter_mm, not both",
-                ));
-            }
-            (Some(n), None) => {
-                let n = cx.positive(&lp.key("f_number"), n)? as f64;
-                full.efl_mm / (2.0 * n) / full.pupil_magnification()
-            }
-            (None, Some(dmm)) => cx.positive(&lp.key("aperture_diameter_mm"), dmm)? as f64 / 2.0,
-            (None, None) => nominal_stop,
-        };
-        if stop_r > nominal_stop * (1.0 + 1e-9) {
-            let k = if l.f_number.is_some() {
-                "f_number"
-            } else {
-                "aperture_diameter_mm"
-            };
-            return Err(cx.err(
-                &lp.key(k),
-                format!(
-                    "opens the stop to {:.3} mm diameter, beyond its clear diameter {} mm in {} (the widest is f/{})",
-                    2.0 * stop_r,
-                    show(2.0 * nominal_stop),
-                    p.name,
-                    show((full.f_number() * 1000.0).ceil() / 1000.0)
-                ),
-            ));
-        }
+        let full = full_aperture_paraxial(cx, &pk, &p, nominal_stop)?;
+        let stop_r = stop_radius_mm(cx, lp, l, &p, &full, nominal_stop)?;
         let (focus_distance, focus) = ThinLens::read_focus(cx, lp, l, s, look_at_distance)?;
         let mm_to_world = sensor.mm_to_world(1.0) as f64;
         let (fk, focus_distance) = match &focus {
@@ -553,19 +532,12 @@ impl RealisticLens {
             None if l.focus_distance.is_some() => (lp.key("focus_distance"), focus_distance),
             None => (camera.key("look_at"), focus_distance),
         };
-        // Film corners on the sensor, mm (independent of the focal length).
-        let mut max_r: f64 = 0.0;
-        for (x, y) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
-            let c = film.to_plane(Vec2::new(x * film.width as f32, y * film.height as f32));
-            let r = (c.truncate() * sensor.focal_length_mm).length() as f64;
-            max_r = max_r.max(r);
-        }
         let core = RealisticCore::new(
             Arc::new(p),
             stop_r,
             focus_distance,
             mm_to_world,
-            max_r * 1.001,
+            film_radius_mm(film, sensor) * 1.001,
             dispersion,
             radiometry,
         )
@@ -576,6 +548,120 @@ impl RealisticLens {
             focus,
         })
     }
+}
+
+/// One line of [`RealisticLens::describe`]: a newline, four spaces, the
+/// key left-aligned in 34 columns, the value.
+fn report_line(o: &mut String, k: &str, v: String) {
+    let _ = write!(o, "\n    {k:<34}{v}");
+}
+
+/// Refuses the thin-lens keys a realistic lens takes from its
+/// prescription: `focal_length_mm` (path `lp`), then the camera's `fov`.
+fn reject_thin_keys(cx: &Ctx, lp: &KeyPath, l: &LensDesc, camera: &KeyPath) -> R<()> {
+    if l.focal_length_mm.is_some() {
+        return Err(cx.err(
+            &lp.key("focal_length_mm"),
+            "does not apply to model = \"realistic\" (its focal length comes from the prescription)",
+        ));
+    }
+    if cx.lens_key_given(camera, "fov") {
+        return Err(cx.err(
+            &camera.key("fov"),
+            "does not apply to model = \"realistic\" (the field of view follows from the prescription's focal length and the sensor)",
+        ));
+    }
+    Ok(())
+}
+
+/// The d-line paraxial figures of `p` with the stop at its clear radius
+/// `nominal_stop` (mm); an error at the prescription key `pk` where the
+/// lens is afocal or its effective focal length is not positive (NaN
+/// included).
+fn full_aperture_paraxial(
+    cx: &Ctx,
+    pk: &KeyPath,
+    p: &Prescription,
+    nominal_stop: f64,
+) -> R<Paraxial> {
+    let n_d = paraxial::indices(p, None);
+    let full = Paraxial::new(p, &n_d, nominal_stop).ok_or_else(|| {
+        cx.err(
+            pk,
+            format!("{}: the lens is afocal (no focal length)", p.name),
+        )
+    })?;
+    if full.efl_mm.is_nan() || full.efl_mm <= 0.0 {
+        return Err(cx.err(
+            pk,
+            format!(
+                "{}: the effective focal length is {:.3} mm; only positive (image-forming) lenses are supported",
+                p.name, full.efl_mm
+            ),
+        ));
+    }
+    Ok(full)
+}
+
+/// The stop's radius, mm, from `f_number` N (the entrance pupil's radius
+/// `EFL/(2N)` divided by the pupil magnification, figures of `full`), or
+/// `aperture_diameter_mm / 2`, or the clear radius `nominal_stop` when
+/// neither is given (both: an error). It may not exceed the clear radius
+/// (relative tolerance 1e-9); the error names the widest f-number,
+/// rounded up to 0.001.
+fn stop_radius_mm(
+    cx: &Ctx,
+    lp: &KeyPath,
+    l: &LensDesc,
+    p: &Prescription,
+    full: &Paraxial,
+    nominal_stop: f64,
+) -> R<f64> {
+    let stop_r = match (l.f_number, l.aperture_diameter_mm) {
+        (Some(_), Some(_)) => {
+            return Err(cx.err(
+                &lp.key("aperture_diameter_mm"),
+                "give either f_number or aperture_diameter_mm, not both",
+            ));
+        }
+        (Some(n), None) => {
+            let n = cx.positive(&lp.key("f_number"), n)? as f64;
+            full.efl_mm / (2.0 * n) / full.pupil_magnification()
+        }
+        (None, Some(dmm)) => cx.positive(&lp.key("aperture_diameter_mm"), dmm)? as f64 / 2.0,
+        (None, None) => nominal_stop,
+    };
+    if stop_r > nominal_stop * (1.0 + 1e-9) {
+        let k = if l.f_number.is_some() {
+            "f_number"
+        } else {
+            "aperture_diameter_mm"
+        };
+        return Err(cx.err(
+            &lp.key(k),
+            format!(
+                "opens the stop to {:.3} mm diameter, beyond its clear diameter {} mm in {} (the widest is f/{})",
+                2.0 * stop_r,
+                show(2.0 * nominal_stop),
+                p.name,
+                show((full.f_number() * 1000.0).ceil() / 1000.0)
+            ),
+        ));
+    }
+    Ok(stop_r)
+}
+
+/// The film's largest distance from the axis on the sensor, mm: the
+/// largest `|film.to_plane(corner).xy · focal_length_mm|` over the centre
+/// and the corners (independent of the focal length the sensor is given).
+fn film_radius_mm(film: &Film, sensor: &Sensor) -> f64 {
+    let mut max_r: f64 = 0.0;
+    for (x, y) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+        let c = film.to_plane(Vec2::new(x * film.width as f32, y * film.height as f32));
+        let r = (c.truncate() * sensor.focal_length_mm).length() as f64;
+        max_r = max_r.max(r);
+    }
+    max_r
 }
 
 /// A prescription by built-in name, or a `.toml` / `.dat` file relative to

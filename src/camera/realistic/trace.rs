@@ -441,112 +441,26 @@ impl StopBounds {
         } else {
             STOP_ANGLE_BINS
         };
-        let rz = sys.rear_z();
-        let empty = [f64::INFINITY, f64::INFINITY, -f64::INFINITY, -f64::INFINITY];
-        // Node (k, m) at index k·na + m: passing points (rotated frame, mm)
-        // and grid cell g; nodes are independent, so found in parallel (the
-        // result is the same whatever the thread count).
-        let nodes: Vec<(Vec<[f64; 2]>, f64)> = (0..(PUPIL_BINS + 1) * na)
+        let grid = StopNodes {
+            sys,
+            sensor_z,
+            rz: sys.rear_z(),
+            pupil,
+            channels,
+            stop,
+            na,
+        };
+        // Node (k, m) at index k·na + m; nodes are independent, so found in
+        // parallel (the result is the same whatever the thread count).
+        let nodes: Vec<NodePoints> = (0..(PUPIL_BINS + 1) * na)
             .into_par_iter()
-            .map(|idx| {
-                let (k, m) = (idx / na, idx % na);
-                let r = pupil.max_radius * k as f64 / PUPIL_BINS as f64;
-                let (a, b) = (
-                    &pupil.bins[k.saturating_sub(1)],
-                    &pupil.bins[k.min(PUPIL_BINS - 1)],
-                );
-                let dom = [
-                    a[0].min(b[0]),
-                    a[1].min(b[1]),
-                    a[2].max(b[2]),
-                    a[3].max(b[3]),
-                ];
-                if dom[0] > dom[2] || dom[1] > dom[3] {
-                    return (Vec::new(), 0.0);
-                }
-                let cw = (dom[2] - dom[0]) / STOP_GRID as f64;
-                let chh = (dom[3] - dom[1]) / STOP_GRID as f64;
-                let phi = std::f64::consts::TAU * m as f64 / na as f64;
-                let (sn, cs) = phi.sin_cos();
-                let o = DVec3::new(r * cs, r * sn, sensor_z);
-                let mut pts = Vec::new();
-                for i in 0..STOP_GRID {
-                    for j in 0..STOP_GRID {
-                        let px = dom[0] + (i as f64 + 0.5) * cw;
-                        let py = dom[1] + (j as f64 + 0.5) * chh;
-                        let p = DVec3::new(cs * px - sn * py, sn * px + cs * py, rz);
-                        let d = (p - o).normalize();
-                        let ok = channels
-                            .iter()
-                            .any(|&ch| sys.trace_from_sensor(LensRay { o, d }, ch, stop).is_some());
-                        if ok {
-                            pts.push([px, py]);
-                        }
-                    }
-                }
-                (pts, cw.max(chh))
-            })
+            .map(|idx| grid.node(idx))
             .collect();
         let mut cells = Vec::with_capacity(PUPIL_BINS * na);
         for b in 0..PUPIL_BINS {
             let clip = &pupil.bins[b];
             for m in 0..na {
-                let corners = [(b, m), (b + 1, m), (b, (m + 1) % na), (b + 1, (m + 1) % na)];
-                let mut bb = empty;
-                let mut g = 0.0f64;
-                for &(k, mm) in &corners {
-                    let (pts, c) = &nodes[k * na + mm];
-                    for p in pts {
-                        bb = [
-                            bb[0].min(p[0]),
-                            bb[1].min(p[1]),
-                            bb[2].max(p[0]),
-                            bb[3].max(p[1]),
-                        ];
-                    }
-                    g = g.max(*c);
-                }
-                // A shape turns with the angle: twice the margin.
-                if na > 1 {
-                    g *= 2.0;
-                }
-                let rect = [
-                    (bb[0] - g).max(clip[0]),
-                    (bb[1] - g).max(clip[1]),
-                    (bb[2] + g).min(clip[2]),
-                    (bb[3] + g).min(clip[3]),
-                ];
-                if !(rect[0] < rect[2] && rect[1] < rect[3]) {
-                    cells.push(StopCell::CLOSED);
-                    continue;
-                }
-                let row_h = (rect[3] - rect[1]) / STOP_ROWS as f64;
-                let mut span = [[f64::INFINITY, -f64::INFINITY]; STOP_ROWS];
-                for &(k, mm) in &corners {
-                    for p in &nodes[k * na + mm].0 {
-                        let row = |y: f64| {
-                            ((y - rect[1]) / row_h)
-                                .floor()
-                                .clamp(0.0, (STOP_ROWS - 1) as f64)
-                                as usize
-                        };
-                        for s in &mut span[row(p[1] - g)..=row(p[1] + g)] {
-                            s[0] = s[0].min(p[0] - g);
-                            s[1] = s[1].max(p[0] + g);
-                        }
-                    }
-                }
-                let mut c = StopCell {
-                    y0: rect[1],
-                    row_h,
-                    ..StopCell::CLOSED
-                };
-                for (i, s) in span.iter().enumerate() {
-                    let (x0, x1) = (s[0].max(rect[0]), s[1].min(rect[2]));
-                    c.rows[i] = if x0 < x1 { [x0, x1] } else { [rect[0]; 2] };
-                    c.cdf[i + 1] = c.cdf[i] + (c.rows[i][1] - c.rows[i][0]);
-                }
-                cells.push(c);
+                cells.push(StopCell::from_nodes(&nodes, na, b, m, clip));
             }
         }
         Self {
@@ -569,5 +483,152 @@ impl StopBounds {
                 .min(self.angle_bins - 1)
         };
         &self.cells[b * self.angle_bins + m]
+    }
+}
+
+/// One node's rays that pass the stop: the points of the rear vertex plane
+/// they cross (rotated frame, mm) and the node's grid cell `g` (mm, the
+/// larger side; 0 where the node's domain is empty).
+type NodePoints = (Vec<[f64; 2]>, f64);
+
+/// What tracing a node of [`StopBounds::new`] needs: the lens, the sensor,
+/// the round-stop bounds the grid is laid on and the stop's shape.
+struct StopNodes<'a> {
+    sys: &'a LensSystem,
+    /// Sensor plane, lens-frame z (mm).
+    sensor_z: f64,
+    /// Rear vertex plane, lens-frame z (mm).
+    rz: f64,
+    pupil: &'a PupilBounds,
+    /// Index sets traced; a ray passes if it passes in any of them.
+    channels: &'a [usize],
+    stop: &'a Aperture,
+    /// Number of angle bins.
+    na: usize,
+}
+
+impl StopNodes<'_> {
+    /// Node `idx = k·na + m`: the sensor point at radius
+    /// `r_k = k·max_radius/32` (mm) and angle `φ_m = m·2π/na` (radians).
+    /// Its domain is the union of the round-stop rectangles of the radial
+    /// bins `k − 1` and `k` (clamped at the ends); a `48×48` grid of cell
+    /// centres `(px, py)` on it, in the frame rotated by `φ_m`, is turned
+    /// back to `(cos φ·px − sin φ·py, sin φ·px + cos φ·py)` on the rear
+    /// plane and traced from the sensor point with the stop's shape.
+    fn node(&self, idx: usize) -> NodePoints {
+        let (na, pupil) = (self.na, self.pupil);
+        let (k, m) = (idx / na, idx % na);
+        let r = pupil.max_radius * k as f64 / PUPIL_BINS as f64;
+        let (a, b) = (
+            &pupil.bins[k.saturating_sub(1)],
+            &pupil.bins[k.min(PUPIL_BINS - 1)],
+        );
+        let dom = [
+            a[0].min(b[0]),
+            a[1].min(b[1]),
+            a[2].max(b[2]),
+            a[3].max(b[3]),
+        ];
+        if dom[0] > dom[2] || dom[1] > dom[3] {
+            return (Vec::new(), 0.0);
+        }
+        let cw = (dom[2] - dom[0]) / STOP_GRID as f64;
+        let chh = (dom[3] - dom[1]) / STOP_GRID as f64;
+        let phi = std::f64::consts::TAU * m as f64 / na as f64;
+        let (sn, cs) = phi.sin_cos();
+        let o = DVec3::new(r * cs, r * sn, self.sensor_z);
+        let mut pts = Vec::new();
+        for i in 0..STOP_GRID {
+            for j in 0..STOP_GRID {
+                let px = dom[0] + (i as f64 + 0.5) * cw;
+                let py = dom[1] + (j as f64 + 0.5) * chh;
+                let p = DVec3::new(cs * px - sn * py, sn * px + cs * py, self.rz);
+                let d = (p - o).normalize();
+                let ok = self.channels.iter().any(|&ch| {
+                    self.sys
+                        .trace_from_sensor(LensRay { o, d }, ch, self.stop)
+                        .is_some()
+                });
+                if ok {
+                    pts.push([px, py]);
+                }
+            }
+        }
+        (pts, cw.max(chh))
+    }
+}
+
+impl StopCell {
+    /// Cell `(b, m)` (radial bin `b`, angle bin `m` of `na`) from the
+    /// passing points of its four corner nodes `(b | b+1, m | m+1 mod na)`
+    /// (`nodes` at index `k·na + m`): their bounding box grown by the
+    /// margin `g` (the corners' largest grid cell, doubled for a shaped
+    /// stop, which turns with the angle) and clipped to `clip`, the
+    /// round-stop rectangle `[min_x, min_y, max_x, max_y]` of bin `b`
+    /// (mm). Closed where that rectangle is empty.
+    fn from_nodes(nodes: &[NodePoints], na: usize, b: usize, m: usize, clip: &[f64; 4]) -> Self {
+        let corners = [(b, m), (b + 1, m), (b, (m + 1) % na), (b + 1, (m + 1) % na)];
+        let mut bb = [f64::INFINITY, f64::INFINITY, -f64::INFINITY, -f64::INFINITY];
+        let mut g = 0.0f64;
+        for &(k, mm) in &corners {
+            let (pts, c) = &nodes[k * na + mm];
+            for p in pts {
+                bb = [
+                    bb[0].min(p[0]),
+                    bb[1].min(p[1]),
+                    bb[2].max(p[0]),
+                    bb[3].max(p[1]),
+                ];
+            }
+            g = g.max(*c);
+        }
+        // A shape turns with the angle: twice the margin.
+        if na > 1 {
+            g *= 2.0;
+        }
+        let rect = [
+            (bb[0] - g).max(clip[0]),
+            (bb[1] - g).max(clip[1]),
+            (bb[2] + g).min(clip[2]),
+            (bb[3] + g).min(clip[3]),
+        ];
+        if !(rect[0] < rect[2] && rect[1] < rect[3]) {
+            return Self::CLOSED;
+        }
+        let pts = corners.iter().flat_map(|&(k, mm)| &nodes[k * na + mm].0);
+        Self::from_points(rect, g, pts)
+    }
+
+    /// The cell on `rect` (`[min_x, min_y, max_x, max_y]`, mm) cut into
+    /// [`STOP_ROWS`] rows of height `row_h = (max_y − min_y)/16`: a row is
+    /// active over the x span of the passing points `pts` within the margin
+    /// `g` (mm) of it, each point covering `[x − g, x + g]` in the rows
+    /// `[y − g, y + g]` meets; the span is clipped to the rectangle, and a
+    /// row no point reaches is closed (`x0 = x1`). `cdf` sums the widths.
+    fn from_points<'p>(rect: [f64; 4], g: f64, pts: impl Iterator<Item = &'p [f64; 2]>) -> Self {
+        let row_h = (rect[3] - rect[1]) / STOP_ROWS as f64;
+        let row = |y: f64| {
+            ((y - rect[1]) / row_h)
+                .floor()
+                .clamp(0.0, (STOP_ROWS - 1) as f64) as usize
+        };
+        let mut span = [[f64::INFINITY, -f64::INFINITY]; STOP_ROWS];
+        for p in pts {
+            for s in &mut span[row(p[1] - g)..=row(p[1] + g)] {
+                s[0] = s[0].min(p[0] - g);
+                s[1] = s[1].max(p[0] + g);
+            }
+        }
+        let mut c = Self {
+            y0: rect[1],
+            row_h,
+            ..Self::CLOSED
+        };
+        for (i, s) in span.iter().enumerate() {
+            let (x0, x1) = (s[0].max(rect[0]), s[1].min(rect[2]));
+            c.rows[i] = if x0 < x1 { [x0, x1] } else { [rect[0]; 2] };
+            c.cdf[i + 1] = c.cdf[i] + (c.rows[i][1] - c.rows[i][0]);
+        }
+        c
     }
 }
