@@ -273,7 +273,10 @@ pub fn parse_dat(text: &str, file: &str) -> Result<Prescription, PrescriptionErr
         });
     }
     let header = Header {
-        name: comments.first().cloned().unwrap_or_else(|| file.to_string()),
+        name: comments
+            .first()
+            .cloned()
+            .unwrap_or_else(|| file.to_string()),
         source: comments.get(1..).map(|h| h.join("; ")).unwrap_or_default(),
         nominal_focal_length_mm: None,
         nominal_f_number: None,
