@@ -22,7 +22,7 @@ pub enum FocusPoint {
     /// The nearest point along the view axis (default).
     #[default]
     Nearest,
-    /// The shape's origin ([`ShapeInfo::origin`]), as Blender's focus
+    /// The shape's origin ([`crate::scene::ShapeInfo::origin`]), as Blender's focus
     /// object focuses on its origin.
     Origin,
 }

@@ -9,6 +9,7 @@ use crate::camera::thin::{ThinLens, ThinOptions};
 use crate::camera::{CameraFrame, Film};
 use crate::geometry::Ray;
 use crate::params::{Ctx, KeyPath, MAX_IMAGE_SIDE, R, show};
+use crate::sampling::sampler::SamplerKind;
 use glam::{Vec2, Vec3};
 
 /// The image-plane model: each ray starts on a square grid of
@@ -49,6 +50,18 @@ pub struct ImagePlaneLens {
 const APERTURE_NOTE: &str = "does not apply to model = \"image-plane\" (its aperture is the square grid of aperture_pixels pixels on the image plane)";
 
 impl ImagePlaneLens {
+    /// The sampler of the write-up's grid, the image-plane model's own
+    /// lens samples: `stratified` (one jittered point per cell) with
+    /// `jitter`, `uniform` (the cell centres) without (docs/seed-model.md).
+    /// The one mapping the scene build, the viewer and `converge` use.
+    pub fn grid_sampler(jitter: bool) -> SamplerKind {
+        if jitter {
+            SamplerKind::Stratified
+        } else {
+            SamplerKind::Uniform
+        }
+    }
+
     /// The `[camera.lens]` keys of `model = "image-plane"` beyond the
     /// camera-wide ones (sensor, focal length, shift).
     pub const KEYS: &'static [&'static str] = &[

@@ -3,16 +3,16 @@
 //! materials, lights and importers read their parameters without
 //! reaching up into `scene`.
 //!
-//! - [`KeyPath`] names a value (`shapes[2].radius`), [`Locator`] finds it
+//! - `KeyPath` names a value (`shapes[2].radius`), `Locator` finds it
 //!   in the file text (line and column).
-//! - [`Ctx`] is the key-addressed view of one scene being built, in the
+//! - `Ctx` is the key-addressed view of one scene being built, in the
 //!   spirit of pbrt-v4's `ParameterDictionary`: the checked readers
-//!   ([`Ctx::positive`], [`Ctx::kind`], …), each value's [`Origin`] (the
+//!   (`Ctx::positive`, `Ctx::kind`, …), each value's `Origin` (the
 //!   file's line and column, the flag that gave it, or the default), and
-//!   errors located at that origin ([`Ctx::err`]) with "did you mean".
-//! - [`Kind`] is the one way a kind name (`type = "…"`, `model = "…"`)
+//!   errors located at that origin (`Ctx::err`) with "did you mean".
+//! - `Kind` is the one way a kind name (`type = "…"`, `model = "…"`)
 //!   becomes an enum.
-//! - [`value`] holds the serde value types every kind's keys share.
+//! - `value` holds the serde value types every kind's keys share.
 
 pub mod error;
 mod locate;
@@ -65,7 +65,7 @@ pub(crate) trait Kind: Copy + Sized + 'static {
 }
 
 /// Which keys the command line gave, each with its flag: what
-/// [`Ctx::origin`] asks. Built by the scene's overrides layer.
+/// `Ctx::origin` asks. Built by the scene's overrides layer.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct FlagKeys(pub(crate) Vec<(String, &'static str)>);
 

@@ -1,6 +1,6 @@
 //! Value types shared by every kind's keys: exact-length arrays,
 //! colours, scalars or texture names, scales. Plain serde types; the
-//! readers that check them are [`super::Ctx`]'s.
+//! readers that check them are `Ctx`'s.
 
 use serde::Deserialize;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};

@@ -183,7 +183,7 @@ impl Default for Adaptive {
 
 /// Smallest mean luminance the relative error is taken against, so that
 /// black pixels do not chase a relative error they cannot reach (the
-/// square of this is the ε of [`relative_mse`]).
+/// square of this is the ε of [`crate::render::relative_mse`]).
 pub const ADAPTIVE_FLOOR: f64 = 0.1;
 
 impl Adaptive {

@@ -97,7 +97,7 @@ pub fn view_scene_path(scene: Option<&Path>, name: &str) -> PathBuf {
 /// `[camera]` (`from_gltf` and `fov` too: a moved glTF camera is written
 /// out as explicit keys) and `[camera.lens]` (a key removed where the
 /// shown lens has none). The keys come from the description structs
-/// themselves (serialized, [`diff_into`]), so a new key is written without
+/// themselves (serialized, `diff_into`), so a new key is written without
 /// a change here. Comments, order and layout of the rest are kept, and a
 /// replaced value keeps the comment after it.
 pub fn edited_scene_text(original: &str, shown: &SceneDescription) -> Result<String, String> {

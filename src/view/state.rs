@@ -296,8 +296,7 @@ impl ViewState {
     /// jitter and the `uniform` one without (docs/seed-model.md).
     pub fn effective_sampler(&self) -> SamplerKind {
         match self.model {
-            LensModel::ImagePlane if self.jitter => SamplerKind::Stratified,
-            LensModel::ImagePlane => SamplerKind::Uniform,
+            LensModel::ImagePlane => crate::camera::ImagePlaneLens::grid_sampler(self.jitter),
             LensModel::Pinhole | LensModel::Thin | LensModel::Realistic => self.sampler,
         }
     }

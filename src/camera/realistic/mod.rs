@@ -315,7 +315,7 @@ impl RealisticLens {
 
     /// The paraxial report of `dofray info` (lines after the model name):
     /// the prescription's name, then one `key  value` line per figure
-    /// (see [`report_line`]): first-order figures, pupils and stop, focus
+    /// (see `report_line`): first-order figures, pupils and stop, focus
     /// and framing, then the trace settings.
     pub fn describe(&self) -> String {
         let pr = &self.core.prescription;

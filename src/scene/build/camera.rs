@@ -467,11 +467,7 @@ impl Build {
         let lp = KeyPath::root().key("camera").key("lens");
         let sampler_key = KeyPath::root().key("render").key("sampler");
         let jitter = ip.jitter();
-        let wanted = if jitter {
-            SamplerKind::Stratified
-        } else {
-            SamplerKind::Uniform
-        };
+        let wanted = ImagePlaneLens::grid_sampler(jitter);
         let lens_flag = camera.lens_switched || self.given_by_flag(&lp.key("jitter"));
         let sampler_flag = self.flag_of(&sampler_key);
         if d.render.sampler.is_some() && s.sampler != wanted {

@@ -369,7 +369,7 @@ impl Plan {
             Some(&sampler) => Err(ConvergeError::SamplerConflict {
                 sampler,
                 own,
-                jitter: own == SamplerKind::Stratified,
+                jitter: own == crate::camera::ImagePlaneLens::grid_sampler(true),
             }),
             None => Ok(asked.clone()),
         }
