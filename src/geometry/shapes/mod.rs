@@ -337,6 +337,34 @@ impl ShapeSource {
         }
     }
 
+    /// Whether the shape's primitives fit beside those `b` holds: at most
+    /// [`MAX_PRIMS_PER_KIND`] of each kind (a [`PrimRef`]'s index bits);
+    /// the error names the shape. A mesh counts all its triangles
+    /// (degenerate ones are dropped later).
+    pub(crate) fn check_room(
+        &self,
+        cx: &Ctx,
+        path: &KeyPath,
+        b: &PrimitivesBuilder,
+        meshes: &MeshAssets,
+    ) -> R<()> {
+        let (have, adding, what) = match self {
+            Self::Sphere(_) => (b.data.spheres.len(), 1, "spheres"),
+            Self::Quad(_) => (b.data.quads.len(), 1, "quads"),
+            Self::Mesh(m) => (b.data.tris.len(), m.triangle_count(meshes), "triangles"),
+        };
+        if fits(have, adding) {
+            return Ok(());
+        }
+        Err(cx.err(
+            path,
+            format!(
+                "brings the scene to {} {what}; a scene holds at most {MAX_PRIMS_PER_KIND} (2^30) of each kind of primitive",
+                have + adding
+            ),
+        ))
+    }
+
     /// Adds the shape's primitives as scene shape `id`.
     pub(crate) fn add_to(
         &self,
@@ -371,6 +399,15 @@ enum PrimKind {
     Triangle = 0,
     Sphere = 1,
     Quad = 2,
+}
+
+/// The most primitives of one kind (triangles, spheres or quads) a scene
+/// holds: 2³⁰, the index bits of a [`PrimRef`].
+pub const MAX_PRIMS_PER_KIND: usize = PrimRef::INDEX_MASK as usize + 1;
+
+/// Whether `adding` primitives of a kind fit beside `have` of it.
+fn fits(have: usize, adding: usize) -> bool {
+    have.saturating_add(adding) <= MAX_PRIMS_PER_KIND
 }
 
 impl PrimKind {

@@ -855,3 +855,16 @@ fn leaf_blocks_hold_each_primitive_once_with_its_vertices() {
         }
     }
 }
+
+#[test]
+fn a_kind_holds_at_most_two_to_the_thirty_primitives() {
+    assert_eq!(MAX_PRIMS_PER_KIND, 1 << 30);
+    assert!(fits(0, MAX_PRIMS_PER_KIND));
+    assert!(fits(MAX_PRIMS_PER_KIND - 1, 1));
+    assert!(!fits(MAX_PRIMS_PER_KIND, 1));
+    assert!(!fits(1, MAX_PRIMS_PER_KIND));
+    assert!(!fits(usize::MAX, 1));
+    // Every index the check lets in has a reference.
+    assert!(PrimKind::fits(MAX_PRIMS_PER_KIND - 1));
+    assert!(!PrimKind::fits(MAX_PRIMS_PER_KIND));
+}

@@ -648,6 +648,11 @@ impl MeshShape {
         cx.in_world(path, m.positions.iter().map(|p| transform.point(*p)))
     }
 
+    /// The mesh's triangle count (before degenerate ones are dropped).
+    pub(crate) fn triangle_count(&self, meshes: &MeshAssets) -> usize {
+        self.mesh(meshes).indices.len()
+    }
+
     pub(crate) fn add_to(
         &self,
         b: &mut PrimitivesBuilder,

@@ -541,6 +541,7 @@ impl Build {
             let id = i as u32;
             s.kind
                 .check_assets(self, &s.key, &s.transform, &assets.meshes)?;
+            s.kind.check_room(self, &s.key, &builder, &assets.meshes)?;
             s.kind
                 .add_to(&mut builder, &s.transform, id, &assets.meshes);
             shapes.push(s.info);
