@@ -4,7 +4,10 @@
 //! animation key it came from, so an error in an interpolated value names
 //! that key's line ([`Build::err`]).
 
-use super::*;
+use super::{
+    Assets, Build, Camera, KeyPath, LensPlan, Plan, R, SceneDescription, SceneError, ShapeInfo,
+    shapes,
+};
 use crate::params::AnimatedKey;
 use crate::params::FlagKeys;
 use crate::scene::animation::{Animation, ApertureKey, Channel, FieldKey};

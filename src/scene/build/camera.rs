@@ -4,12 +4,17 @@
 //! ([`Build::build_camera`]), once the aperture image is loaded and the
 //! autofocus distance known.
 
-use super::*;
+use super::{
+    ApertureDesc, Assets, Build, Camera, CameraFrame, CameraPlan, FULL_FRAME_HEIGHT_MM,
+    FULL_FRAME_WIDTH_MM, ImageAperture, KeyPath, Lens, MIN_FOV_DEG, Pinhole, Primitives, R,
+    SamplerKind, SceneDescription, Sensor, Settings, ShapeInfo, scene_file, show,
+};
 use crate::camera::aperture::ApertureImageError;
 use crate::camera::focus::FocusPlan;
 use crate::camera::realistic::RealisticPlan;
 use crate::camera::{Film, ImagePlaneLens, LensModel, LensPlan, ThinLens};
 use crate::scene::focus;
+use glam::Vec2;
 
 impl Build {
     pub(super) fn camera(&self, d: &SceneDescription, s: &Settings) -> R<CameraPlan> {
@@ -742,6 +747,7 @@ struct LensSwitch {
 mod tests {
     use super::*;
     use crate::camera::Lens;
+    use crate::scene::build::*;
 
     /// A thin-lens scene: a unit sphere 'ball' at depth 4 in front of a
     /// wall at depth 10, 160×90.

@@ -11,10 +11,18 @@
 //! transforms applied); the `[[shapes]]` `translate`/`rotate`/`scale` is
 //! applied on top: `world = shape transform · node world transform`.
 
-use super::*;
+use super::{
+    Build, KeyPath, Light, LightPlan, Material, Plan, R, SceneDescription, SceneError, ShapeInfo,
+    ShapePlan, ShapeSource, Texture, TexturePlan, Transform, did_you_mean, list,
+};
 use crate::import::{self, Imported, ImportedLight, ImportedMaterial, TextureRef};
 use crate::shading::texture::{UvSet, UvTransform};
+use glam::Vec3;
+use std::collections::HashMap;
 use std::collections::HashSet;
+use std::path::Path;
+use std::path::PathBuf;
+use std::sync::Arc;
 
 /// A validated import: the file, where it was asked for, its placement,
 /// the `[[shapes]]` name and a material that overrides the file's.

@@ -6,8 +6,14 @@
 //! reader here, the runtime variant in [`crate::shading::light`], and any
 //! new key in [`crate::scene::file::LightDesc`].
 
-use super::*;
+use super::{
+    Build, EnvMap, Environment, KeyPath, Kind, Light, R, RgbImage, SceneDescription, Spot,
+};
 use crate::scene::file::LightDesc;
+use glam::Vec3;
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::Arc;
 
 /// The `type` of a light.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -231,6 +237,7 @@ impl Build {
 mod tests {
     use super::*;
     use crate::scene::build::load_scene_text;
+    use crate::scene::build::*;
 
     fn lights(text: &str) -> Vec<Light> {
         load_scene_text(text)
@@ -239,7 +246,7 @@ mod tests {
             .lights
     }
 
-    use super::tests_util::error;
+    use crate::scene::build::tests_util::error;
 
     #[test]
     fn each_kind_reads_its_keys() {

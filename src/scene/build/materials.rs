@@ -7,7 +7,10 @@
 //! [`crate::scene::file::MaterialDesc`].
 
 use super::textures::TextureTable;
-use super::*;
+use super::{Build, ColorOrTexture, ColorValue, KeyPath, Kind, Material, R, SceneDescription};
+use glam::Vec3;
+use std::collections::HashMap;
+
 use crate::scene::file::{MaterialDesc, ScalarOrTexture};
 use crate::shading::material::microfacet::gulbrandsen_eta_k;
 use crate::shading::material::rough_conductor::PRESETS;
@@ -478,6 +481,7 @@ impl Build {
 mod tests {
     use super::*;
     use crate::scene::build::load_scene_text;
+    use crate::scene::build::*;
 
     /// The scene's first material and the constant colour of its texture
     /// (if it has one), for `[materials.m]` with these keys.
@@ -502,7 +506,7 @@ mod tests {
         (m, colour)
     }
 
-    use super::tests_util::error;
+    use crate::scene::build::tests_util::error;
 
     #[test]
     fn defaults_of_each_kind() {

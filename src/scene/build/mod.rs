@@ -39,7 +39,7 @@ use crate::scene::{Scene, ShapeInfo};
 use crate::shading::light::{EnvMap, Environment, Light, Spot};
 use crate::shading::material::Material;
 use crate::shading::texture::{NoisePattern, SolidSpace, Texture};
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 pub use imports::asset_scene_text;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

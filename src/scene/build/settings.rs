@@ -1,7 +1,11 @@
 //! `[film]` and `[render]`: image size, filter, AOVs, exposure and tone
 //! curve, sample counts, sampler, adaptive sampling.
 
-use super::*;
+use super::{
+    Adaptive, AdaptiveDesc, Aov, Build, Filter, KeyPath, Kind, LensLightMode, MAX_DEPTH,
+    MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, MAX_SPP, Origin, R, SamplerKind, SceneDescription, Settings,
+    did_you_mean,
+};
 use crate::denoise::Quality;
 use crate::io::image::tonemap::{Tonemap, View};
 use crate::scene::file::{DenoiseDesc, LensLightDesc};

@@ -2,7 +2,14 @@
 //! kind's own keys are read by the kind (`crate::geometry::shapes`).
 
 use super::imports::ImportPlan;
-use super::*;
+use super::{
+    Assets, Build, Camera, KeyPath, R, ScaleValue, SceneDescription, ShapeInfo, ShapePlan,
+    Transform, did_you_mean, list, scene_file,
+};
+use glam::Vec3;
+use std::collections::HashMap;
+use std::path::Path;
+
 use crate::geometry::shapes::{Placement, ShapeSource, ShapeType};
 use crate::import::Importer;
 

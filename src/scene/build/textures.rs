@@ -2,12 +2,20 @@
 //! and the scene's texture table (named textures first, then the constant
 //! textures that plain colours of materials become).
 
-use super::*;
+use super::{
+    Build, ColorOrTexture, ColorValue, Ctx, KeyPath, Kind, NoisePattern, R, RgbImage,
+    SceneDescription, SolidSpace, Texture, did_you_mean, list,
+};
 use crate::io::image::srgb::linear_to_srgb;
 use crate::scene::file::TextureDesc;
 use crate::shading::material::TextureId;
 use crate::shading::texture::UvTransform;
+use glam::Vec2;
+use glam::Vec3;
 use std::collections::BTreeMap;
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::Arc;
 
 /// The `type` of a texture.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -304,6 +312,7 @@ impl Build {
 mod tests {
     use super::*;
     use crate::scene::build::load_scene_text;
+    use crate::scene::build::*;
 
     /// The first texture of a scene with `[textures.t]` holding these keys.
     fn texture(keys: &str) -> Texture {
@@ -312,7 +321,7 @@ mod tests {
         l.scene.textures[0].clone()
     }
 
-    use super::tests_util::error;
+    use crate::scene::build::tests_util::error;
 
     #[test]
     fn defaults_of_each_kind() {

@@ -3,8 +3,10 @@
 //! renders, and the caller prints these, as pbrt does for a scene with no
 //! lights. Lights merely behind the camera are fine and not warned about.
 
-use super::*;
+use super::{Light, Material, Scene, SceneDescription, SceneError, Settings, Texture};
 use crate::scene::overrides::WarningPolicy;
+use glam::Vec3;
+use std::path::Path;
 
 /// `--strict` ([`WarningPolicy`]): the scene's warnings (its notes, the
 /// importers' and [`scene_warnings`]) as one error naming the file, which
