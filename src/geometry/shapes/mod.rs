@@ -402,7 +402,7 @@ enum PrimKind {
 }
 
 /// The most primitives of one kind (triangles, spheres or quads) a scene
-/// holds: 2³⁰, the index bits of a [`PrimRef`].
+/// holds: 2³⁰, the index bits of a `PrimRef`.
 pub const MAX_PRIMS_PER_KIND: usize = PrimRef::INDEX_MASK as usize + 1;
 
 /// Whether `adding` primitives of a kind fit beside `have` of it.
