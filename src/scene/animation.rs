@@ -413,6 +413,23 @@ fn key_frame(
     }
 }
 
+/// Key `kp`'s vector `name` (`v`, if given, every component finite) onto
+/// channel `c`.
+fn push_vector<const N: usize>(
+    c: &mut Channel<[f64; N]>,
+    kp: &KeyPath,
+    name: &str,
+    v: Option<[f64; N]>,
+    t: f64,
+    m: Interpolation,
+) -> Result<(), Problem> {
+    if let Some(v) = v {
+        finite(kp.key(name), &v)?;
+        c.push(t, v, kp.key(name), m);
+    }
+    Ok(())
+}
+
 /// A channel with two spellings (`fov` / `focal_length_mm`, `f_number` /
 /// `aperture_radius`): key `kp` gives at most one of `values` (the
 /// spellings `names`, in order), and every key of the channel the same
@@ -505,25 +522,11 @@ impl Animation {
         t: f64,
         m: Interpolation,
     ) -> Result<(), Problem> {
-        for (name, v, c) in [
-            ("position", k.position, &mut self.position),
-            ("look_at", k.look_at, &mut self.look_at),
-            ("up", k.up, &mut self.up),
-        ] {
-            if let Some(v) = v {
-                finite(kp.key(name), &v)?;
-                c.push(t, v, kp.key(name), m);
-            }
-        }
-        for (name, v, c) in [
-            ("tilt_deg", k.tilt_deg, &mut self.tilt_deg),
-            ("shift_mm", k.shift_mm, &mut self.shift_mm),
-        ] {
-            if let Some(v) = v {
-                finite(kp.key(name), &v)?;
-                c.push(t, v, kp.key(name), m);
-            }
-        }
+        push_vector(&mut self.position, kp, "position", k.position, t, m)?;
+        push_vector(&mut self.look_at, kp, "look_at", k.look_at, t, m)?;
+        push_vector(&mut self.up, kp, "up", k.up, t, m)?;
+        push_vector(&mut self.tilt_deg, kp, "tilt_deg", k.tilt_deg, t, m)?;
+        push_vector(&mut self.shift_mm, kp, "shift_mm", k.shift_mm, t, m)?;
         let fov = [
             (FieldKey::Fov, "fov"),
             (FieldKey::FocalLengthMm, "focal_length_mm"),
