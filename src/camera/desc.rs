@@ -106,23 +106,15 @@ macro_rules! lens_desc {
                 }
                 true
             }
-
-            /// The keys that hold a value, in declaration order.
-            pub fn given(&self) -> Vec<&'static str> {
-                let mut out = Vec::new();
-                $(if self.$key.is_some() {
-                    out.push(stringify!($key));
-                })*
-                out
-            }
         }
     };
 }
 
 lens_desc! {
-    /// `"pinhole"`, `"thin"` or `"image-plane"` (default `"thin"` if an
-    /// aperture radius is given, `"image-plane"` if `aperture_pixels` is
-    /// given, else `"pinhole"`).
+    /// `"pinhole"`, `"thin"`, `"image-plane"` or `"realistic"` (default:
+    /// `"realistic"` if a prescription is given, `"thin"` if an aperture
+    /// radius or f-number is, `"image-plane"` if `aperture_pixels` is,
+    /// else `"pinhole"`: `LensModel::infer`).
     model: String,
     /// World units.
     aperture_radius: f64,
