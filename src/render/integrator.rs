@@ -657,24 +657,6 @@ struct SphereCone {
     pdf: f32,
 }
 
-/// An area light's radiance `scale × radiance(uv)` at a sampled point of
-/// its surface, W·m⁻²·sr⁻¹ (the texture looked up as a hit there would).
-#[inline]
-fn area_radiance(
-    scene: &Scene,
-    radiance: crate::shading::material::TextureId,
-    scale: Vec3,
-    ss: &ShapeSample,
-) -> Vec3 {
-    let tc = TexCoord {
-        uv: ss.uv,
-        uv1: ss.uv1,
-        p_world: ss.p,
-        p_object: ss.p_object,
-    };
-    scale * scene.texture(radiance, &tc)
-}
-
 /// The cone of sphere primitive `prim` seen from `p`; `None` if it is no
 /// sphere or `p` is inside it (then it is sampled by area).
 fn sphere_cone(scene: &Scene, prim: PrimId, p: Vec3) -> Option<SphereCone> {
@@ -798,7 +780,7 @@ fn sample_light(
         Light::Area {
             radiance, scale, ..
         } => {
-            let le = |ss: &ShapeSample| area_radiance(scene, *radiance, *scale, ss);
+            let le = |ss: &ShapeSample| scene.area_radiance(*radiance, *scale, ss);
             sample_area(scene, pick.unit.prim?, le, p, ng, pmf, u)
         }
         Light::Environment(env) => {

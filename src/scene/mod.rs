@@ -12,7 +12,7 @@ pub mod overrides;
 pub mod settings;
 
 use crate::camera::Camera;
-use crate::geometry::shapes::{PrimId, Primitives};
+use crate::geometry::shapes::{PrimId, Primitives, ShapeSample};
 use crate::sampling::distribution::Distribution1D;
 use crate::shading::light::{Light, luminance};
 use crate::shading::material::{Material, TextureId};
@@ -359,15 +359,22 @@ impl Scene {
         for i in 0..16 {
             let u = Vec2::new((i % 4) as f32 / 4.0 + 0.125, (i / 4) as f32 / 4.0 + 0.125);
             let s = self.primitives.sample_shape(shape, u);
-            let tc = TexCoord {
-                uv: s.uv,
-                uv1: s.uv1,
-                p_world: s.p,
-                p_object: s.p_object,
-            };
-            sum += luminance(scale * self.texture(radiance, &tc));
+            sum += luminance(self.area_radiance(radiance, scale, &s));
         }
         sum / 16.0
+    }
+
+    /// An area light's radiance at a sampled point of its surface,
+    /// `scale × radiance(uv)`, W·m⁻²·sr⁻¹.
+    #[inline]
+    pub fn area_radiance(&self, radiance: TextureId, scale: Vec3, s: &ShapeSample) -> Vec3 {
+        let tc = TexCoord {
+            uv: s.uv,
+            uv1: s.uv1,
+            p_world: s.p,
+            p_object: s.p_object,
+        };
+        scale * self.texture(radiance, &tc)
     }
 
     /// Luminance of an area light's radiance `scale × radiance(uv)` over
@@ -381,13 +388,7 @@ impl Scene {
         for k in 0..4 {
             let u = Vec2::new(0.25 + 0.5 * (k % 2) as f32, 0.25 + 0.5 * (k / 2) as f32);
             let s = self.primitives.sample_prim(prim, u);
-            let tc = TexCoord {
-                uv: s.uv,
-                uv1: s.uv1,
-                p_world: s.p,
-                p_object: s.p_object,
-            };
-            sum += luminance(scale * self.texture(radiance, &tc));
+            sum += luminance(self.area_radiance(radiance, scale, &s));
         }
         sum / 4.0
     }

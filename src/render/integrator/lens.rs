@@ -4,7 +4,7 @@
 //! and its density for the MIS weight of the camera path
 //! ([`lens_connection_pdf`]). docs/camera.md, docs/sampling.md.
 
-use super::{area_radiance, emitter_albedo, power_heuristic};
+use super::{emitter_albedo, power_heuristic};
 use crate::geometry::Ray;
 use crate::scene::Scene;
 use crate::shading::light::Light;
@@ -295,7 +295,7 @@ pub fn connect_lens(
     {
         return LensConnection { rays: 1, ..none };
     }
-    let le = area_radiance(scene, *radiance, *scale, &ss);
+    let le = scene.area_radiance(*radiance, *scale, &ss);
     let w = power_heuristic(p_conn, lens_pdf);
     let f = lens_pdf * w / p_conn;
     LensConnection {
